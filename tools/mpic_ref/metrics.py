@@ -1,0 +1,195 @@
+"""What a run is judged by: per-axis errors against the analytic target, (50), (22), boundedness.
+
+All criteria of the reference issue live here, so that the tests, the demo table and
+summary.json read the same numbers.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from . import laws
+from .scenarios import CRITERIA_WINDOW_S
+from .sim import Run, point_targets
+from .targets import step_response
+from .tasks import deviation
+
+# Acceptance limits (issue 2).
+REL_ERR_LIMIT = 0.01  # within 1 % of each axis's peak target response
+CONVENTIONAL_DEPART_MIN = 0.20  # fig5: the virtual end-point departs by more than 20 % of peak
+RESIDUAL_50_RATIO_LIMIT = 0.01  # fig9's (50) residual below 1 % of fig5's
+RADIAL_ERR_LIMIT_M = 1e-3
+VP_Y_DEV_LIMIT_M = 1e-3
+VP_Y_RATIO_LIMIT = 1.0 / 20.0
+BOUND_QD_RADPS = 10.0  # "bounded": joint speeds stay below this over the whole run [rad/s]
+BOUND_TAU_NM = 1000.0  # and joint torques below this [Nm]
+G1_PERTURBATIONS = 64  # random symmetric perturbations per state in the (22) optimality check
+G1_PERTURB_SCALE = 1e-3  # their size relative to |M_jb^-1|
+G1_STATES = 12  # states along the run at which (22) optimality is checked
+
+
+@dataclass
+class Criterion:
+    name: str
+    value: float
+    limit: float
+    passed: bool
+    text: str
+
+
+def point_forces(run: Run) -> dict[str, np.ndarray]:
+    sc = run.scenario
+    out, i = {"xe": np.asarray(sc.F_e, float)}, 0
+    for j, vp in enumerate(sc.virtual_points, start=1):
+        out[f"xv{j}"] = np.asarray(sc.F_v[i:i + vp.point.dim], float)
+        i += vp.point.dim
+    return out
+
+
+def target_responses(run: Run) -> dict[str, np.ndarray]:
+    """Analytic response of (6), (7) for each point under its step force (NaN on free axes)."""
+    forces = point_forces(run)
+    return {name: step_response(pt.impedance, forces[name], run.t) for name, pt in point_targets(run.scenario)}
+
+
+def axis_errors(run: Run, window_s: float = CRITERIA_WINDOW_S, devs=None, tgts=None) -> list[dict]:
+    """Per point and axis: peak |target|, max |deviation - target|, their ratio, max |deviation|."""
+    devs = run.deviations() if devs is None else devs
+    tgts = target_responses(run) if tgts is None else tgts
+    w = run.t <= window_s + 1e-9
+    rows = []
+    for name, pt in point_targets(run.scenario):
+        for i, axis in enumerate(pt.point.axes):
+            d, g = devs[name][w, i], tgts[name][w, i]
+            has_target = bool(np.all(np.isfinite(g)))
+            peak = float(np.max(np.abs(g))) if has_target else float("nan")
+            err = float(np.max(np.abs(d - g))) if has_target else float("nan")
+            rows.append({"point": name, "axis": axis, "peak_target": peak, "max_abs_error": err,
+                         "error_over_peak": err / peak if has_target and peak > 0 else float("nan"),
+                         "max_abs_deviation": float(np.max(np.abs(d)))})
+    return rows
+
+
+def residual_50(run: Run, vp_index: int = 0, window_s: float = CRITERIA_WINDOW_S, point=None) -> np.ndarray:
+    """|(I - J_e^T J_e-bar^T) J_v^T (M_v dXdd + B_v dXd + K_v dX - F_v)| along the run (50).
+
+    point overrides the virtual end-point (e.g. the middle of link 4 along fig5's run); its target
+    impedance and force are those of the scenario's virtual end-point vp_index.  The velocities are
+    J_v qd from the log; accelerations by central differences of them.
+    """
+    sc = run.scenario
+    arm = sc.arm
+    vp = sc.virtual_points[vp_index]
+    pt = vp.point if point is None else point
+    F_v = point_forces(run)[f"xv{vp_index + 1}"]
+    imp = vp.impedance
+    ee = sc.end_effector.point
+    X0 = pt.evaluate(arm, np.asarray(sc.q0), np.zeros(arm.n))[0]
+    X = np.array([pt.evaluate(arm, q, q * 0)[0] for q in run.q])
+    V = np.array([pt.evaluate(arm, q, qd)[1] @ qd for q, qd in zip(run.q, run.qd)])
+    dt = 1.0 / run.rate_hz
+    w = np.flatnonzero(run.t <= window_s + 1e-9)
+    w = w[(w > 0) & (w < run.t.size - 1)]
+    out = np.empty(w.size)
+    for n, i in enumerate(w):
+        A = (V[i + 1] - V[i - 1]) / (2 * dt)
+        q = run.q[i]
+        M = arm.mass_matrix(q)
+        J_e = ee.evaluate(arm, q, run.qd[i])[1]
+        J_v = pt.evaluate(arm, q, run.qd[i])[1]
+        out[n] = np.linalg.norm(laws.residual_50(M, J_e, J_v, imp, A, V[i], deviation(pt, X[i], X0), F_v))
+    return out
+
+
+def first_approach_optimality(run: Run, states: int = G1_STATES, seed: int = 0) -> float:
+    """Smallest relative increase of (22) under random perturbations of the optimum M_jb^-1 (27).
+
+    Checked for M_c, B_c and K_c at states along the run; > 0 means each realised matrix is the
+    optimum of (22) among all perturbations tried (a local minimum of a convex function: the global one).
+    """
+    sc = run.scenario
+    arm = sc.arm
+    rng = np.random.default_rng(seed)
+    pts = [vp.point for vp in sc.virtual_points] + [sc.end_effector.point]
+    imps = [vp.impedance for vp in sc.virtual_points] + [sc.end_effector.impedance]
+    W = np.eye(sum(p.dim for p in pts))
+    worst = np.inf
+    for i in np.linspace(0, run.t.size - 1, states).astype(int):
+        q = run.q[i]
+        J_c = np.vstack([p.evaluate(arm, q, q * 0)[1] for p in pts])
+        for attr in ("M", "B", "K"):
+            A_c = laws.block_diag(*(getattr(imp, attr) for imp in imps))
+            _, A_jb, J_ca, _ = laws.optimal_joint_matrix(J_c, A_c, W)
+            X = np.linalg.inv(A_jb)
+            g0 = laws.cost_G1(A_c, J_ca, X, W)
+            for _ in range(G1_PERTURBATIONS):
+                D = rng.standard_normal(X.shape)
+                D = 0.5 * (D + D.T) * G1_PERTURB_SCALE * np.linalg.norm(X)
+                worst = min(worst, (laws.cost_G1(A_c, J_ca, X + D, W) - g0) / g0)
+    return float(worst)
+
+
+def bounded(run: Run) -> Criterion:
+    qd = float(np.max(np.abs(run.qd))) if run.qd.size else float("inf")
+    tau = float(np.max(np.abs(run.tau))) if run.tau.size else float("inf")
+    ok = (not run.diverged) and np.all(np.isfinite(run.q)) and qd < BOUND_QD_RADPS and tau < BOUND_TAU_NM
+    return Criterion("bounded", qd, BOUND_QD_RADPS, bool(ok),
+                     f"{run.t[-1]:.1f} s: max|qd| {qd:.3g} rad/s < {BOUND_QD_RADPS:g}, "
+                     f"max|tau| {tau:.3g} Nm < {BOUND_TAU_NM:g}")
+
+
+def _max_rel(errs, point):
+    vals = [e["error_over_peak"] for e in errs if e["point"] == point and np.isfinite(e["error_over_peak"])]
+    return max(vals) if vals else float("nan")
+
+
+def _axis(errs, point, axis, key):
+    return next(e[key] for e in errs if e["point"] == point and e["axis"] == axis)
+
+
+def criteria(name: str, run: Run, errs: list[dict], baseline_fig5: Run | None = None,
+             baseline_fig11: Run | None = None) -> list[Criterion]:
+    """The acceptance criteria of scenario `name` (issue 2), evaluated on its run."""
+    out: list[Criterion] = []
+    ee_rel = _max_rel(errs, "xe")
+    if name in ("fig5", "fig6", "fig7", "fig9"):
+        out.append(Criterion("end-effector error / peak", ee_rel, REL_ERR_LIMIT, ee_rel < REL_ERR_LIMIT,
+                             f"max over axes {ee_rel:.2e} < {REL_ERR_LIMIT:g}"))
+    if name in ("fig6", "fig7"):
+        v = _max_rel(errs, "xv1")
+        out.append(Criterion("virtual end-point error / peak", v, REL_ERR_LIMIT, v < REL_ERR_LIMIT,
+                             f"max over axes {v:.2e} < {REL_ERR_LIMIT:g}"))
+    if name == "fig5":
+        v = _max_rel(errs, "xv1")
+        out.append(Criterion("virtual end-point departs from target", v, CONVENTIONAL_DEPART_MIN,
+                             v > CONVENTIONAL_DEPART_MIN, f"max over axes {v:.3f} > {CONVENTIONAL_DEPART_MIN:g}"))
+    if name == "fig9" and baseline_fig5 is not None:
+        r9 = float(np.max(residual_50(run)))
+        r5 = float(np.max(residual_50(baseline_fig5, point=run.scenario.virtual_points[0].point)))
+        ratio = r9 / r5
+        out.append(Criterion("(50) residual vs fig5", ratio, RESIDUAL_50_RATIO_LIMIT, ratio < RESIDUAL_50_RATIO_LIMIT,
+                             f"max|res| {r9:.3g} N m vs fig5's {r5:.3g}: ratio {ratio:.2e} < {RESIDUAL_50_RATIO_LIMIT:g}"))
+    if name == "fig8":
+        g = first_approach_optimality(run)
+        out.append(Criterion("(22) optimum: min relative increase under perturbation", g, 0.0, g > 0.0,
+                             f"{g:.2e} > 0 at {G1_STATES} states x (M, B, K) x {G1_PERTURBATIONS} perturbations"))
+    if name in ("fig11", "fig12"):
+        r = _axis(errs, "xe", "r", "max_abs_deviation")
+        out.append(Criterion("radial error [m]", r, RADIAL_ERR_LIMIT_M, r < RADIAL_ERR_LIMIT_M,
+                             f"max|r - r_d| {r * 1e3:.3g} mm < {RADIAL_ERR_LIMIT_M * 1e3:g} mm"))
+    if name == "fig12":
+        y = _axis(errs, "xv1", "y", "max_abs_deviation")
+        out.append(Criterion("joint-3 y deviation [m]", y, VP_Y_DEV_LIMIT_M, y < VP_Y_DEV_LIMIT_M,
+                             f"max|dy| {y * 1e3:.3g} mm < {VP_Y_DEV_LIMIT_M * 1e3:g} mm"))
+        if baseline_fig11 is not None:
+            y11 = _axis(axis_errors(baseline_fig11), "xv1", "y", "max_abs_deviation")
+            ratio = y / y11
+            out.append(Criterion("joint-3 y deviation vs fig11", ratio, VP_Y_RATIO_LIMIT, ratio < VP_Y_RATIO_LIMIT,
+                                 f"{y * 1e3:.3g} mm vs fig11's {y11 * 1e3:.3g} mm: ratio {ratio:.2e} < 1/20"))
+    return out
+
+
+def as_dicts(crits: list[Criterion]) -> list[dict]:
+    return [asdict(c) for c in crits]
+
