@@ -139,10 +139,21 @@ class Arm:
         J[2, :k] = 1.0
         return J
 
+    def point_kinematics(self, q: np.ndarray, qd: np.ndarray, k: int, s: float):
+        """(point_pose, point_jacobian, point_jdot_qdot) from one pass of the forward kinematics."""
+        self._check_point(k, s)
+        fr = self._frames(q)
+        phi, u, P = fr
+        p = P[k - 1] + s * u[k - 1]
+        return (np.array([p[0], p[1], phi[k - 1]]), self._point_jacobian(fr, k, s),
+                self._point_jdot_qdot(u, qd, k, s))
+
     def point_jdot_qdot(self, q: np.ndarray, qd: np.ndarray, k: int, s: float) -> np.ndarray:
         """Analytic Jdot(q, qd) qd of the point (its acceleration at qdd = 0) [m/s^2, m/s^2, rad/s^2]."""
         self._check_point(k, s)
-        _, u, _ = self._frames(q)
+        return self._point_jdot_qdot(self._frames(q)[1], qd, k, s)
+
+    def _point_jdot_qdot(self, u: np.ndarray, qd: np.ndarray, k: int, s: float) -> np.ndarray:
         w = np.cumsum(np.asarray(qd, dtype=float))  # absolute link angular velocities [rad/s]
         lengths = self._L[:k].copy()
         lengths[k - 1] = s

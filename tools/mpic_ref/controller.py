@@ -219,8 +219,10 @@ class Controller:
         F_v = np.zeros(self._slices[-2]) if F_v is None or self.n_v == 0 else np.asarray(F_v, float)
         self._F_c = np.concatenate([F_v, F_e])
         arm = self.arm
-        M = arm.mass_matrix(q)
-        h = arm.bias(q, qd)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(F_e))
+                and np.all(np.isfinite(F_v))):
+            raise ValueError("controller input holds NaN or Inf")
+        M, h = arm.dynamics(q, qd)
         J_c, Jdq_c, _, dX, dXd, Add = self.task_state(t, q, qd)
         J_e, J_v = J_c[self._slices[-2]:], J_c[: self._slices[-2]]
         tau_d = self.dissipation(M, J_e, J_v, qd)

@@ -52,9 +52,7 @@ class TaskPoint:
 
     def evaluate(self, arm: Arm, q: np.ndarray, qd: np.ndarray):
         """(X, J, Jdot qd) in this point's task coordinates; J is (l, N)."""
-        Xw = arm.point_pose(q, self.link, self.s_m)
-        Jw = arm.point_jacobian(q, self.link, self.s_m)
-        aw = arm.point_jdot_qdot(q, qd, self.link, self.s_m)
+        Xw, Jw, aw = arm.point_kinematics(q, qd, self.link, self.s_m)
         if self.coords == CARTESIAN:
             return Xw[: self.dim], Jw[: self.dim], aw[: self.dim]
         return polar_map(Xw[:2], Jw[:2], aw[:2], np.asarray(qd, dtype=float), np.asarray(self.center_m))

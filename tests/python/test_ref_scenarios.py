@@ -1,0 +1,98 @@
+"""Acceptance of the reference engine: the paper's experiments, closed loop at 1 kHz.
+
+Every scenario runs once for 10 s (boundedness); the criteria of issue 2 are evaluated on the
+paper's 2-s window, with the limits from metrics.py.
+"""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from mpic_ref import cli, metrics, runio, scenarios
+
+NAMES = list(scenarios.SCENARIOS)
+
+
+@pytest.fixture(scope="module")
+def runs():
+    res = cli.run_all(NAMES, 1000.0, scenarios.BOUNDED_DURATION_S, 2, jobs=os.cpu_count() or 1)
+    full = {n: r for n, (r, _) in res.items()}
+    window = {n: runio.window(r, scenarios.CRITERIA_WINDOW_S) for n, r in full.items()}
+    return full, window
+
+
+def _errs(runs, name):
+    return metrics.axis_errors(runs[1][name])
+
+
+def _rel(errs, point):
+    return {e["axis"]: e["error_over_peak"] for e in errs if e["point"] == point}
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_bounded_for_10_s(runs, name):
+    full = runs[0][name]
+    assert full.t[-1] == pytest.approx(scenarios.BOUNDED_DURATION_S)
+    c = metrics.bounded(full)
+    assert c.passed, c.text
+
+
+@pytest.mark.parametrize("name", ["fig6", "fig7"])
+def test_both_points_follow_their_targets_within_1_percent(runs, name):
+    errs = _errs(runs, name)
+    for point in ("xe", "xv1"):
+        rel = _rel(errs, point)
+        assert len(rel) == 3 and all(v < metrics.REL_ERR_LIMIT for v in rel.values()), (point, rel)
+
+
+def test_fig5_end_effector_follows_virtual_point_departs(runs):
+    errs = _errs(runs, "fig5")
+    assert max(_rel(errs, "xe").values()) < metrics.REL_ERR_LIMIT
+    assert max(_rel(errs, "xv1").values()) > metrics.CONVENTIONAL_DEPART_MIN
+
+
+def test_fig9_end_effector_exact_virtual_point_obeys_50(runs):
+    errs = _errs(runs, "fig9")
+    assert max(_rel(errs, "xe").values()) < metrics.REL_ERR_LIMIT
+    w = runs[1]
+    r9 = np.max(metrics.residual_50(w["fig9"]))
+    r5 = np.max(metrics.residual_50(w["fig5"], point=w["fig9"].scenario.virtual_points[0].point))
+    assert r9 < metrics.RESIDUAL_50_RATIO_LIMIT * r5, (r9, r5)
+    # the singular case cannot realise the virtual target: it is not met, only projected
+    assert max(_rel(errs, "xv1").values()) > 0.1
+
+
+def test_fig8_realises_the_optimum_of_22(runs):
+    g = metrics.first_approach_optimality(runs[1]["fig8"])
+    assert g > 0.0, g
+    # and, being singular, the first approach does not realise the end-effector target exactly
+    assert max(_rel(_errs(runs, "fig8"), "xe").values()) > metrics.REL_ERR_LIMIT
+
+
+def test_circle_radial_error_and_joint3_held(runs):
+    e11, e12 = _errs(runs, "fig11"), _errs(runs, "fig12")
+
+    def dev(errs, point, axis):
+        return next(e["max_abs_deviation"] for e in errs if e["point"] == point and e["axis"] == axis)
+
+    assert dev(e11, "xe", "r") < metrics.RADIAL_ERR_LIMIT_M
+    assert dev(e12, "xe", "r") < metrics.RADIAL_ERR_LIMIT_M
+    y11, y12 = dev(e11, "xv1", "y"), dev(e12, "xv1", "y")
+    assert y12 < metrics.VP_Y_DEV_LIMIT_M
+    assert y12 < metrics.VP_Y_RATIO_LIMIT * y11, (y12, y11)
+    # the tip really went round: phi_d covers a full turn and the tip followed it
+    full = runs[0]["fig12"]
+    xe = full.xe_world[:, :2] - np.asarray(scenarios.CIRCLE_CENTER_M)
+    ang = np.unwrap(np.arctan2(xe[:, 1], xe[:, 0]))
+    assert ang[-1] - ang[0] == pytest.approx(2 * np.pi, abs=1e-3)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_criteria_table_agrees(runs, name):
+    """The demo's criteria (metrics.criteria) pass for every scenario."""
+    w = runs[1]
+    crits = metrics.criteria(name, w[name], metrics.axis_errors(w[name]), baseline_fig5=w["fig5"],
+                             baseline_fig11=w["fig11"])
+    assert crits and all(c.passed for c in crits), [c.text for c in crits if not c.passed]
