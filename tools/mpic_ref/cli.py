@@ -2,7 +2,7 @@
 
   sim  --scenario NAME --engine reference --out DIR [--rate HZ] [--duration S]
        one scenario; writes DIR/trajectory.csv, target.csv, summary.json and PNG plots.
-  demo [--out results] [--rate HZ] [--jobs N]
+  demo [--out DIR] [--rate HZ] [--jobs N]
        every scenario for 10 s (boundedness), criteria on the paper's 2-s window, a printed
        table, results/<scenario>/ with files and plots, and results/report.md.
 """
@@ -19,6 +19,8 @@ from . import metrics, runio, scenarios, sim
 
 ENGINES = ("reference",)
 LATER_ENGINES = {"firmware": "the fixed-point controller (issue 4)", "hil": "host-in-the-loop over LCM (issue 5)"}
+REPO = Path(__file__).resolve().parents[2]
+DEFAULT_RESULTS = REPO / "results"
 # Scenarios whose criteria compare against another scenario's run.
 BASELINES = {"fig9": "fig5", "fig12": "fig11"}
 
@@ -157,7 +159,7 @@ def cmd_demo(a) -> int:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="mpic", description="MPIC reference engine")
+    p = argparse.ArgumentParser(prog="./tools/mpic", description="MPIC reference engine")
     sub = p.add_subparsers(dest="cmd", required=True)
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--rate", type=_positive(float), default=sim.DEFAULT_RATE_HZ, metavar="HZ",
@@ -174,7 +176,8 @@ def main(argv=None) -> int:
     s.add_argument("--duration", type=_positive(float), default=None, metavar="S",
                    help="simulated time [s] (default: the scenario's, 2 s)")
     d = sub.add_parser("demo", parents=[common], help="all scenarios, table and report")
-    d.add_argument("--out", default="results", metavar="DIR")
+    d.add_argument("--out", default=str(DEFAULT_RESULTS), metavar="DIR",
+                   help="output directory (default: results/ in the repository)")
     d.add_argument("--duration", type=_positive(float), default=scenarios.BOUNDED_DURATION_S, metavar="S",
                    help="simulated time per scenario [s] (default %(default)g; criteria use the first 2 s)")
     a = p.parse_args(argv)

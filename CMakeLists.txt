@@ -1,0 +1,25 @@
+# MPIC firmware: Multi-Point Impedance Control (Tsuji, Jazidie, Kaneko 1996).
+# Configure through the presets (CMakePresets.json); ./tools/mpic build does it for you.
+cmake_minimum_required(VERSION 3.25)  # Debian bookworm's CMake
+project(MPIC VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(MPIC_WARNINGS_AS_ERRORS "Treat compiler warnings of MPIC targets as errors" ON)
+option(MPIC_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(MPIC_BUILD_TESTS "Build the host tests (GoogleTest, CTest)" ON)
+
+list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/cmake")
+include(Warnings)   # mpic_target_warnings(<target>)
+include(Sanitizers) # applies MPIC_SANITIZE to the whole build
+
+# The pure, templated control core (no I/O, no heap).
+add_subdirectory(firmware)
+
+if(MPIC_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests/cpp)
+endif()
