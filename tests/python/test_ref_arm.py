@@ -183,6 +183,10 @@ def test_point_jacobian_and_jdot_vs_finite_differences(n):
             a_fd = (arm.point_jacobian(q + EPS * qd, k, s) - arm.point_jacobian(q - EPS * qd, k, s)) \
                 @ qd / (2 * EPS)
             assert np.abs(a - a_fd).max() < FD_TOL * max(1.0, np.abs(qd).max() ** 2), (k, s)
+            # point_kinematics (one pass, used by TaskPoint.evaluate) gives the same three.
+            X3, J3, a3 = arm.point_kinematics(q, qd, k, s)
+            assert np.array_equal(X3, arm.point_pose(q, k, s))
+            assert np.array_equal(J3, J) and np.array_equal(a3, a)
         # point_jacobians (shared kinematics) gives the same matrices.
         pts = sample_points(rng, arm)
         for (k, s), Jk in zip(pts, arm.point_jacobians(q, pts)):

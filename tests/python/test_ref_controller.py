@@ -243,3 +243,48 @@ def test_bad_configuration_and_input_are_rejected():
         c.evaluate(0.0, q, np.zeros(6), np.zeros(3), np.zeros(3))
     with pytest.raises(ValueError, match="positive definite"):
         ControllerConfig(law="first", end_effector=PointTarget(TaskPoint(6, 0.4), Impedance.diag((0, 1, 1), (1, 1, 1), (1, 1, 1)))).validate(sc.arm)
+
+
+def _one_step_map(m, b, k, dt, k_factor=0.25):
+    """[x; v] -> [x'; v'] of a scalar target realised with the acceleration held over dt."""
+    D = m + 0.5 * dt * b + k_factor * dt**2 * k
+    # a = -(b v + k (x + dt/2 v)) / D ; x' = x + dt v + dt^2/2 a ; v' = v + dt a
+    a_x, a_v = -k / D, -(b + 0.5 * dt * k) / D
+    return np.array([[1 + 0.5 * dt**2 * a_x, dt + 0.5 * dt**2 * a_v], [dt * a_x, 1 + dt * a_v]])
+
+
+def test_period_average_target_is_stable_for_any_target_and_period():
+    """docs/discrete_time.md, Sec. 3: spectral radius <= 1 for every m, b, k >= 0 and dt."""
+    from mpic_ref.tasks import Impedance as Imp
+
+    rng = np.random.default_rng(19)
+    for _ in range(2000):
+        m, b, k = rng.choice([0.0, 1.0], 3) * 10.0 ** rng.uniform(-3, 3, 3)
+        dt = 10.0 ** rng.uniform(-5, 0)
+        if m == 0 and b == 0:
+            continue  # no inertia, no damping: the degenerate pure spring is marginal (Jordan -1)
+        # the map uses the same effective inertia as the controller
+        assert Imp.diag([m], [b], [k]).discrete(dt)[0, 0] == pytest.approx(m + dt / 2 * b + dt**2 / 4 * k)
+        rho = np.max(np.abs(np.linalg.eigvals(_one_step_map(m, b, k, dt))))
+        assert rho <= 1 + 1e-9, (m, b, k, dt, rho)
+    # whereas the midpoint variant (dt^2/8 K) is unstable for a stiff undamped target
+    rho_mid = np.max(np.abs(np.linalg.eigvals(_one_step_map(1.0, 0.0, 9.0 / 1e-6, 1e-3, k_factor=0.125))))
+    assert rho_mid > 1.5
+
+
+@pytest.mark.parametrize("link,s_m,dim", [(6, 0.2, 3), (6, 0.4, 2)])
+def test_virtual_point_that_adds_nothing_to_the_end_effector(link, s_m, dim):
+    """A virtual end-point whose Jacobian lies in the row space of J_e gets no rank.
+
+    With l = 3 on the last link, or at the tip itself, (I - J_e^T J_e-bar^T) J_v^T is zero up to
+    round-off; the level must have rank 0, not divide by round-off (once gave ~1e19 Nm).
+    """
+    base = scenarios.get("fig7")
+    imp = Impedance.diag(np.full(dim, 0.3), np.full(dim, 3.0), np.full(dim, 30.0))
+    vp = PointTarget(TaskPoint(link, s_m, dim=dim), imp)
+    sc = dataclasses.replace(base, virtual_points=(vp,), F_v=tuple(np.full(dim, 1.0)))
+    c = Controller(sc.arm, sc.controller_config(1000.0), np.asarray(sc.q0))
+    q = np.asarray(sc.q0) + 0.05
+    tau, info = c.evaluate(0.0, q, np.full(6, 0.1), np.array(sc.F_e), np.array(sc.F_v), return_info=True)
+    assert info.level_ranks == [3, 0]
+    assert np.abs(tau).max() < 1e3

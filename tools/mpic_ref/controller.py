@@ -202,10 +202,14 @@ class Controller:
             if Z.shape[1] == 0 or A.shape[0] == 0:
                 ranks.append(0)
                 continue
-            AZ = A @ Lt_inv @ Z
-            res = b - A @ (Lt_inv @ u)
+            AL = A @ Lt_inv
+            AZ = AL @ Z
+            res = b - AL @ u
             U, s, Vt = np.linalg.svd(AZ, full_matrices=True)
-            r = int(np.sum(s > RANK_RTOL * max(s.max(initial=0.0), np.finfo(float).tiny)))
+            # Rank against the level's own size before the higher levels took their part:
+            # what they already fixed leaves round-off here, which must count as zero.
+            scale = np.linalg.norm(AL, 2)
+            r = int(np.sum(s > RANK_RTOL * max(scale, np.finfo(float).tiny)))
             y = Vt[:r].T @ ((U[:, :r].T @ res) / s[:r])
             u = u + Z @ y
             Z = Z @ Vt[r:].T

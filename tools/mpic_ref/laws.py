@@ -19,13 +19,27 @@ import numpy as np
 RANK_RTOL = 1e-9
 
 
-def pinv(A: np.ndarray, rtol: float = RANK_RTOL) -> np.ndarray:
-    return np.linalg.pinv(A, rcond=rtol)
+def _threshold(s: np.ndarray, rtol: float, scale: float | None) -> float:
+    """Singular values at or below this are zero: rtol times the reference scale.
+
+    scale is the size the matrix would have if it were not zero (e.g. |P| |J_v| for P J_v^T);
+    without it the matrix's own largest singular value is used, which cannot tell a matrix that
+    is zero up to round-off from a full-rank one.
+    """
+    ref = float(s.max(initial=0.0)) if scale is None else float(scale)
+    return rtol * max(ref, np.finfo(float).tiny)
 
 
-def rank(A: np.ndarray, rtol: float = RANK_RTOL) -> int:
+def pinv(A: np.ndarray, rtol: float = RANK_RTOL, scale: float | None = None) -> np.ndarray:
+    """Moore-Penrose pseudo-inverse with the rank threshold of _threshold."""
+    U, s, Vt = np.linalg.svd(A, full_matrices=False)
+    keep = s > _threshold(s, rtol, scale)
+    return (Vt[keep].T / s[keep]) @ U[:, keep].T
+
+
+def rank(A: np.ndarray, rtol: float = RANK_RTOL, scale: float | None = None) -> int:
     s = np.linalg.svd(A, compute_uv=False)
-    return int(np.sum(s > rtol * max(s.max(initial=0.0), np.finfo(float).tiny)))
+    return int(np.sum(s > _threshold(s, rtol, scale)))
 
 
 # ----------------------------------------------------------------------- HIC building blocks
@@ -89,8 +103,12 @@ def tau_dissip_51(M, J_e, qd, d_Nms):
 def tau_dissp_52(M, J_e, J_v, qd, d_Nms):
     """Equation (52): -d P [I - (J_v-bar^T P)^+ (J_v-bar^T P)] qd; acts where neither target does."""
     P = null_projector(M, J_e)
-    X = jbar(M, J_v).T @ P
-    return -d_Nms * (P @ ((np.eye(M.shape[0]) - pinv(X) @ X) @ qd))
+    Jvb = jbar(M, J_v)
+    X = Jvb.T @ P
+    # X is exactly zero when J_v adds nothing to J_e (a point on the last link with l = 3):
+    # judge its rank against the size of its factors, not its own round-off.
+    Xp = pinv(X, scale=np.linalg.norm(Jvb, 2) * np.linalg.norm(P, 2))
+    return -d_Nms * (P @ ((np.eye(M.shape[0]) - Xp @ X) @ qd))
 
 
 def residual_50(M, J_e, J_v, imp_v, dXdd_v, dXd_v, dX_v, F_v):

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import csv
 import json
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -45,6 +46,7 @@ PATH_MARKER_SIZE = 4.0  # virtual end-point marks [pt]
 M_TO_MM = 1000.0
 CIRCLE_SEGMENTS = 360  # polygon used for the desired circle
 TIME_EPS_S = 1e-9  # tolerance when matching picture times to rows [s]
+TITLE_WRAP_CHARS = 60  # characters per title line
 SUPTITLE_IN = 0.8  # extra figure height for the two-line title [inch]
 
 # How each task axis is shown: (scale from SI units, axis label).
@@ -85,7 +87,9 @@ def _figure_title(summary: dict, what: str) -> str:
     """'fig7 (second): <title>' plus the name of the panel."""
     head = f"{summary.get('scenario', '?')} ({summary.get('law', '?')})"
     title = summary.get("title")
-    return f"{head}: {title}\n{what}" if title else f"{head}\n{what}"
+    # Titles are wrapped so that a long scenario title stays inside a one-column figure.
+    text = textwrap.fill(f"{head}: {title}", TITLE_WRAP_CHARS) if title else head
+    return f"{text}\n{what}"
 
 
 def joint_positions(q: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
