@@ -277,7 +277,8 @@ def test_virtual_point_that_adds_nothing_to_the_end_effector(link, s_m, dim):
     """A virtual end-point whose Jacobian lies in the row space of J_e gets no rank.
 
     With l = 3 on the last link, or at the tip itself, (I - J_e^T J_e-bar^T) J_v^T is zero up to
-    round-off; the level must have rank 0, not divide by round-off (once gave ~1e19 Nm).
+    round-off; the level must have rank 0, not divide by round-off (once gave ~1e19 Nm).  The
+    law then is the conventional one: (52) reduces to (51) and nothing else acts.
     """
     base = scenarios.get("fig7")
     imp = Impedance.diag(np.full(dim, 0.3), np.full(dim, 3.0), np.full(dim, 30.0))
@@ -287,4 +288,7 @@ def test_virtual_point_that_adds_nothing_to_the_end_effector(link, s_m, dim):
     q = np.asarray(sc.q0) + 0.05
     tau, info = c.evaluate(0.0, q, np.full(6, 0.1), np.array(sc.F_e), np.array(sc.F_v), return_info=True)
     assert info.level_ranks == [3, 0]
-    assert np.abs(tau).max() < 1e3
+    conv = Controller(sc.arm, dataclasses.replace(sc.controller_config(1000.0), law="conventional"),
+                      np.asarray(sc.q0))
+    tau_conv = conv.evaluate(0.0, q, np.full(6, 0.1), np.array(sc.F_e), np.array(sc.F_v))
+    assert np.max(np.abs(tau - tau_conv)) < 1e-9 * np.abs(tau_conv).max()
