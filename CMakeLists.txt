@@ -10,16 +10,29 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(MPIC_WARNINGS_AS_ERRORS "Treat compiler warnings of MPIC targets as errors" ON)
 option(MPIC_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
-option(MPIC_BUILD_TESTS "Build the host tests (GoogleTest, CTest)" ON)
+# Tests run on the host only: a cross build (cortex-m* presets) is tested from the host build,
+# whose tests/target/ runs the cross images under QEMU.
+if(CMAKE_CROSSCOMPILING)
+  set(MPIC_BUILD_TESTS_DEFAULT OFF)
+else()
+  set(MPIC_BUILD_TESTS_DEFAULT ON)
+endif()
+option(MPIC_BUILD_TESTS "Build the host tests (GoogleTest, CTest)" ${MPIC_BUILD_TESTS_DEFAULT})
+if(CMAKE_CROSSCOMPILING AND MPIC_BUILD_TESTS)
+  message(FATAL_ERROR "MPIC_BUILD_TESTS is for host builds; the host build's tests/target/ "
+                      "tests the cross images")
+endif()
 
 list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/cmake")
 include(Warnings)   # mpic_target_warnings(<target>)
 include(Sanitizers) # applies MPIC_SANITIZE to the whole build
 
-# The pure, templated control core (no I/O, no heap).
+# The pure, templated control core (no I/O, no heap); the benchmark kernels; in cross builds
+# the board port and its image (firmware/board/).
 add_subdirectory(firmware)
 
 if(MPIC_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests/cpp)
+  add_subdirectory(tests/target)  # the cross images under QEMU (built by the cortex-m* presets)
 endif()

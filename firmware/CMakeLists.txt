@@ -4,3 +4,10 @@ add_library(mpic_model INTERFACE)
 add_library(mpic::model ALIAS mpic_model)
 target_include_directories(mpic_model INTERFACE "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_compile_features(mpic_model INTERFACE cxx_std_17)
+
+# The benchmark kernels (host and target) and, in cross builds, the board port with its image.
+add_subdirectory(bench)
+if(CMAKE_CROSSCOMPILING)
+  set(MPIC_BOARD mps2 CACHE STRING "Board port of cross builds: firmware/board/<MPIC_BOARD>")
+  add_subdirectory(board/${MPIC_BOARD})
+endif()

@@ -35,3 +35,44 @@ target_compile_definitions(test_planar_kinematics PRIVATE
 mpic_target_warnings(test_planar_kinematics)
 add_dependencies(test_planar_kinematics golden_kinematics)
 gtest_discover_tests(test_planar_kinematics DISCOVERY_MODE PRE_TEST)
+
+# Integer kernels of the fixed-point core (mpic/fixed/intmath.hpp). The references are
+# long double libm and __int128 in the test itself, so there is no golden file.
+add_executable(test_intmath test_intmath.cpp intmath_no_float.cpp)
+target_link_libraries(test_intmath PRIVATE mpic::model GTest::gtest_main)
+mpic_target_warnings(test_intmath)
+gtest_discover_tests(test_intmath TEST_PREFIX "intmath." DISCOVERY_MODE PRE_TEST)
+# The header's constants and polynomial coefficients must be what the script derives.
+add_test(NAME intmath_coeffs_match
+         COMMAND "${Python3_EXECUTABLE}" "${PROJECT_SOURCE_DIR}/tools/gen_intmath_coeffs.py"
+                 --check "${PROJECT_SOURCE_DIR}/firmware/include/mpic/fixed/intmath.hpp")
+
+# The Q-format scalar (mpic/fixed/fixed.hpp): rounding, saturation, flag, formats, accumulator,
+# against exact __int128 / long double references in the test itself.
+add_executable(test_fixed test_fixed.cpp)
+target_link_libraries(test_fixed PRIVATE mpic::model GTest::gtest_main)
+mpic_target_warnings(test_fixed)
+gtest_discover_tests(test_fixed TEST_PREFIX "fixed." DISCOVERY_MODE PRE_TEST)
+
+# Linear-algebra kernels (mpic/linalg/) in the float, double and fixed-point builds, against
+# golden vectors of the float64 reference generated into the build tree at build time.
+set(MPIC_GOLDEN_LINALG_TXT "${MPIC_GOLDEN_DIR}/linalg.txt")
+add_custom_command(
+  OUTPUT "${MPIC_GOLDEN_LINALG_TXT}"
+  COMMAND ${CMAKE_COMMAND} -E env "PYTHONPATH=${PROJECT_SOURCE_DIR}/tools"
+          "${Python3_EXECUTABLE}" "${PROJECT_SOURCE_DIR}/tools/gen_golden_linalg.py"
+          --out "${MPIC_GOLDEN_LINALG_TXT}"
+  DEPENDS "${PROJECT_SOURCE_DIR}/tools/gen_golden_linalg.py"
+          "${PROJECT_SOURCE_DIR}/tools/mpic_ref/arm.py"
+          "${PROJECT_SOURCE_DIR}/tools/mpic_ref/scenarios.py"
+  COMMENT "Generating golden linear-algebra vectors from the float64 reference"
+  VERBATIM)
+add_custom_target(golden_linalg DEPENDS "${MPIC_GOLDEN_LINALG_TXT}")
+
+add_executable(test_linalg test_linalg.cpp)
+target_link_libraries(test_linalg PRIVATE mpic::model GTest::gtest_main)
+target_compile_definitions(test_linalg PRIVATE
+  "MPIC_GOLDEN_LINALG_TXT=\"${MPIC_GOLDEN_LINALG_TXT}\"")
+mpic_target_warnings(test_linalg)
+add_dependencies(test_linalg golden_linalg)
+gtest_discover_tests(test_linalg TEST_PREFIX "linalg." DISCOVERY_MODE PRE_TEST)

@@ -16,12 +16,16 @@
 #include <cmath>
 #include <cstddef>
 
+#include "mpic/linalg/mat.hpp"
+
 namespace mpic::model {
 
 namespace detail {
-/// Array extent from a signed compile-time size (which -Wsign-conversion rejects directly).
-constexpr std::size_t extent(int size) { return static_cast<std::size_t>(size); }
+using linalg::detail::extent;
 }  // namespace detail
+
+using linalg::Mat;  // the fixed-size matrix of the core, mpic/linalg/mat.hpp
+using linalg::Vec;  // its column vector
 
 /// Fewest joints of a supported arm.
 inline constexpr int kMinJoints = 2;
@@ -46,47 +50,6 @@ struct Math {
   /// cos of angle_rad [rad], dimensionless.
   static Scalar cos(Scalar angle_rad) { return std::cos(angle_rad); }
 };
-
-/// Fixed-size R x C matrix, row-major, value semantics, no heap. Units are those of the
-/// quantity it holds (stated where it is used).
-template <typename Scalar, int R, int C>
-struct Mat {
-  static_assert(R > 0 && C > 0, "Mat needs positive compile-time sizes");
-  static constexpr int kRows = R;  ///< number of rows
-  static constexpr int kCols = C;  ///< number of columns
-
-  Scalar data[detail::extent(R)][detail::extent(C)];  ///< elements, data[row][col]
-
-  /// Matrix with every element zero.
-  static constexpr Mat zero() {
-    Mat m{};
-    return m;
-  }
-  /// Element (row, col), 0-based.
-  constexpr Scalar& operator()(int row, int col) {
-    assert(0 <= row && row < R && 0 <= col && col < C);
-    return data[row][col];
-  }
-  /// Element (row, col), 0-based.
-  constexpr const Scalar& operator()(int row, int col) const {
-    assert(0 <= row && row < R && 0 <= col && col < C);
-    return data[row][col];
-  }
-  /// Element i of a column vector (C == 1), 0-based.
-  constexpr Scalar& operator()(int i) {
-    static_assert(C == 1, "single-index access is for column vectors");
-    return (*this)(i, 0);
-  }
-  /// Element i of a column vector (C == 1), 0-based.
-  constexpr const Scalar& operator()(int i) const {
-    static_assert(C == 1, "single-index access is for column vectors");
-    return (*this)(i, 0);
-  }
-};
-
-/// Fixed-size column vector.
-template <typename Scalar, int N>
-using Vec = Mat<Scalar, N, 1>;
 
 /// Constant parameters of an N-joint planar arm (the model; it holds no workspace).
 template <typename Scalar, int N>

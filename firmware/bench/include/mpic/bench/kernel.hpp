@@ -1,0 +1,55 @@
+// The benchmark kernels: a list of named kernels, each with fixed inputs, run bit-exact on the
+// host and on the target (firmware/board/*/kernel_bench.cpp, docs/target.md).
+//
+// A kernel is three plain functions over its own static buffers (no heap, no arguments, so the
+// target can time the call through a function pointer):
+//   prepare(set)  writes input set `set` (0 .. kInputSets-1) into the kernel's input buffers;
+//                 every set has the same sizes, only the values differ
+//   run()         the measured work: reads the inputs, writes the outputs. It must be
+//                 idempotent (the target calls it many times in a row and checks that the
+//                 outputs do not change)
+//   output()      the output buffer to print, as 32- or 64-bit two's-complement words
+// The list itself is kernel_table() in firmware/bench/kernels.cpp; add a kernel there.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+namespace mpic::bench {
+
+/// Input sets every kernel provides. Their counts must be equal (data-independent timing).
+inline constexpr std::uint32_t kInputSets = 2;
+
+/// Width of the words of a kernel's output buffer.
+enum class WordWidth : std::uint8_t {
+  k32 = 32,  ///< std::int32_t / std::uint32_t elements (e.g. raw Q-format values)
+  k64 = 64,  ///< std::int64_t / std::uint64_t elements (e.g. wide accumulators)
+};
+
+/// A kernel's output buffer: count elements of the given width at data.
+struct Output {
+  const void* data;
+  std::size_t count;
+  WordWidth width;
+};
+
+/// One named kernel (see the file comment).
+struct Kernel {
+  const char* name;  ///< [a-z0-9_]+, unique; the key of the outputs and counts
+  void (*prepare)(std::uint32_t input_set);
+  void (*run)();
+  Output (*output)();
+};
+
+/// The kernels, in report order.
+struct KernelTable {
+  const Kernel* first;
+  std::size_t size;
+  const Kernel* begin() const { return first; }
+  const Kernel* end() const { return first + size; }
+};
+
+/// Defined in firmware/bench/kernels.cpp.
+KernelTable kernel_table();
+
+}  // namespace mpic::bench

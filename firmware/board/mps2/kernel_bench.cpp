@@ -1,0 +1,143 @@
+// The benchmark image for the MPS2 boards under QEMU (docs/target.md): runs every kernel of
+// firmware/bench/kernels.cpp on its fixed input sets, prints the outputs (the same `out`
+// lines as the host's mpic_kernel_bench_host), the calibration of the instruction counter
+// and the per-kernel instruction counts, over semihosting. Exit status 0 = all self-checks
+// passed; the tests of tests/target/ check the lines.
+//
+// Lines (after the shared `out` lines, mpic/bench/report.hpp):
+//   image <cpu>                                   first line
+//   calib loop5x1000_ticks <ticks>                a 5-instruction loop run 1000 times
+//   calib nops <M> <count>                        count_instructions of M `nop`s: must be M
+//   calib wrap_nops <M> <count>                   the same across a forced counter wrap
+//   calib overhead <ticks> <repetitions>          empty_kernel's reading (loop and call)
+//   count <kernel> <set> <instructions>           per call, for each input set
+//   error <text>                                  a failed self-check (exit status 1)
+//   stack_used <bytes> <size>                     deepest stack use / stack size
+//   done <status>                                 last line
+#include "mpic/bench/kernel.hpp"
+#include "mpic/bench/report.hpp"
+#include "mpic/board/instruction_count.hpp"
+#include "mpic/board/semihosting.hpp"
+#include "mpic/board/startup.hpp"
+#include "mpic/board/systick.hpp"
+
+#include <cstdint>
+
+#ifndef MPIC_TARGET_CPU
+#error "MPIC_TARGET_CPU (the -mcpu name) must be defined by the build"
+#endif
+
+namespace {
+
+using mpic::bench::LineWriter;
+using mpic::board::count_instructions;
+namespace systick = mpic::board::systick;
+
+constexpr std::uint32_t kExitSelfCheckFailed = 1;
+
+/// Calls of a kernel per reading: one tick's worth, so that one tick is one instruction per call.
+constexpr std::uint32_t kRepetitions = systick::kInstructionsPerTick;
+
+void sink(const char* text) { mpic::board::semihosting::write0(text); }
+
+// ---- calibration ------------------------------------------------------------------------------
+/// The calibration loop: 1000 passes of a 5-instruction loop (3 nop, subs, bne).
+constexpr std::uint32_t kCalibrationIterations = 1000;
+
+std::uint32_t calibration_loop_ticks() {
+  const std::uint32_t start = systick::wait_for_tick_edge();
+  std::uint32_t n = kCalibrationIterations;
+  asm volatile(
+      "1:\n\t"
+      "nop\n\t"
+      "nop\n\t"
+      "nop\n\t"
+      "subs %0, %0, #1\n\t"
+      "bne 1b"
+      : "+r"(n)
+      :
+      : "cc");
+  return systick::elapsed_ticks(start, systick::now());
+}
+
+/// Exactly M instructions (`nop`) more than empty_kernel().
+template <unsigned M>
+void nops() {
+  asm volatile(".rept %c0\n\tnop\n\t.endr" : : "i"(M));
+}
+
+struct CalibrationKernel {
+  unsigned instructions;
+  mpic::board::KernelFunction function;
+};
+// Around the tick length (40) and beyond, so that every phase of the counter is met.
+constexpr CalibrationKernel kCalibrationKernels[] = {
+    {0, nops<0>},   {1, nops<1>},   {2, nops<2>},   {3, nops<3>},     {5, nops<5>},
+    {7, nops<7>},   {13, nops<13>}, {39, nops<39>}, {40, nops<40>},   {41, nops<41>},
+    {79, nops<79>}, {81, nops<81>}, {97, nops<97>}, {250, nops<250>}, {1000, nops<1000>},
+};
+constexpr unsigned kWrapCheckInstructions = 97;
+
+void report_calibration() {
+  LineWriter(sink).str("calib loop5x1000_ticks ").dec(calibration_loop_ticks()).end_line();
+  for (const CalibrationKernel& k : kCalibrationKernels) {
+    const auto count = count_instructions<kRepetitions>(k.function);
+    LineWriter(sink).str("calib nops ").dec(k.instructions).str(" ").dec(count.per_call).end_line();
+  }
+  // The same reading across a wrap of the 24-bit counter (measure_ticks_across_wrap).
+  const std::uint32_t wrap_ticks =
+      mpic::board::measure_ticks_across_wrap(nops<kWrapCheckInstructions>, kRepetitions);
+  const std::uint32_t base_ticks =
+      mpic::board::measure_ticks_across_wrap(mpic::board::empty_kernel, kRepetitions);
+  LineWriter(sink)
+      .str("calib wrap_nops ")
+      .dec(kWrapCheckInstructions)
+      .str(" ")
+      .dec((wrap_ticks - base_ticks) * systick::kInstructionsPerTick / kRepetitions)
+      .end_line();
+  const std::uint32_t overhead =
+      mpic::board::measure_ticks(mpic::board::empty_kernel, kRepetitions);
+  LineWriter(sink).str("calib overhead ").dec(overhead).str(" ").dec(kRepetitions).end_line();
+}
+
+// ---- kernels ----------------------------------------------------------------------------------
+/// Prints the per-call instruction count of every kernel and input set; false if a kernel's
+/// outputs changed over the repeated calls (run() not idempotent).
+bool report_counts() {
+  bool ok = true;
+  for (const mpic::bench::Kernel& kernel : mpic::bench::kernel_table()) {
+    for (std::uint32_t set = 0; set < mpic::bench::kInputSets; ++set) {
+      kernel.prepare(set);
+      kernel.run();
+      const std::uint32_t expected = mpic::bench::output_hash(kernel.output());
+      const auto count = count_instructions<kRepetitions>(kernel.run);
+      LineWriter(sink)
+          .str("count ").str(kernel.name).str(" ").dec(set).str(" ").dec(count.per_call)
+          .end_line();
+      if (mpic::bench::output_hash(kernel.output()) != expected) {
+        LineWriter(sink).str("error ").str(kernel.name).str(" run() is not idempotent").end_line();
+        ok = false;
+      }
+    }
+  }
+  return ok;
+}
+
+}  // namespace
+
+int main() {
+  systick::start();
+  LineWriter(sink).str("image ").str(MPIC_TARGET_CPU).end_line();
+  report_calibration();
+  mpic::bench::report_all_outputs(sink);
+  const bool ok = report_counts();
+  LineWriter(sink)
+      .str("stack_used ")
+      .dec(mpic::board::stack_used_bytes())
+      .str(" ")
+      .dec(mpic::board::stack_size_bytes())
+      .end_line();
+  const std::uint32_t status = ok ? 0 : kExitSelfCheckFailed;
+  LineWriter(sink).str("done ").dec(status).end_line();
+  return static_cast<int>(status);
+}

@@ -1,0 +1,36 @@
+// Minimal Arm semihosting (mpic/board/semihosting.hpp).
+#include "mpic/board/semihosting.hpp"
+
+namespace mpic::board::semihosting {
+
+namespace {
+/// r0 = operation, r1 = argument, `bkpt 0xAB`; returns r0. r0 and r1 are clobbers, so the
+/// compiler never places the inputs there and the two moves cannot overwrite each other.
+std::uint32_t call(Operation op, const void* argument) {
+  std::uint32_t result;
+  asm volatile(
+      "mov r0, %[op]\n\t"
+      "mov r1, %[arg]\n\t"
+      "bkpt 0xAB\n\t"
+      "mov %[result], r0"
+      : [result] "=r"(result)
+      : [op] "r"(static_cast<std::uint32_t>(op)), [arg] "r"(argument)
+      : "r0", "r1", "memory");
+  return result;
+}
+}  // namespace
+
+void write0(const char* text) { call(Operation::kWrite0, text); }
+
+void exit(std::uint32_t status) {
+  const std::uint32_t block[2] = {kAdpStoppedApplicationExit, status};
+  call(Operation::kExitExtended, block);
+  // A host without SYS_EXIT_EXTENDED: the AArch32 SYS_EXIT, which carries success or failure
+  // only (QEMU then exits with 0 or 1).
+  const std::uint32_t reason = status == 0 ? kAdpStoppedApplicationExit : kAdpStoppedRunTimeError;
+  call(Operation::kExit, reinterpret_cast<const void*>(reason));
+  for (;;) {
+  }
+}
+
+}  // namespace mpic::board::semihosting

@@ -1,0 +1,216 @@
+// Signed Q-format fixed-point scalar over int32 with 64-bit intermediates.
+//
+// Fixed<F> holds a real number x as the integer raw = round(x * 2^F) in an int32_t.  Every
+// operation rounds to nearest (ties towards +infinity, the usual "add half, shift") and
+// saturates; a saturation sets the sticky overflow flag (overflowed(), clear_overflow()).
+// Nothing wraps around and no operation has signed-overflow undefined behaviour.
+//
+// Range: |raw| <= kRawMax = 2^29 - 1, i.e. two guard bits are kept free in every word.  They
+// make a dot product of up to kMaxDotTerms = 32 full-scale products fit the 64-bit
+// accumulator without any check (|sum| < 32 * 2^58 = 2^63), so the linear-algebra kernels
+// accumulate with one multiply-accumulate per term (SMLAL on Cortex-M3/M4) and round once.
+// The price is two bits of range per format; docs/fixed_point.md has the error budget.
+//
+// There is no implicit conversion to or from floating point.  Host-only helpers for tests
+// are in fixed_host.hpp.
+#pragma once
+
+#include <cstdint>
+#include <limits>
+#include <type_traits>
+
+#include "mpic/fixed/intmath.hpp"
+#include "mpic/fixed/select.hpp"
+
+namespace mpic::fx {
+
+/// Largest raw magnitude of every Fixed<F>: 2^29 - 1 (two guard bits below int32's sign bit).
+inline constexpr std::int32_t kRawMax = (std::int32_t{1} << 29) - 1;
+/// Longest dot product the 64-bit accumulator takes without overflow: 32 * (2^29)^2 = 2^63.
+inline constexpr int kMaxDotTerms = 32;
+
+namespace detail {
+/// The sticky overflow flag (one per program; the control step is single-threaded).
+inline bool& overflow_flag() noexcept {
+  static bool flag = false;
+  return flag;
+}
+}  // namespace detail
+
+/// True if any fixed-point operation saturated since the last clear_overflow().
+inline bool overflowed() noexcept { return detail::overflow_flag(); }
+/// Clear the sticky overflow flag.
+inline void clear_overflow() noexcept { detail::overflow_flag() = false; }
+/// Set the sticky overflow flag if `hit` (branch-free: an OR).
+inline void note_overflow(bool hit) noexcept { detail::overflow_flag() |= hit; }
+
+/// Saturate a 64-bit value to [-kRawMax, kRawMax], noting an overflow (branch-free).
+inline std::int32_t saturate(std::int64_t v) noexcept {
+  const bool hi = v > kRawMax;
+  const bool lo = v < -std::int64_t{kRawMax};
+  note_overflow(hi | lo);
+  return static_cast<std::int32_t>(
+      detail::select_raw64(hi, kRawMax, detail::select_raw64(lo, -std::int64_t{kRawMax}, v)));
+}
+
+/// round(v / 2^shift) for shift >= 0 (half towards +infinity), v an exact 64-bit value.
+/// Right shift of a negative int64 is arithmetic on every compiler we use (and C++20).
+constexpr std::int64_t round_shift(std::int64_t v, int shift) noexcept {
+  return shift <= 0 ? v : (v + (std::int64_t{1} << (shift - 1))) >> shift;
+}
+
+/// v * 2^shift for shift >= 0, saturated to the 64-bit range first so the shift cannot
+/// overflow (callers saturate the result to kRawMax).
+inline std::int64_t saturating_left_shift(std::int64_t v, int shift) noexcept {
+  if (shift <= 0) return v;  // shift is a compile-time format difference at every call site
+  const std::int64_t lim = std::numeric_limits<std::int64_t>::max() >> shift;
+  const std::int64_t c = detail::select_raw64(v > lim, lim, detail::select_raw64(v < -lim, -lim, v));
+  return c * (std::int64_t{1} << shift);
+}
+
+/// Rescale a raw value from `from_frac` to `to_frac` fractional bits, rounding and saturating.
+inline std::int32_t rescale(std::int64_t raw, int from_frac, int to_frac) noexcept {
+  return from_frac >= to_frac ? saturate(round_shift(raw, from_frac - to_frac))
+                              : saturate(saturating_left_shift(raw, to_frac - from_frac));
+}
+
+/// Q-format number with F fractional bits: value = raw / 2^F, |raw| <= kRawMax.
+/// Q<F> covers (-2^(29-F), 2^(29-F)) with a resolution of 2^-F.
+template <int F>
+class Fixed {
+  static_assert(0 <= F && F <= 29, "Fixed<F> needs 0 <= F <= 29 fractional bits");
+
+ public:
+  using raw_type = std::int32_t;
+  static constexpr int kFracBits = F;  ///< fractional bits of the format
+  static constexpr raw_type kOneRaw = raw_type{1} << F;  ///< raw value of 1.0
+
+  /// Zero.
+  constexpr Fixed() noexcept = default;
+
+  /// From a raw integer, saturated to the range (noting an overflow).
+  static Fixed from_raw(std::int64_t raw) noexcept { return Fixed(saturate(raw)); }
+  /// From a raw integer known to be in range (compile-time constants).
+  static constexpr Fixed from_raw_unchecked(raw_type raw) noexcept { return Fixed(raw); }
+  /// The integer i, saturated.
+  static Fixed from_int(std::int32_t i) noexcept {
+    return Fixed(saturate(saturating_left_shift(i, F)));
+  }
+  /// num / den as a rounded constant, e.g. from_ratio(1, 3); den > 0.
+  static Fixed from_ratio(std::int32_t num, std::int32_t den) noexcept {
+    bool ovf = false;
+    const std::int32_t r = intmath::div_q(num, den, F, ovf);
+    note_overflow(ovf);
+    return Fixed(saturate(r));
+  }
+  /// From another format, rounding and saturating (explicit: formats never mix silently).
+  template <int G>
+  static Fixed from(Fixed<G> x) noexcept {
+    return Fixed(rescale(x.raw(), G, F));
+  }
+
+  /// The raw integer.
+  constexpr raw_type raw() const noexcept { return raw_; }
+
+  /// Largest value, kRawMax / 2^F.
+  static constexpr Fixed max() noexcept { return Fixed(kRawMax); }
+  /// Most negative value, -kRawMax / 2^F (the range is symmetric).
+  static constexpr Fixed lowest() noexcept { return Fixed(-kRawMax); }
+  /// One LSB, 2^-F: the resolution.
+  static constexpr Fixed epsilon() noexcept { return Fixed(1); }
+  /// 1.0 (saturated for formats that cannot hold it, F = 29).
+  static constexpr Fixed one() noexcept { return Fixed(kOneRaw > kRawMax ? kRawMax : kOneRaw); }
+
+  // ---- arithmetic: round to nearest, saturate, note overflow
+  friend Fixed operator+(Fixed a, Fixed b) noexcept {
+    return Fixed(saturate(std::int64_t{a.raw_} + b.raw_));
+  }
+  friend Fixed operator-(Fixed a, Fixed b) noexcept {
+    return Fixed(saturate(std::int64_t{a.raw_} - b.raw_));
+  }
+  /// Negation is exact: the range is symmetric.
+  friend constexpr Fixed operator-(Fixed a) noexcept { return Fixed(-a.raw_); }
+  friend Fixed operator*(Fixed a, Fixed b) noexcept {
+    return Fixed(saturate(round_shift(std::int64_t{a.raw_} * b.raw_, F)));
+  }
+  /// Constant-time division (no library call); x / 0 saturates towards the sign of x.
+  friend Fixed operator/(Fixed a, Fixed b) noexcept {
+    bool ovf = false;
+    const std::int32_t r = intmath::div_q(a.raw_, b.raw_, F, ovf);
+    note_overflow(ovf);
+    return Fixed(saturate(r));
+  }
+  Fixed& operator+=(Fixed b) noexcept { return *this = *this + b; }
+  Fixed& operator-=(Fixed b) noexcept { return *this = *this - b; }
+  Fixed& operator*=(Fixed b) noexcept { return *this = *this * b; }
+  Fixed& operator/=(Fixed b) noexcept { return *this = *this / b; }
+
+  // ---- comparisons (exact)
+  friend constexpr bool operator==(Fixed a, Fixed b) noexcept { return a.raw_ == b.raw_; }
+  friend constexpr bool operator!=(Fixed a, Fixed b) noexcept { return a.raw_ != b.raw_; }
+  friend constexpr bool operator<(Fixed a, Fixed b) noexcept { return a.raw_ < b.raw_; }
+  friend constexpr bool operator<=(Fixed a, Fixed b) noexcept { return a.raw_ <= b.raw_; }
+  friend constexpr bool operator>(Fixed a, Fixed b) noexcept { return a.raw_ > b.raw_; }
+  friend constexpr bool operator>=(Fixed a, Fixed b) noexcept { return a.raw_ >= b.raw_; }
+
+ private:
+  constexpr explicit Fixed(raw_type raw) noexcept : raw_(raw) {}
+  raw_type raw_ = 0;
+};
+
+/// a * b in another format Fo, with one rounding (the product is exact in 64 bits).
+template <int Fo, int Fa, int Fb>
+Fixed<Fo> mul(Fixed<Fa> a, Fixed<Fb> b) noexcept {
+  return Fixed<Fo>::from_raw_unchecked(rescale(std::int64_t{a.raw()} * b.raw(), Fa + Fb, Fo));
+}
+
+/// |x| (exact, branch-free).
+template <int F>
+Fixed<F> abs(Fixed<F> x) noexcept {
+  return Fixed<F>::from_raw_unchecked(detail::select_raw(x.raw() < 0, -x.raw(), x.raw()));
+}
+
+/// Square root, rounded; sqrt of a negative number is 0 with the overflow flag set.
+template <int F>
+Fixed<F> sqrt(Fixed<F> x) noexcept {
+  bool neg = false;
+  const std::int32_t r = intmath::sqrt_q(x.raw(), F, neg);
+  note_overflow(neg);
+  return Fixed<F>::from_raw(r);
+}
+
+/// 64-bit multiply-accumulate in the format Fa + Fb of the exact products; up to
+/// kMaxDotTerms full-scale terms without overflow (see kRawMax).
+template <int F>
+struct Accumulator {
+  static_assert(0 <= F && F <= 58, "accumulator format out of range");
+  std::int64_t raw = 0;  ///< value * 2^F
+
+  /// acc += a * b (exact).
+  template <int Fa, int Fb>
+  void mac(Fixed<Fa> a, Fixed<Fb> b) noexcept {
+    static_assert(Fa + Fb == F, "product format must match the accumulator");
+    raw += std::int64_t{a.raw()} * b.raw();
+  }
+  /// acc -= a * b (exact).
+  template <int Fa, int Fb>
+  void msub(Fixed<Fa> a, Fixed<Fb> b) noexcept {
+    static_assert(Fa + Fb == F, "product format must match the accumulator");
+    raw -= std::int64_t{a.raw()} * b.raw();
+  }
+  /// The sum rounded once into format Fo.
+  template <int Fo>
+  Fixed<Fo> result() const noexcept {
+    return Fixed<Fo>::from_raw_unchecked(rescale(raw, F, Fo));
+  }
+};
+
+template <typename T>
+struct is_fixed : std::false_type {};
+template <int F>
+struct is_fixed<Fixed<F>> : std::true_type {};
+/// True for Fixed<F>.
+template <typename T>
+inline constexpr bool is_fixed_v = is_fixed<T>::value;
+
+}  // namespace mpic::fx

@@ -1,0 +1,33 @@
+# Tests of the cross-built images, run by the HOST build's CTest: each cortex-m* preset's image
+# under qemu-system-arm (tools/qemu_run.py) against the host build of the same kernels
+# (mpic_kernel_bench_host). The cross presets are built first by ./tools/mpic build/test; each
+# cross build writes build/<preset>/mpic_target.json (firmware/board/mps2/CMakeLists.txt), the
+# manifest these tests read. A missing manifest is a failure that says what to build.
+#
+#   target.<preset>.bit_exact       `out` lines of QEMU == those of the host build
+#   target.<preset>.deterministic   two QEMU runs print the same; counts equal across input sets
+#   target.<preset>.symbols         no heap / exception / guard symbols in the ELF; no soft-float
+#                                   helper or FP instruction reachable from the kernels
+#   target.<preset>.calibration     125 ticks for 5 x 1000 instructions; M nops count M
+set(MPIC_TARGET_PRESETS cortex-m4 cortex-m3 CACHE STRING
+    "Cross presets whose images the host tests run under QEMU")
+set(MPIC_TARGET_BUILD_ROOT "${PROJECT_SOURCE_DIR}/build" CACHE PATH
+    "Where the cross presets' build trees are (CMakePresets.json: build/<preset>)")
+# Seconds one QEMU run may take (it takes well under one).
+set(MPIC_QEMU_TIMEOUT_S 30)
+set(MPIC_TARGET_TEST_TIMEOUT_S 120)
+
+set(MPIC_TARGET_CHECKS "${CMAKE_CURRENT_SOURCE_DIR}/target_checks.py")
+foreach(preset IN LISTS MPIC_TARGET_PRESETS)
+  set(manifest "${MPIC_TARGET_BUILD_ROOT}/${preset}/mpic_target.json")
+  foreach(check IN ITEMS bit_exact deterministic symbols calibration)
+    set(name "target.${preset}.${check}")
+    add_test(NAME ${name}
+             COMMAND "${Python3_EXECUTABLE}" "${MPIC_TARGET_CHECKS}" ${check}
+                     --manifest "${manifest}" --preset ${preset}
+                     --host-bench "$<TARGET_FILE:mpic_kernel_bench_host>"
+                     --timeout ${MPIC_QEMU_TIMEOUT_S})
+    set_tests_properties(${name} PROPERTIES TIMEOUT ${MPIC_TARGET_TEST_TIMEOUT_S}
+                                            LABELS target)
+  endforeach()
+endforeach()

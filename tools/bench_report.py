@@ -1,0 +1,64 @@
+"""Parser of the benchmark images' line protocol (docs/target.md).
+
+Lines of firmware/board/mps2/kernel_bench.cpp and of the host's mpic_kernel_bench_host:
+    out <kernel> <set> <index> <hex>...        outputs (host and target)
+    image <cpu> | calib ... | count <kernel> <set> <n> | error ...
+    stack_used <bytes> <size> | done <status>
+Standard library only.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class BenchReport:
+    cpu: str | None = None
+    out_lines: list[str] = field(default_factory=list)
+    # (kernel, input set) -> instructions per call, in the order printed
+    counts: dict[tuple[str, int], int] = field(default_factory=dict)
+    loop5x1000_ticks: int | None = None
+    nops: dict[int, int] = field(default_factory=dict)       # M -> count of M nops
+    wrap_nops: dict[int, int] = field(default_factory=dict)  # the same across a counter wrap
+    overhead_ticks: int | None = None
+    errors: list[str] = field(default_factory=list)
+    stack_used: int | None = None
+    stack_size: int | None = None
+    done_status: int | None = None
+    unknown: list[str] = field(default_factory=list)
+
+    def kernels(self) -> list[str]:
+        """Kernel names in the order their counts were printed."""
+        return list(dict.fromkeys(k for k, _ in self.counts))
+
+
+def parse(text: str) -> BenchReport:
+    r = BenchReport()
+    for line in text.splitlines():
+        f = line.split()
+        if not f:
+            continue
+        tag = f[0]
+        if tag == "out":
+            r.out_lines.append(" ".join(f))
+        elif tag == "image" and len(f) == 2:
+            r.cpu = f[1]
+        elif tag == "count" and len(f) == 4:
+            r.counts[(f[1], int(f[2]))] = int(f[3])
+        elif tag == "calib" and len(f) == 3 and f[1] == "loop5x1000_ticks":
+            r.loop5x1000_ticks = int(f[2])
+        elif tag == "calib" and len(f) == 4 and f[1] == "nops":
+            r.nops[int(f[2])] = int(f[3])
+        elif tag == "calib" and len(f) == 4 and f[1] == "wrap_nops":
+            r.wrap_nops[int(f[2])] = int(f[3])
+        elif tag == "calib" and len(f) == 4 and f[1] == "overhead":
+            r.overhead_ticks = int(f[2])
+        elif tag == "error":
+            r.errors.append(line)
+        elif tag == "stack_used" and len(f) == 3:
+            r.stack_used, r.stack_size = int(f[1]), int(f[2])
+        elif tag == "done" and len(f) == 2:
+            r.done_status = int(f[1])
+        else:
+            r.unknown.append(line)
+    return r
