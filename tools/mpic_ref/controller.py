@@ -77,8 +77,6 @@ class ControllerConfig:
         for pt in (self.end_effector, *self.virtual_points):
             arm._check_point(pt.point.link, pt.point.s_m)
             pt.impedance.validate(pt.point.dim, need_invertible=(self.law == FIRST))
-        if self.law == SECOND and not self.virtual_points:
-            pass  # allowed: reduces to the conventional controller with (52) dissipation
         if self.W is not None:
             n = sum(p.point.dim for p in (*self.virtual_points, self.end_effector))
             W = np.asarray(self.W)
