@@ -34,7 +34,54 @@ target_compile_definitions(test_planar_kinematics PRIVATE
   "MPIC_GOLDEN_KINEMATICS_CSV=\"${MPIC_GOLDEN_KINEMATICS_CSV}\"")
 mpic_target_warnings(test_planar_kinematics)
 add_dependencies(test_planar_kinematics golden_kinematics)
-gtest_discover_tests(test_planar_kinematics DISCOVERY_MODE PRE_TEST)
+gtest_discover_tests(test_planar_kinematics TEST_PREFIX "kinematics." DISCOVERY_MODE PRE_TEST)
+
+# Arm dynamics M(q), h(q, qd) (mpic/model/planar_dynamics.hpp) in the double, float and
+# fixed-point builds, against golden vectors of the float64 reference generated at build time;
+# planar_model_no_float.cpp compiles the fixed-point model with float and double poisoned.
+set(MPIC_GOLDEN_DYNAMICS_CSV "${MPIC_GOLDEN_DIR}/dynamics.csv")
+add_custom_command(
+  OUTPUT "${MPIC_GOLDEN_DYNAMICS_CSV}"
+  COMMAND ${CMAKE_COMMAND} -E env "PYTHONPATH=${PROJECT_SOURCE_DIR}/tools"
+          "${Python3_EXECUTABLE}" "${PROJECT_SOURCE_DIR}/tools/gen_golden_dynamics.py"
+          --out "${MPIC_GOLDEN_DYNAMICS_CSV}"
+  DEPENDS "${PROJECT_SOURCE_DIR}/tools/gen_golden_dynamics.py"
+          "${PROJECT_SOURCE_DIR}/tools/mpic_ref/arm.py"
+  COMMENT "Generating golden dynamics vectors from the float64 reference"
+  VERBATIM)
+add_custom_target(golden_dynamics DEPENDS "${MPIC_GOLDEN_DYNAMICS_CSV}")
+
+add_executable(test_planar_dynamics test_planar_dynamics.cpp planar_model_no_float.cpp)
+target_link_libraries(test_planar_dynamics PRIVATE mpic::model GTest::gtest_main)
+target_compile_definitions(test_planar_dynamics PRIVATE
+  "MPIC_GOLDEN_DYNAMICS_CSV=\"${MPIC_GOLDEN_DYNAMICS_CSV}\"")
+mpic_target_warnings(test_planar_dynamics)
+add_dependencies(test_planar_dynamics golden_dynamics)
+gtest_discover_tests(test_planar_dynamics TEST_PREFIX "dynamics." DISCOVERY_MODE PRE_TEST)
+
+# Polar task coordinates (mpic/model/polar_task.hpp) in the three builds, against golden
+# vectors of the float64 reference (tasks.polar_map) generated at build time.
+set(MPIC_GOLDEN_POLAR_CSV "${MPIC_GOLDEN_DIR}/polar.csv")
+add_custom_command(
+  OUTPUT "${MPIC_GOLDEN_POLAR_CSV}"
+  COMMAND ${CMAKE_COMMAND} -E env "PYTHONPATH=${PROJECT_SOURCE_DIR}/tools"
+          "${Python3_EXECUTABLE}" "${PROJECT_SOURCE_DIR}/tools/gen_golden_polar.py"
+          --out "${MPIC_GOLDEN_POLAR_CSV}"
+  DEPENDS "${PROJECT_SOURCE_DIR}/tools/gen_golden_polar.py"
+          "${PROJECT_SOURCE_DIR}/tools/gen_golden_kinematics.py"
+          "${PROJECT_SOURCE_DIR}/tools/mpic_ref/arm.py"
+          "${PROJECT_SOURCE_DIR}/tools/mpic_ref/tasks.py"
+  COMMENT "Generating golden polar task vectors from the float64 reference"
+  VERBATIM)
+add_custom_target(golden_polar DEPENDS "${MPIC_GOLDEN_POLAR_CSV}")
+
+add_executable(test_polar_task test_polar_task.cpp)
+target_link_libraries(test_polar_task PRIVATE mpic::model GTest::gtest_main)
+target_compile_definitions(test_polar_task PRIVATE
+  "MPIC_GOLDEN_POLAR_CSV=\"${MPIC_GOLDEN_POLAR_CSV}\"")
+mpic_target_warnings(test_polar_task)
+add_dependencies(test_polar_task golden_polar)
+gtest_discover_tests(test_polar_task TEST_PREFIX "kinematics.polar." DISCOVERY_MODE PRE_TEST)
 
 # Integer kernels of the fixed-point core (mpic/fixed/intmath.hpp). The references are
 # long double libm and __int128 in the test itself, so there is no golden file.

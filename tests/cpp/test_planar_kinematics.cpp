@@ -2,9 +2,13 @@
 //
 // 1. Golden: float and double builds against the float64 reference (tools/mpic_ref/arm.py),
 //    whose vectors tools/gen_golden_kinematics.py writes into the build tree at build time.
+//    The fixed-point build (Fixed<25> angles, lengths and Jacobians; J̇q̇ in Q18) against the
+//    same vectors: pooled SNR >= 100 dB per quantity.
 // 2. Oracle: the analytic Jacobian and Jdot*qd against finite differences of point_pose,
 //    in double, independent of the Python reference.
 #include "mpic/model/planar_kinematics.hpp"
+
+#include "mpic/fixed/fixed_host.hpp"
 
 #include <gtest/gtest.h>
 
@@ -246,6 +250,98 @@ TEST(PlanarKinematicsGolden, CoversEveryJointCountAndLink) {
   for (const auto& c : golden_cases()) seen.insert({c.n, c.k});
   for (int n = mm::kMinJoints; n <= mm::kMaxJoints; ++n)
     for (int k = 1; k <= n; ++k) EXPECT_TRUE(seen.count({n, k})) << "no case n=" << n << " k=" << k;
+}
+
+// ----------------------------------------------------------------------------- fixed point
+/// Pooled signal-to-noise ratio and the largest error of one quantity.
+struct ErrorStats {
+  double signal_sq = 0.0;
+  double error_sq = 0.0;
+  double max_abs = 0.0;
+  int values = 0;
+  void add(double ref, double got) {
+    const double e = got - ref;
+    signal_sq += ref * ref;
+    error_sq += e * e;
+    max_abs = std::max(max_abs, std::abs(e));
+    ++values;
+  }
+  double snr_db() const {
+    return error_sq == 0.0 ? std::numeric_limits<double>::infinity()
+                           : 10.0 * std::log10(signal_sq / error_sq);
+  }
+};
+
+using FixedScalar = mpic::fx::Fixed<25>;  // angles [rad], lengths [m], Jacobians
+using FixedTypes = mm::ModelTypes<FixedScalar>;
+constexpr double kFixedSnrBarDb = 100.0;  // the bar for products and trigonometry
+
+TEST(PlanarKinematicsFixed, SnrAgainstFloat64ReferenceAbove100dB) {
+  namespace fx = mpic::fx;
+  using Rate = FixedTypes::rate_type;
+  using Accel = FixedTypes::accel_type;
+  const auto& cases = golden_cases();
+  ASSERT_GE(static_cast<int>(cases.size()), kMinGoldenCases);
+  // phi_k is a saturating sum in Fixed<25> (+-16 rad); cases beyond it are counted, not
+  // compared (x, y, J and J̇q̇ use binary angles, which wrap, and are compared everywhere).
+  const double phi_range_rad = fx::to_double(FixedScalar::max());
+  ErrorStats xy, phi, jac, jdqd;
+  int phi_out_of_range = 0;
+  for (const auto& c : cases) {
+    with_joint_count(c.n, [&](auto n_const) {
+      constexpr int N = decltype(n_const)::value;
+      mm::ArmParams<FixedScalar, N> arm{};
+      mm::Vec<FixedScalar, N> q_rad{};
+      mm::Vec<Rate, N> qd_radps{};
+      for (int j = 0; j < N; ++j) {
+        arm.length_m[j] = fx::from_double<FixedScalar::kFracBits>(c.length_m[j]);
+        q_rad(j) = fx::from_double<FixedScalar::kFracBits>(c.q_rad[j]);
+        qd_radps(j) = fx::from_double<Rate::kFracBits>(c.qd_radps[j]);
+      }
+      const mm::LinkPoint<FixedScalar> point{c.k, fx::from_double<FixedScalar::kFracBits>(c.s_m)};
+      fx::clear_overflow();
+      const auto k = mm::point_kinematics(arm, q_rad, qd_radps, point);
+      const bool phi_in_range = std::abs(c.pose[mm::kAxisPhi]) < phi_range_rad;
+      EXPECT_EQ(fx::overflowed(), !phi_in_range) << "overflow flag, CSV line " << c.line;
+      // The separate functions give the same values as point_kinematics.
+      const auto pose = mm::point_pose(arm, q_rad, point);
+      const auto jac_only = mm::point_jacobian(arm, q_rad, point);
+      const auto jdqd_only = mm::point_jdot_qdot(arm, q_rad, qd_radps, point);
+      for (int a = 0; a < kDim; ++a) {
+        EXPECT_EQ(pose(a), k.pose(a));
+        EXPECT_EQ(jdqd_only(a), k.jdot_qdot(a));
+        for (int j = 0; j < N; ++j) EXPECT_EQ(jac_only(a, j), k.jacobian(a, j));
+      }
+      xy.add(c.pose[mm::kAxisX], fx::to_double(k.pose(mm::kAxisX)));
+      xy.add(c.pose[mm::kAxisY], fx::to_double(k.pose(mm::kAxisY)));
+      if (phi_in_range) {
+        phi.add(c.pose[mm::kAxisPhi], fx::to_double(k.pose(mm::kAxisPhi)));
+      } else {
+        ++phi_out_of_range;
+      }
+      for (int a = 0; a < kDim; ++a)
+        for (int j = 0; j < N; ++j) jac.add(c.jac[a][j], fx::to_double(k.jacobian(a, j)));
+      jdqd.add(c.jdot_qdot[mm::kAxisX], fx::to_double(k.jdot_qdot(mm::kAxisX)));
+      jdqd.add(c.jdot_qdot[mm::kAxisY], fx::to_double(k.jdot_qdot(mm::kAxisY)));
+    });
+  }
+  fx::clear_overflow();
+  const double lsb = std::ldexp(1.0, -FixedScalar::kFracBits);
+  const double accel_lsb = std::ldexp(1.0, -Accel::kFracBits);
+  const auto report = [](const char* name, const ErrorStats& e, double lsb_of) {
+    std::cout << "[ kinematics ] fixed " << name << ": SNR " << e.snr_db() << " dB, max |err| "
+              << e.max_abs / lsb_of << " LSB (" << e.max_abs << "), " << e.values << " values\n";
+  };
+  report("pose x, y [m] (Q25)", xy, lsb);
+  report("pose phi [rad] (Q25)", phi, lsb);
+  report("Jacobian (Q25)", jac, lsb);
+  report("Jdot qd x, y [m/s^2] (Q18)", jdqd, accel_lsb);
+  std::cout << "[ kinematics ] fixed: " << phi_out_of_range
+            << " cases with |phi_k| beyond the Q25 range (saturated, flagged) not compared\n";
+  EXPECT_GE(xy.snr_db(), kFixedSnrBarDb);
+  EXPECT_GE(phi.snr_db(), kFixedSnrBarDb);
+  EXPECT_GE(jac.snr_db(), kFixedSnrBarDb);
+  EXPECT_GE(jdqd.snr_db(), kFixedSnrBarDb);
 }
 
 // ----------------------------------------------------------------------------- oracles

@@ -7,16 +7,27 @@
 //   * Joint 1 is at the world origin. A point on link k at distance s [m] from joint k has
 //     the task coordinates X = (x [m], y [m], phi_k [rad]) in the world frame (l = 3).
 //
-// Header-only, no heap, sizes fixed at compile time, templated on the scalar type so that
-// float and double builds exist. Trigonometry goes through Math<Scalar> so that the
-// fixed-point core can supply its own.
+// Header-only, no heap, sizes fixed at compile time, templated on the scalar type: float,
+// double and the Q-format fx::Fixed<F> come from the same code. The Scalar is the type of
+// angles [rad], lengths [m] and Jacobian entries; the other quantities take the types of
+// ModelTypes<Scalar> (one type for floating point, a Q format per quantity for Fixed).
+// Trigonometry goes through Math<Scalar>: std::sin / std::cos for floating point, the integer
+// kernels of mpic/fixed/intmath.hpp (binary angles, sin/cos in Q1.30) for Fixed. Every sum of
+// products (positions, Jacobian entries, J̇q̇) goes through linalg::Dot: for Fixed an exact
+// 64-bit sum, rounded once per output element. The Fixed instantiation is integer-only.
 #pragma once
 
 #include <cassert>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
+#include <type_traits>
 
+#include "mpic/fixed/fixed.hpp"
+#include "mpic/fixed/intmath.hpp"
 #include "mpic/linalg/mat.hpp"
+#include "mpic/linalg/scalar_ops.hpp"
+#include "mpic/linalg/scalar_ops_fixed.hpp"
 
 namespace mpic::model {
 
@@ -41,14 +52,108 @@ enum TaskAxis : int {
   kAxisPhi = 2,  ///< phi [rad], or its rates [rad/s], [rad/s^2]
 };
 
-/// Scalar math used by the kinematics; specialise it to swap the trigonometry (e.g. integer
-/// trig for the fixed-point core). The default calls std::sin / std::cos.
-template <typename Scalar>
+/// Types of the model's quantities for the scalar Scalar (angles, lengths and Jacobians are
+/// Scalar itself). Floating point: every quantity is Scalar. Specialised for fx::Fixed below;
+/// an arm whose ranges leave those formats specialises it for its own Scalar.
+template <typename Scalar, typename Enable = void>
+struct ModelTypes {
+  static_assert(std::is_floating_point_v<Scalar>, "ModelTypes: float, double or fx::Fixed<F>");
+  using unit_type = Scalar;            ///< sin, cos, dimensionless, |x| <= 1
+  using rate_type = Scalar;            ///< joint and link angular velocities [rad/s]
+  using rate_sq_type = Scalar;         ///< squared angular velocities [rad^2/s^2]
+  using centripetal_type = Scalar;     ///< omega^2 times a length [m/s^2] (one term)
+  using velocity_type = Scalar;        ///< point velocities [m/s]
+  using accel_type = Scalar;           ///< accelerations [m/s^2], gravity [m/s^2]
+  using inv_length_type = Scalar;      ///< reciprocal lengths, polar u_perp / r [1/m]
+  using mass_type = Scalar;            ///< link masses [kg]
+  using mass_length_type = Scalar;     ///< mass times a lever (m J_c entries) [kg m]
+  using inertia_type = Scalar;         ///< inertias, M(q) [kg m^2]
+  using damping_type = Scalar;         ///< viscous friction [N m s/rad]
+  using torque_type = Scalar;          ///< h(q, qd), torques [N m]
+};
+
+/// Q formats of the fixed-point model for positions, angles and Jacobians in Fixed<F>
+/// (F = 25 in the firmware: +-16 m, +-16 rad; docs/fixed_point.md). Ranges (two guard bits):
+///   unit        Q28  +-2          sin/cos from intmath's Q1.30 (1.0 exact)
+///   rate        Q22  +-128 rad/s  joint speeds up to 23 rad/s in the scenarios
+///   rate_sq     Q19  +-1024       link rates up to 32 rad/s
+///   centripetal Q20  +-512 m/s^2  omega^2 times one link length
+///   velocity    Q22  +-128 m/s    point velocities
+///   accel       Q18  +-2048 m/s^2 J̇q̇ and link-centre accelerations, gravity
+///   inv_length  Q22  +-128 1/m    polar u_perp / r (radius down to 1/128 m)
+///   mass        Q22  +-128 kg
+///   mass_length Q22  +-128 kg m   m_k times a lever of the centre of link k
+///   inertia     Q22  +-128 kg m^2 M(q) (Table I straight arm: 34; heavy arm: 75)
+///   damping     Q22  +-128 N m s/rad
+///   torque      Q18  +-2048 N m   h (<= 939 N m in the scenarios)
+template <int F>
+struct ModelTypes<fx::Fixed<F>> {
+  using unit_type = fx::Fixed<linalg::kUnitFracBits>;
+  using rate_type = fx::Fixed<22>;
+  using rate_sq_type = fx::Fixed<19>;
+  using centripetal_type = fx::Fixed<20>;
+  using velocity_type = fx::Fixed<22>;
+  using accel_type = fx::Fixed<18>;
+  using inv_length_type = fx::Fixed<22>;
+  using mass_type = fx::Fixed<22>;
+  using mass_length_type = fx::Fixed<22>;
+  using inertia_type = fx::Fixed<22>;
+  using damping_type = fx::Fixed<22>;
+  using torque_type = fx::Fixed<18>;
+};
+
+/// Trigonometry of the kinematics. Angles are summed as `angle_sum_type` (floating point: the
+/// angle in rad; Fixed: a binary angle, a full turn = 2^32, so the sum of any number of
+/// joint angles wraps instead of saturating) and turned into sin and cos in unit_type.
+template <typename Scalar, typename Enable = void>
 struct Math {
+  using unit_type = typename ModelTypes<Scalar>::unit_type;
+  using angle_sum_type = Scalar;  ///< an absolute angle [rad]
+  /// The angle angle_rad [rad] as a summand.
+  static angle_sum_type angle_of(Scalar angle_rad) { return angle_rad; }
+  /// sin and cos of the summed angle, dimensionless.
+  static void sin_cos(angle_sum_type angle_rad, unit_type& sin_out, unit_type& cos_out) {
+    sin_out = std::sin(angle_rad);
+    cos_out = std::cos(angle_rad);
+  }
+  /// The angle of the vector (x, y) in (-pi, pi] [rad] (x, y in any common unit).
+  static Scalar atan2(Scalar y, Scalar x) { return std::atan2(y, x); }
   /// sin of angle_rad [rad], dimensionless.
   static Scalar sin(Scalar angle_rad) { return std::sin(angle_rad); }
   /// cos of angle_rad [rad], dimensionless.
   static Scalar cos(Scalar angle_rad) { return std::cos(angle_rad); }
+};
+
+/// Integer trigonometry for angles in Fixed<F> [rad]: intmath::rad_to_turn (one rounding to
+/// the binary angle, <= 7.3e-10 rad), binary angles summed modulo a turn (exact), and
+/// intmath::sin_cos (Q1.30, <= 5.4e-10) rounded to Q28 (docs/intmath.md).
+template <int F>
+struct Math<fx::Fixed<F>> {
+  using Scalar = fx::Fixed<F>;
+  using unit_type = typename ModelTypes<Scalar>::unit_type;
+  using angle_sum_type = std::uint32_t;  ///< binary angle, a full turn = 2^32
+  static constexpr int kUnitShift = fx::intmath::kSinCosFracBits - unit_type::kFracBits;
+  static_assert(kUnitShift >= 0, "sin/cos format finer than intmath's Q1.30");
+
+  /// The angle angle_rad [rad] as a binary angle.
+  static angle_sum_type angle_of(Scalar angle_rad) noexcept {
+    return fx::intmath::rad_to_turn(angle_rad.raw(), F);
+  }
+  /// sin and cos of a binary angle in unit_type (one rounding from Q1.30).
+  static void sin_cos(angle_sum_type angle_turn, unit_type& sin_out, unit_type& cos_out) noexcept {
+    std::int32_t sin_q30 = 0;
+    std::int32_t cos_q30 = 0;
+    fx::intmath::sin_cos(angle_turn, sin_q30, cos_q30);
+    sin_out = unit_type::from_raw(fx::round_shift(sin_q30, kUnitShift));
+    cos_out = unit_type::from_raw(fx::round_shift(cos_q30, kUnitShift));
+  }
+  /// The angle of the vector (x, y) in [-pi, pi) as Fixed<F> [rad]: intmath::atan2_turn
+  /// (scale-free, <= 8.2e-10 rad) and turn_to_rad (one rounding). The negative x axis gives
+  /// -pi (the reference's atan2 gives +pi: the same angle; task errors are wrapped).
+  static Scalar atan2(Scalar y, Scalar x) noexcept {
+    return Scalar::from_raw(
+        fx::intmath::turn_to_rad(fx::intmath::atan2_turn(y.raw(), x.raw()), F));
+  }
 };
 
 /// Constant parameters of an N-joint planar arm (the model; it holds no workspace).
@@ -71,56 +176,135 @@ struct LinkPoint {
 
 namespace detail {
 
-/// Per-link terms of a point up to its link (entries 0 .. link-1 are set): absolute angle,
-/// its cos/sin, and the lever length of each link toward the point (the link length, or s
-/// for the point's own link).
+/// Absolute angle, cos and sin of every link 1..N (entries 0..N-1).
 template <typename Scalar, int N>
-struct LinkTerms {
-  Scalar phi_rad[extent(N)];  ///< absolute angle of link j+1 [rad]
-  Scalar cos_phi[extent(N)];  ///< cos(phi_rad[j]), dimensionless
-  Scalar sin_phi[extent(N)];  ///< sin(phi_rad[j]), dimensionless
-  Scalar lever_m[extent(N)];  ///< length of link j+1 toward the point [m]
+struct LinkTrig {
+  using Unit = typename Math<Scalar>::unit_type;
+  Scalar phi_rad[extent(N)];  ///< absolute angle of link j+1 [rad] (saturating sum for Fixed)
+  Unit cos_phi[extent(N)];    ///< cos(phi_rad[j]), dimensionless
+  Unit sin_phi[extent(N)];    ///< sin(phi_rad[j]), dimensionless
 };
 
+/// Link angles and their sin/cos from the joint angles q_rad [rad]: N fixed steps.
 template <typename Scalar, int N>
-constexpr void check_point(const ArmParams<Scalar, N>& arm, const LinkPoint<Scalar>& point) {
+LinkTrig<Scalar, N> link_trig(const Vec<Scalar, N>& q_rad) {
+  using M = Math<Scalar>;
+  LinkTrig<Scalar, N> t{};
+  Scalar phi_rad = linalg::ScalarOps<Scalar>::zero();
+  typename M::angle_sum_type angle_sum{};
+  for (int j = 0; j < N; ++j) {
+    phi_rad += q_rad(j);
+    angle_sum += M::angle_of(q_rad(j));
+    t.phi_rad[j] = phi_rad;
+    M::sin_cos(angle_sum, t.sin_phi[j], t.cos_phi[j]);
+  }
+  return t;
+}
+
+template <typename Scalar, int N>
+void check_point(const ArmParams<Scalar, N>& arm, const LinkPoint<Scalar>& point) {
   assert(1 <= point.link && point.link <= N);
-  assert(Scalar(0) <= point.s_m && point.s_m <= arm.length_m[point.link - 1]);
+  assert(!(point.s_m < linalg::ScalarOps<Scalar>::zero()) &&
+         !(arm.length_m[point.link - 1] < point.s_m));
   (void)arm;
   (void)point;
 }
 
+/// Lever of link j+1 toward the point: its length, or s for the point's own link [m].
 template <typename Scalar, int N>
-LinkTerms<Scalar, N> link_terms(const ArmParams<Scalar, N>& arm, const Vec<Scalar, N>& q_rad,
+Scalar lever_of(const ArmParams<Scalar, N>& arm, const LinkPoint<Scalar>& point, int j) {
+  return (j == point.link - 1) ? point.s_m : arm.length_m[j];
+}
+
+/// Pose of `point` from the link trigonometry.
+template <typename Scalar, int N>
+Vec<Scalar, kPoseDim> pose_from(const ArmParams<Scalar, N>& arm, const LinkTrig<Scalar, N>& t,
                                 const LinkPoint<Scalar>& point) {
-  check_point(arm, point);
-  LinkTerms<Scalar, N> t{};
-  Scalar phi_rad = Scalar(0);
+  using Unit = typename Math<Scalar>::unit_type;
+  linalg::Dot<Scalar, Unit> x_m{};
+  linalg::Dot<Scalar, Unit> y_m{};
   for (int j = 0; j < point.link; ++j) {
-    phi_rad += q_rad(j);
-    t.phi_rad[j] = phi_rad;
-    t.cos_phi[j] = Math<Scalar>::cos(phi_rad);
-    t.sin_phi[j] = Math<Scalar>::sin(phi_rad);
-    t.lever_m[j] = (j == point.link - 1) ? point.s_m : arm.length_m[j];
+    const Scalar lever_m = lever_of(arm, point, j);
+    x_m.mac(lever_m, t.cos_phi[j]);
+    y_m.mac(lever_m, t.sin_phi[j]);
   }
-  return t;
+  auto pose = Vec<Scalar, kPoseDim>::zero();
+  pose(kAxisX) = x_m.template result<Scalar>();
+  pose(kAxisY) = y_m.template result<Scalar>();
+  pose(kAxisPhi) = t.phi_rad[point.link - 1];
+  return pose;
+}
+
+/// Jacobian of `point` from the link trigonometry; column j = (-r_y, r_x, 1) with
+/// r = p - p_joint_j, every entry one rounding of an exact sum.
+template <typename Scalar, int N>
+Mat<Scalar, kPoseDim, N> jacobian_from(const ArmParams<Scalar, N>& arm,
+                                       const LinkTrig<Scalar, N>& t,
+                                       const LinkPoint<Scalar>& point) {
+  using Unit = typename Math<Scalar>::unit_type;
+  auto jac = Mat<Scalar, kPoseDim, N>::zero();
+  // r = p - p_joint_j, accumulated exactly from the point back to joint 1.
+  linalg::Dot<Scalar, Unit> rx_m{};
+  linalg::Dot<Scalar, Unit> ry_m{};
+  for (int j = point.link - 1; j >= 0; --j) {
+    const Scalar lever_m = lever_of(arm, point, j);
+    rx_m.mac(lever_m, t.cos_phi[j]);
+    ry_m.mac(lever_m, t.sin_phi[j]);
+    jac(kAxisX, j) = -ry_m.template result<Scalar>();
+    jac(kAxisY, j) = rx_m.template result<Scalar>();
+    jac(kAxisPhi, j) = linalg::ScalarOps<Scalar>::one();
+  }
+  return jac;
+}
+
+/// Squared absolute angular velocities omega_j^2 of links 1..N [rad^2/s^2].
+template <typename Scalar, int N>
+void link_rates_sq(const Vec<typename ModelTypes<Scalar>::rate_type, N>& qd_radps,
+                   typename ModelTypes<Scalar>::rate_sq_type (&omega_sq)[extent(N)]) {
+  using Types = ModelTypes<Scalar>;
+  using Rate = typename Types::rate_type;
+  using RateSq = typename Types::rate_sq_type;
+  Rate omega_radps = linalg::ScalarOps<Rate>::zero();
+  for (int j = 0; j < N; ++j) {
+    omega_radps += qd_radps(j);
+    omega_sq[j] = linalg::multiply<RateSq>(omega_radps, omega_radps);
+  }
+}
+
+/// J̇q̇ (x, y) of the point at distance s_m on link `link` [m/s^2], the centripetal sum
+/// -sum_j omega_j^2 lever_j (cos phi_j, sin phi_j); each element one rounding of an exact sum
+/// of the terms omega_j^2 lever_j (centripetal_type, one rounding each) times cos/sin.
+template <typename Scalar, int N>
+void jdot_qdot_xy(const ArmParams<Scalar, N>& arm, const LinkTrig<Scalar, N>& t,
+                  const typename ModelTypes<Scalar>::rate_sq_type (&omega_sq)[extent(N)],
+                  const LinkPoint<Scalar>& point, typename ModelTypes<Scalar>::accel_type& ax,
+                  typename ModelTypes<Scalar>::accel_type& ay) {
+  using Types = ModelTypes<Scalar>;
+  using Unit = typename Math<Scalar>::unit_type;
+  using Centripetal = typename Types::centripetal_type;
+  using Accel = typename Types::accel_type;
+  linalg::Dot<Centripetal, Unit> acc_x{};
+  linalg::Dot<Centripetal, Unit> acc_y{};
+  for (int j = 0; j < point.link; ++j) {
+    const Centripetal centripetal_mps2 =
+        linalg::multiply<Centripetal>(omega_sq[j], lever_of(arm, point, j));
+    acc_x.msub(centripetal_mps2, t.cos_phi[j]);
+    acc_y.msub(centripetal_mps2, t.sin_phi[j]);
+  }
+  ax = acc_x.template result<Accel>();
+  ay = acc_y.template result<Accel>();
 }
 
 }  // namespace detail
 
 /// Pose X = (x [m], y [m], phi_k [rad]) of `point` in the world frame at joint angles q_rad
-/// [rad]. Index the result with TaskAxis.
+/// [rad]. Index the result with TaskAxis. (Fixed: phi_k saturates outside the format's range,
+/// noting an overflow; x and y do not depend on it.)
 template <typename Scalar, int N>
 Vec<Scalar, kPoseDim> point_pose(const ArmParams<Scalar, N>& arm, const Vec<Scalar, N>& q_rad,
                                  const LinkPoint<Scalar>& point) {
-  const auto t = detail::link_terms(arm, q_rad, point);
-  auto pose = Vec<Scalar, kPoseDim>::zero();
-  for (int j = 0; j < point.link; ++j) {
-    pose(kAxisX) += t.lever_m[j] * t.cos_phi[j];
-    pose(kAxisY) += t.lever_m[j] * t.sin_phi[j];
-  }
-  pose(kAxisPhi) = t.phi_rad[point.link - 1];
-  return pose;
+  detail::check_point(arm, point);
+  return detail::pose_from(arm, detail::link_trig(q_rad), point);
 }
 
 /// Analytic Jacobian dX/dq of point_pose, 3 x N: rows x [m/rad], y [m/rad], phi [rad/rad].
@@ -129,39 +313,54 @@ template <typename Scalar, int N>
 Mat<Scalar, kPoseDim, N> point_jacobian(const ArmParams<Scalar, N>& arm,
                                         const Vec<Scalar, N>& q_rad,
                                         const LinkPoint<Scalar>& point) {
-  const auto t = detail::link_terms(arm, q_rad, point);
-  auto jac = Mat<Scalar, kPoseDim, N>::zero();
-  // r = p - p_joint_j, accumulated from the point back to joint 1.
-  Scalar rx_m = Scalar(0);
-  Scalar ry_m = Scalar(0);
-  for (int j = point.link - 1; j >= 0; --j) {
-    rx_m += t.lever_m[j] * t.cos_phi[j];
-    ry_m += t.lever_m[j] * t.sin_phi[j];
-    jac(kAxisX, j) = -ry_m;
-    jac(kAxisY, j) = rx_m;
-    jac(kAxisPhi, j) = Scalar(1);
-  }
-  return jac;
+  detail::check_point(arm, point);
+  return detail::jacobian_from(arm, detail::link_trig(q_rad), point);
 }
 
 /// Jdot(q, qd) qd of the point: its task acceleration at zero joint acceleration,
 /// (x [m/s^2], y [m/s^2], phi [rad/s^2]; the phi entry is 0), at joint angles q_rad [rad]
-/// and joint velocities qd_radps [rad/s].
+/// and joint velocities qd_radps [rad/s]. Types: ModelTypes<Scalar>::rate_type in,
+/// accel_type out (Scalar itself for floating point).
 template <typename Scalar, int N>
-Vec<Scalar, kPoseDim> point_jdot_qdot(const ArmParams<Scalar, N>& arm,
-                                      const Vec<Scalar, N>& q_rad,
-                                      const Vec<Scalar, N>& qd_radps,
-                                      const LinkPoint<Scalar>& point) {
-  const auto t = detail::link_terms(arm, q_rad, point);
-  auto acc = Vec<Scalar, kPoseDim>::zero();
-  Scalar omega_radps = Scalar(0);  // absolute angular velocity of link j [rad/s]
-  for (int j = 0; j < point.link; ++j) {
-    omega_radps += qd_radps(j);
-    const Scalar centripetal_mps2 = omega_radps * omega_radps * t.lever_m[j];
-    acc(kAxisX) -= centripetal_mps2 * t.cos_phi[j];
-    acc(kAxisY) -= centripetal_mps2 * t.sin_phi[j];
-  }
+Vec<typename ModelTypes<Scalar>::accel_type, kPoseDim> point_jdot_qdot(
+    const ArmParams<Scalar, N>& arm, const Vec<Scalar, N>& q_rad,
+    const Vec<typename ModelTypes<Scalar>::rate_type, N>& qd_radps,
+    const LinkPoint<Scalar>& point) {
+  using Types = ModelTypes<Scalar>;
+  detail::check_point(arm, point);
+  const auto t = detail::link_trig(q_rad);
+  typename Types::rate_sq_type omega_sq[detail::extent(N)]{};
+  detail::link_rates_sq<Scalar, N>(qd_radps, omega_sq);
+  auto acc = Vec<typename Types::accel_type, kPoseDim>::zero();
+  detail::jdot_qdot_xy(arm, t, omega_sq, point, acc(kAxisX), acc(kAxisY));
   return acc;
+}
+
+/// Pose, Jacobian and J̇q̇ of one point from one pass of the trigonometry (the same values as
+/// point_pose, point_jacobian and point_jdot_qdot).
+template <typename Scalar, int N>
+struct PointKinematics {
+  Vec<Scalar, kPoseDim> pose;                                      ///< as point_pose
+  Mat<Scalar, kPoseDim, N> jacobian;                               ///< as point_jacobian
+  Vec<typename ModelTypes<Scalar>::accel_type, kPoseDim> jdot_qdot;  ///< as point_jdot_qdot
+};
+
+/// point_pose, point_jacobian and point_jdot_qdot sharing the link trigonometry.
+template <typename Scalar, int N>
+PointKinematics<Scalar, N> point_kinematics(
+    const ArmParams<Scalar, N>& arm, const Vec<Scalar, N>& q_rad,
+    const Vec<typename ModelTypes<Scalar>::rate_type, N>& qd_radps,
+    const LinkPoint<Scalar>& point) {
+  using Types = ModelTypes<Scalar>;
+  detail::check_point(arm, point);
+  const auto t = detail::link_trig(q_rad);
+  typename Types::rate_sq_type omega_sq[detail::extent(N)]{};
+  detail::link_rates_sq<Scalar, N>(qd_radps, omega_sq);
+  PointKinematics<Scalar, N> out{};
+  out.pose = detail::pose_from(arm, t, point);
+  out.jacobian = detail::jacobian_from(arm, t, point);
+  detail::jdot_qdot_xy(arm, t, omega_sq, point, out.jdot_qdot(kAxisX), out.jdot_qdot(kAxisY));
+  return out;
 }
 
 }  // namespace mpic::model
