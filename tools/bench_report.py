@@ -2,7 +2,7 @@
 
 Lines of firmware/board/mps2/kernel_bench.cpp and of the host's mpic_kernel_bench_host:
     out <kernel> <set> <index> <hex>...        outputs (host and target)
-    image <cpu> | calib ... | count <kernel> <set> <n> | error ...
+    image <cpu> | calib ... | count <kernel> <set> <n> | stack <kernel> <bytes> | error ...
     stack_used <bytes> <size> | done <status>
 Standard library only.
 """
@@ -17,6 +17,8 @@ class BenchReport:
     out_lines: list[str] = field(default_factory=list)
     # (kernel, input set) -> instructions per call, in the order printed
     counts: dict[tuple[str, int], int] = field(default_factory=dict)
+    # kernel -> stack bytes of one call (deepest over its input sets)
+    stacks: dict[str, int] = field(default_factory=dict)
     loop5x1000_ticks: int | None = None
     nops: dict[int, int] = field(default_factory=dict)       # M -> count of M nops
     wrap_nops: dict[int, int] = field(default_factory=dict)  # the same across a counter wrap
@@ -45,6 +47,8 @@ def parse(text: str) -> BenchReport:
             r.cpu = f[1]
         elif tag == "count" and len(f) == 4:
             r.counts[(f[1], int(f[2]))] = int(f[3])
+        elif tag == "stack" and len(f) == 3:
+            r.stacks[f[1]] = int(f[2])
         elif tag == "calib" and len(f) == 3 and f[1] == "loop5x1000_ticks":
             r.loop5x1000_ticks = int(f[2])
         elif tag == "calib" and len(f) == 4 and f[1] == "nops":

@@ -82,14 +82,22 @@ void print_outputs(Sink sink, const Kernel& kernel, std::uint32_t input_set) {
   if (out.count != 0) line.end_line();
 }
 
-void report_all_outputs(Sink sink) {
+bool report_all_outputs(Sink sink) {
+  bool ok = true;
   for (const Kernel& kernel : kernel_table()) {
     for (std::uint32_t set = 0; set < kInputSets; ++set) {
       kernel.prepare(set);
       kernel.run();
       print_outputs(sink, kernel, set);
+      const char* problem = kernel.check != nullptr ? kernel.check(set) : nullptr;
+      if (problem != nullptr) {
+        LineWriter(sink).str("error ").str(kernel.name).str(" ").dec(set).str(" ").str(problem)
+            .end_line();
+        ok = false;
+      }
     }
   }
+  return ok;
 }
 
 std::uint32_t output_hash(const Output& output) {

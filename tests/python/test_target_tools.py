@@ -27,6 +27,8 @@ count k_a 0 329
 count k_a 1 329
 count k_b 0 12
 count k_b 1 13
+stack k_a 48
+stack k_b 8
 stack_used 452 16384
 done 0
 """
@@ -48,6 +50,7 @@ def test_parse_reads_every_line_kind():
     assert r.out_lines == ["out k_a 0 0 0000000000000001", "out k_a 1 0 fffffffffffffffe"]
     assert r.counts == {("k_a", 0): 329, ("k_a", 1): 329, ("k_b", 0): 12, ("k_b", 1): 13}
     assert r.kernels() == ["k_a", "k_b"]
+    assert r.stacks == {"k_a": 48, "k_b": 8}
     assert (r.stack_used, r.stack_size, r.done_status) == (452, 16384, 0)
     assert r.errors == [] and r.unknown == []
 

@@ -38,7 +38,9 @@ CALIBRATION_LOOP_ITERATIONS = 1000
 EXPECTED_LOOP_TICKS = CALIBRATION_LOOP_INSTRUCTIONS * CALIBRATION_LOOP_ITERATIONS \
     // INSTRUCTIONS_PER_TICK
 MIN_CALIBRATION_POINTS = 10       # nops sizes the image reports (it has 15)
-MIN_INPUT_SETS = 2
+# Input sets per kernel (firmware/bench/include/mpic/bench/kernel.hpp, kInputSets): two
+# well-conditioned ones and one that drives the kernel into its degenerate branch.
+MIN_INPUT_SETS = 3
 HOST_BENCH_TIMEOUT_S = 60
 
 # ---- symbols the image must not contain ----------------------------------------------------
@@ -119,7 +121,8 @@ def check_bit_exact(manifest: dict, args: argparse.Namespace) -> None:
     host = subprocess.run([str(args.host_bench)], stdin=subprocess.DEVNULL,
                           capture_output=True, text=True, timeout=HOST_BENCH_TIMEOUT_S)
     if host.returncode != 0:
-        raise CheckFailed(f"{args.host_bench} exited {host.returncode}:\n{host.stderr}")
+        errors = "\n".join(bench_report.parse(host.stdout).errors)
+        raise CheckFailed(f"{args.host_bench} exited {host.returncode}:\n{errors}\n{host.stderr}")
     host_out = bench_report.parse(host.stdout).out_lines
     _, report = run_image(manifest, args.timeout)
     target_out = report.out_lines
@@ -152,9 +155,11 @@ def check_deterministic(manifest: dict, args: argparse.Namespace) -> None:
                        f"need at least {MIN_INPUT_SETS}")
         elif len(set(per_set.values())) != 1:
             bad.append(f"{kernel}: data-dependent count {per_set}")
+        elif kernel not in report.stacks:
+            bad.append(f"{kernel}: no `stack` line")
         else:
             say(f"{kernel}: {next(iter(per_set.values()))} instructions for every one of "
-                f"{len(per_set)} input sets")
+                f"{len(per_set)} input sets; stack {report.stacks[kernel]} bytes")
     if bad:
         raise CheckFailed("\n".join(bad))
     say(f"deterministic: two runs print the same {len(first.splitlines())} lines")
@@ -230,7 +235,10 @@ def check_symbols(manifest: dict, args: argparse.Namespace) -> None:
                 problems.append(f"{fn}: indirect branch `{mnemonic} {operands}` (unverifiable)")
             if BRANCH_MNEMONIC.match(mnemonic):
                 m = BRANCH_TARGET.search(operands)
-                if m and m.group(1) != fn:
+                # objdump names a target by the nearest symbol before it, which can be an
+                # absolute one (the linker script's STACK_SIZE = 0x4000 labels code past
+                # 0x4000): follow functions only (and flag any soft-float name).
+                if m and m.group(1) != fn and (m.group(1) in code or SOFT_FLOAT.search(m.group(1))):
                     todo.append(m.group(1))
     if problems:
         raise CheckFailed("kernels:\n  " + "\n  ".join(sorted(set(problems))))

@@ -11,6 +11,7 @@
 //   calib wrap_nops <M> <count>                   the same across a forced counter wrap
 //   calib overhead <ticks> <repetitions>          empty_kernel's reading (loop and call)
 //   count <kernel> <set> <instructions>           per call, for each input set
+//   stack <kernel> <bytes>                        stack used by one call (deepest over the sets)
 //   error <text>                                  a failed self-check (exit status 1)
 //   stack_used <bytes> <size>                     deepest stack use / stack size
 //   done <status>                                 last line
@@ -101,11 +102,20 @@ void report_calibration() {
 }
 
 // ---- kernels ----------------------------------------------------------------------------------
-/// Prints the per-call instruction count of every kernel and input set; false if a kernel's
-/// outputs changed over the repeated calls (run() not idempotent).
+/// Stack bytes one call of kernel uses below the caller's stack pointer (startup.hpp).
+std::uint32_t kernel_stack_bytes(mpic::board::KernelFunction kernel) {
+  const std::uint32_t depth = mpic::board::stack_depth_bytes();
+  mpic::board::repaint_free_stack();
+  kernel();
+  return mpic::board::stack_used_since_repaint_bytes() - depth;
+}
+
+/// Prints the per-call instruction count of every kernel and input set and its stack use;
+/// false if a kernel's outputs changed over the repeated calls (run() not idempotent).
 bool report_counts() {
   bool ok = true;
   for (const mpic::bench::Kernel& kernel : mpic::bench::kernel_table()) {
+    std::uint32_t stack_bytes = 0;
     for (std::uint32_t set = 0; set < mpic::bench::kInputSets; ++set) {
       kernel.prepare(set);
       kernel.run();
@@ -118,7 +128,10 @@ bool report_counts() {
         LineWriter(sink).str("error ").str(kernel.name).str(" run() is not idempotent").end_line();
         ok = false;
       }
+      const std::uint32_t used = kernel_stack_bytes(kernel.run);
+      stack_bytes = used > stack_bytes ? used : stack_bytes;
     }
+    LineWriter(sink).str("stack ").str(kernel.name).str(" ").dec(stack_bytes).end_line();
   }
   return ok;
 }
@@ -129,8 +142,8 @@ int main() {
   systick::start();
   LineWriter(sink).str("image ").str(MPIC_TARGET_CPU).end_line();
   report_calibration();
-  mpic::bench::report_all_outputs(sink);
-  const bool ok = report_counts();
+  const bool checks_ok = mpic::bench::report_all_outputs(sink);
+  const bool ok = report_counts() && checks_ok;
   LineWriter(sink)
       .str("stack_used ")
       .dec(mpic::board::stack_used_bytes())

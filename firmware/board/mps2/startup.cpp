@@ -163,11 +163,34 @@ std::uint32_t stack_size_bytes() {
                                     reinterpret_cast<std::uintptr_t>(__stack_bottom));
 }
 
-std::uint32_t stack_used_bytes() {
-  const std::uint32_t* p = __stack_bottom;
-  while (p < __stack_top && *p == kStackPaint) ++p;
+namespace {
+/// Bytes from the top of the stack down to p.
+std::uint32_t depth_of(const std::uint32_t* p) {
   return static_cast<std::uint32_t>(reinterpret_cast<std::uintptr_t>(__stack_top) -
                                     reinterpret_cast<std::uintptr_t>(p));
+}
+/// The deepest use seen by the repaints so far [bytes].
+std::uint32_t deepest_before_repaint = 0;
+}  // namespace
+
+std::uint32_t stack_used_since_repaint_bytes() {
+  const std::uint32_t* p = __stack_bottom;
+  while (p < __stack_top && *p == kStackPaint) ++p;
+  return depth_of(p);
+}
+
+std::uint32_t stack_used_bytes() {
+  const std::uint32_t since = stack_used_since_repaint_bytes();
+  return since > deepest_before_repaint ? since : deepest_before_repaint;
+}
+
+std::uint32_t stack_depth_bytes() { return depth_of(current_stack_pointer()); }
+
+void repaint_free_stack() {
+  deepest_before_repaint = stack_used_bytes();
+  // Everything below this function's own stack pointer is free (no interrupt is enabled).
+  std::uint32_t* const limit = current_stack_pointer();
+  for (std::uint32_t* p = __stack_bottom; p < limit; ++p) *p = kStackPaint;
 }
 
 }  // namespace mpic::board

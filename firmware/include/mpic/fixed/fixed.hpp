@@ -49,8 +49,10 @@ inline std::int32_t saturate(std::int64_t v) noexcept {
   const bool hi = v > kRawMax;
   const bool lo = v < -std::int64_t{kRawMax};
   note_overflow(hi | lo);
-  return static_cast<std::int32_t>(
-      detail::select_raw64(hi, kRawMax, detail::select_raw64(lo, -std::int64_t{kRawMax}, v)));
+  // Select on 32-bit words (cheaper than 64-bit selects on a 32-bit core): the low word of an
+  // out-of-range v (modular conversion) is discarded by the select.
+  const auto low = static_cast<std::int32_t>(static_cast<std::uint32_t>(static_cast<std::uint64_t>(v)));
+  return detail::select_raw(hi, kRawMax, detail::select_raw(lo, -kRawMax, low));
 }
 
 /// round(v / 2^shift) for shift >= 0 (half towards +infinity), v an exact 64-bit value.

@@ -1,14 +1,22 @@
 // The benchmark kernels: a list of named kernels, each with fixed inputs, run bit-exact on the
 // host and on the target (firmware/board/*/kernel_bench.cpp, docs/target.md).
 //
-// A kernel is three plain functions over its own static buffers (no heap, no arguments, so the
+// A kernel is plain functions over its own static buffers (no heap, no arguments, so the
 // target can time the call through a function pointer):
 //   prepare(set)  writes input set `set` (0 .. kInputSets-1) into the kernel's input buffers;
-//                 every set has the same sizes, only the values differ
+//                 every set has the same sizes, only the values differ. The last set
+//                 (kEdgeInputSet) drives the kernel into its degenerate branch (pivot floor,
+//                 singular determinant, dropped rank, saturation, ...), so that equal counts
+//                 for every set also cover those branches
 //   run()         the measured work: reads the inputs, writes the outputs. It must be
 //                 idempotent (the target calls it many times in a row and checks that the
 //                 outputs do not change)
-//   output()      the output buffer to print, as 32- or 64-bit two's-complement words
+//   output()      the outputs to print, as 32- or 64-bit two's-complement words (status,
+//                 rank and overflow flag first, then the numbers)
+//   check(set)    nullptr if the outputs are what input set `set` is built to produce (e.g.
+//                 status kOk for a well-conditioned set, kNotPositiveDefinite for the edge
+//                 set), else a short text; nullptr as the function: nothing to check. The
+//                 host and the target both run it (an `error` line, exit status 1)
 // The list itself is kernel_table() in firmware/bench/kernels.cpp; add a kernel there.
 #pragma once
 
@@ -17,8 +25,11 @@
 
 namespace mpic::bench {
 
-/// Input sets every kernel provides. Their counts must be equal (data-independent timing).
-inline constexpr std::uint32_t kInputSets = 2;
+/// Input sets every kernel provides. Their counts must be equal (data-independent timing):
+/// sets 0 .. kInputSets-2 are well-conditioned, the last one is the edge set.
+inline constexpr std::uint32_t kInputSets = 3;
+/// The input set that exercises the degenerate branches.
+inline constexpr std::uint32_t kEdgeInputSet = kInputSets - 1;
 
 /// Width of the words of a kernel's output buffer.
 enum class WordWidth : std::uint8_t {
@@ -39,6 +50,7 @@ struct Kernel {
   void (*prepare)(std::uint32_t input_set);
   void (*run)();
   Output (*output)();
+  const char* (*check)(std::uint32_t input_set);  ///< may be nullptr
 };
 
 /// The kernels, in report order.

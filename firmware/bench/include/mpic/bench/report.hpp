@@ -4,6 +4,7 @@
 //
 //   out <kernel> <set> <index> <hex> <hex> ...   outputs, kOutputWordsPerLine words per line,
 //                                                <index> = element index of the first word
+//   error <kernel> <set> <text>                  the kernel's check(set) failed
 // The target adds count/calib/... lines (firmware/board/mps2/kernel_bench.cpp); the parser is
 // tools/bench_report.py.
 #pragma once
@@ -49,9 +50,10 @@ class LineWriter {
 /// Prints the `out` lines of one kernel's current outputs.
 void print_outputs(Sink sink, const Kernel& kernel, std::uint32_t input_set);
 
-/// For every kernel and input set: prepare, run once, print_outputs. The host and the target
-/// both call this, so their `out` lines are comparable line for line.
-void report_all_outputs(Sink sink);
+/// For every kernel and input set: prepare, run once, print_outputs, then the kernel's check
+/// (an `error <kernel> <set> <text>` line if it fails). The host and the target both call this,
+/// so their `out` lines are comparable line for line. False if a check failed.
+bool report_all_outputs(Sink sink);
 
 /// FNV-1a hash of a kernel's output bytes (to check that run() is idempotent).
 std::uint32_t output_hash(const Output& output);
