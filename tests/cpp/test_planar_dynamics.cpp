@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include "golden_util.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -24,6 +26,12 @@
 std::uint32_t planar_model_no_float_probe();  // planar_model_no_float.cpp
 
 namespace {
+
+using mpic::test::split_csv_line;
+using mpic::test::parse_double;
+using mpic::test::with_joint_count;
+using mpic::test::to_scalar;
+using mpic::test::to_real;
 
 namespace mm = mpic::model;
 namespace fx = mpic::fx;
@@ -63,22 +71,7 @@ std::vector<std::string> expected_header() {
   return h;
 }
 
-std::vector<std::string> split_csv_line(const std::string& line) {
-  std::vector<std::string> fields;
-  std::stringstream ss(line);
-  std::string field;
-  while (std::getline(ss, field, ',')) fields.push_back(field);
-  return fields;
-}
 
-double parse_double(const std::string& text, int line) {
-  char* end = nullptr;
-  const double v = std::strtod(text.c_str(), &end);
-  if (end == text.c_str() || *end != '\0') {
-    ADD_FAILURE() << "line " << line << ": not a number: '" << text << "'";
-  }
-  return v;
-}
 
 /// Reads the golden CSV once; every parse problem is a test failure.
 const std::vector<GoldenCase>& golden_cases() {
@@ -119,36 +112,7 @@ const std::vector<GoldenCase>& golden_cases() {
   return cases;
 }
 
-/// Calls f(std::integral_constant<int, N>{}) for the run-time joint count n in 2..6.
-template <typename F>
-void with_joint_count(int n, F&& f) {
-  switch (n) {
-    case 2: f(std::integral_constant<int, 2>{}); break;
-    case 3: f(std::integral_constant<int, 3>{}); break;
-    case 4: f(std::integral_constant<int, 4>{}); break;
-    case 5: f(std::integral_constant<int, 5>{}); break;
-    case 6: f(std::integral_constant<int, 6>{}); break;
-    default: ADD_FAILURE() << "unsupported joint count " << n;
-  }
-}
 
-/// A double value in the type T (floating point: a cast; Fixed: rounded to nearest).
-template <typename T>
-T to_scalar(double v) {
-  if constexpr (fx::is_fixed_v<T>) {
-    return fx::from_double<T::kFracBits>(v);
-  } else {
-    return static_cast<T>(v);
-  }
-}
-template <typename T>
-double to_real(T v) {
-  if constexpr (fx::is_fixed_v<T>) {
-    return fx::to_double(v);
-  } else {
-    return static_cast<double>(v);
-  }
-}
 
 template <typename Scalar, int N>
 struct Inputs {

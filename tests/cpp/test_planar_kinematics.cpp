@@ -12,6 +12,8 @@
 
 #include <gtest/gtest.h>
 
+#include "golden_util.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -25,6 +27,10 @@
 #include <vector>
 
 namespace {
+
+using mpic::test::split_csv_line;
+using mpic::test::parse_double;
+using mpic::test::with_joint_count;
 
 namespace mm = mpic::model;
 
@@ -68,22 +74,7 @@ std::vector<std::string> expected_header() {
   return h;
 }
 
-std::vector<std::string> split_csv_line(const std::string& line) {
-  std::vector<std::string> fields;
-  std::stringstream ss(line);
-  std::string field;
-  while (std::getline(ss, field, ',')) fields.push_back(field);
-  return fields;
-}
 
-double parse_double(const std::string& text, int line) {
-  char* end = nullptr;
-  const double v = std::strtod(text.c_str(), &end);
-  if (end == text.c_str() || *end != '\0') {
-    ADD_FAILURE() << "line " << line << ": not a number: '" << text << "'";
-  }
-  return v;
-}
 
 /// Reads the golden CSV once; every parse problem is a test failure.
 const std::vector<GoldenCase>& golden_cases() {
@@ -125,18 +116,6 @@ const std::vector<GoldenCase>& golden_cases() {
   return cases;
 }
 
-/// Calls f(std::integral_constant<int, N>{}) for the run-time joint count n in 2..6.
-template <typename F>
-void with_joint_count(int n, F&& f) {
-  switch (n) {
-    case 2: f(std::integral_constant<int, 2>{}); break;
-    case 3: f(std::integral_constant<int, 3>{}); break;
-    case 4: f(std::integral_constant<int, 4>{}); break;
-    case 5: f(std::integral_constant<int, 5>{}); break;
-    case 6: f(std::integral_constant<int, 6>{}); break;
-    default: ADD_FAILURE() << "unsupported joint count " << n;
-  }
-}
 
 /// The golden case's arm, state and point in the Scalar build.
 template <typename Scalar, int N>

@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include "golden_util.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -20,6 +22,11 @@
 #include "mpic/fixed/fixed_host.hpp"
 
 namespace {
+
+using mpic::test::split_csv_line;
+using mpic::test::with_joint_count;
+using mpic::test::to_scalar;
+using mpic::test::to_real;
 
 namespace mm = mpic::model;
 namespace fx = mpic::fx;
@@ -43,13 +50,6 @@ struct GoldenCase {
   int line;
 };
 
-std::vector<std::string> split_csv_line(const std::string& line) {
-  std::vector<std::string> fields;
-  std::stringstream ss(line);
-  std::string field;
-  while (std::getline(ss, field, ',')) fields.push_back(field);
-  return fields;
-}
 
 std::vector<std::string> expected_header() {
   std::vector<std::string> h = {"n", "k", "s_m"};
@@ -109,34 +109,7 @@ const std::vector<GoldenCase>& golden_cases() {
   return cases;
 }
 
-template <typename F>
-void with_joint_count(int n, F&& f) {
-  switch (n) {
-    case 2: f(std::integral_constant<int, 2>{}); break;
-    case 3: f(std::integral_constant<int, 3>{}); break;
-    case 4: f(std::integral_constant<int, 4>{}); break;
-    case 5: f(std::integral_constant<int, 5>{}); break;
-    case 6: f(std::integral_constant<int, 6>{}); break;
-    default: ADD_FAILURE() << "unsupported joint count " << n;
-  }
-}
 
-template <typename T>
-T to_scalar(double v) {
-  if constexpr (fx::is_fixed_v<T>) {
-    return fx::from_double<T::kFracBits>(v);
-  } else {
-    return static_cast<T>(v);
-  }
-}
-template <typename T>
-double to_real(T v) {
-  if constexpr (fx::is_fixed_v<T>) {
-    return fx::to_double(v);
-  } else {
-    return static_cast<double>(v);
-  }
-}
 
 /// Pooled SNR and the largest error of one quantity.
 struct ErrorStats {
