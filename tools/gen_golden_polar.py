@@ -17,9 +17,6 @@ Columns (SI units, world frame, angles in rad):
 """
 from __future__ import annotations
 
-import argparse
-import csv
-import os
 import sys
 from pathlib import Path
 
@@ -29,6 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))  # tools/, for mpic_ref
 from mpic_ref.arm import MAX_JOINTS, MIN_JOINTS  # noqa: E402
 from mpic_ref.tasks import POLAR, TaskPoint  # noqa: E402
 from gen_golden_kinematics import random_arm, padded  # noqa: E402
+import golden_csv  # noqa: E402  (tools/ is on sys.path, as for mpic_ref)
 
 SEED = 20241214  # fixed: the golden file is deterministic
 CASES_PER_N = 60  # random arms/states/points/centres per joint count
@@ -67,21 +65,7 @@ def cases(rng: np.random.Generator):
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", required=True, type=Path, help="CSV file to write")
-    args = parser.parse_args(argv)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.out.with_name(args.out.name + ".tmp")
-    rows = 0
-    with tmp.open("w", newline="") as f:
-        w = csv.writer(f, lineterminator="\n")
-        w.writerow(header())
-        for row in cases(np.random.default_rng(SEED)):
-            w.writerow([v if isinstance(v, int) else repr(v) for v in row])
-            rows += 1
-    os.replace(tmp, args.out)  # atomic: a failed run never leaves a half-written golden file
-    print(f"gen_golden_polar: {rows} cases -> {args.out}")
-    return 0
+    return golden_csv.main("gen_golden_polar", __doc__.splitlines()[0], header, cases, SEED, argv)
 
 
 if __name__ == "__main__":

@@ -16,79 +16,60 @@ if(NOT EXISTS "${Python3_EXECUTABLE}")
 endif()
 
 set(MPIC_GOLDEN_DIR "${CMAKE_BINARY_DIR}/golden")
-set(MPIC_GOLDEN_KINEMATICS_CSV "${MPIC_GOLDEN_DIR}/kinematics.csv")
-add_custom_command(
-  OUTPUT "${MPIC_GOLDEN_KINEMATICS_CSV}"
-  COMMAND ${CMAKE_COMMAND} -E env "PYTHONPATH=${PROJECT_SOURCE_DIR}/tools"
-          "${Python3_EXECUTABLE}" "${PROJECT_SOURCE_DIR}/tools/gen_golden_kinematics.py"
-          --out "${MPIC_GOLDEN_KINEMATICS_CSV}"
-  DEPENDS "${PROJECT_SOURCE_DIR}/tools/gen_golden_kinematics.py"
-          "${PROJECT_SOURCE_DIR}/tools/mpic_ref/arm.py"
-  COMMENT "Generating golden kinematics vectors from the float64 reference"
-  VERBATIM)
-add_custom_target(golden_kinematics DEPENDS "${MPIC_GOLDEN_KINEMATICS_CSV}")
 
-add_executable(test_planar_kinematics test_planar_kinematics.cpp)
-target_link_libraries(test_planar_kinematics PRIVATE mpic::model GTest::gtest_main)
-target_compile_definitions(test_planar_kinematics PRIVATE
-  "MPIC_GOLDEN_KINEMATICS_CSV=\"${MPIC_GOLDEN_KINEMATICS_CSV}\"")
-mpic_target_warnings(test_planar_kinematics)
-add_dependencies(test_planar_kinematics golden_kinematics)
-gtest_discover_tests(test_planar_kinematics TEST_PREFIX "kinematics." DISCOVERY_MODE PRE_TEST)
+# mpic_host_test(<name> PREFIX <ctest prefix> SOURCES <files...>
+#                [GOLDEN <file name> DEFINE <macro> GENERATOR <script> DEPENDS <inputs...>])
+# A GoogleTest executable <name> with the project warnings, its tests registered as
+# <prefix><Suite>.<Test>. With GOLDEN, <script> (tools/) writes ${MPIC_GOLDEN_DIR}/<file name>
+# at build time with the venv's Python (regenerated when the script or DEPENDS change), and
+# the test gets its path as the string macro <macro>.
+function(mpic_host_test name)
+  cmake_parse_arguments(ARG "" "PREFIX;GOLDEN;DEFINE;GENERATOR" "SOURCES;DEPENDS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE mpic::model GTest::gtest_main)
+  mpic_target_warnings(${name})
+  if(ARG_GOLDEN)
+    set(out "${MPIC_GOLDEN_DIR}/${ARG_GOLDEN}")
+    set(script "${PROJECT_SOURCE_DIR}/tools/${ARG_GENERATOR}")
+    add_custom_command(
+      OUTPUT "${out}"
+      COMMAND ${CMAKE_COMMAND} -E env "PYTHONPATH=${PROJECT_SOURCE_DIR}/tools"
+              "${Python3_EXECUTABLE}" "${script}" --out "${out}"
+      DEPENDS "${script}" ${ARG_DEPENDS}
+      COMMENT "Generating golden vectors ${ARG_GOLDEN} from the float64 reference"
+      VERBATIM)
+    add_custom_target(golden_${name} DEPENDS "${out}")
+    add_dependencies(${name} golden_${name})
+    target_compile_definitions(${name} PRIVATE "${ARG_DEFINE}=\"${out}\"")
+  endif()
+  gtest_discover_tests(${name} TEST_PREFIX "${ARG_PREFIX}" DISCOVERY_MODE PRE_TEST)
+endfunction()
+
+set(MPIC_REF "${PROJECT_SOURCE_DIR}/tools/mpic_ref")
+set(MPIC_GOLDEN_CSV_TOOL "${PROJECT_SOURCE_DIR}/tools/golden_csv.py")
+
+# Planar kinematics (mpic/model/planar_kinematics.hpp) in float, double and fixed point.
+mpic_host_test(test_planar_kinematics PREFIX "kinematics." SOURCES test_planar_kinematics.cpp
+  GOLDEN kinematics.csv DEFINE MPIC_GOLDEN_KINEMATICS_CSV GENERATOR gen_golden_kinematics.py
+  DEPENDS "${MPIC_GOLDEN_CSV_TOOL}" "${MPIC_REF}/arm.py")
 
 # Arm dynamics M(q), h(q, qd) (mpic/model/planar_dynamics.hpp) in the double, float and
-# fixed-point builds, against golden vectors of the float64 reference generated at build time;
-# planar_model_no_float.cpp compiles the fixed-point model with float and double poisoned.
-set(MPIC_GOLDEN_DYNAMICS_CSV "${MPIC_GOLDEN_DIR}/dynamics.csv")
-add_custom_command(
-  OUTPUT "${MPIC_GOLDEN_DYNAMICS_CSV}"
-  COMMAND ${CMAKE_COMMAND} -E env "PYTHONPATH=${PROJECT_SOURCE_DIR}/tools"
-          "${Python3_EXECUTABLE}" "${PROJECT_SOURCE_DIR}/tools/gen_golden_dynamics.py"
-          --out "${MPIC_GOLDEN_DYNAMICS_CSV}"
-  DEPENDS "${PROJECT_SOURCE_DIR}/tools/gen_golden_dynamics.py"
-          "${PROJECT_SOURCE_DIR}/tools/mpic_ref/arm.py"
-  COMMENT "Generating golden dynamics vectors from the float64 reference"
-  VERBATIM)
-add_custom_target(golden_dynamics DEPENDS "${MPIC_GOLDEN_DYNAMICS_CSV}")
+# fixed-point builds; planar_model_no_float.cpp compiles the fixed-point model with float and
+# double poisoned.
+mpic_host_test(test_planar_dynamics PREFIX "dynamics."
+  SOURCES test_planar_dynamics.cpp planar_model_no_float.cpp
+  GOLDEN dynamics.csv DEFINE MPIC_GOLDEN_DYNAMICS_CSV GENERATOR gen_golden_dynamics.py
+  DEPENDS "${MPIC_GOLDEN_CSV_TOOL}" "${MPIC_REF}/arm.py")
 
-add_executable(test_planar_dynamics test_planar_dynamics.cpp planar_model_no_float.cpp)
-target_link_libraries(test_planar_dynamics PRIVATE mpic::model GTest::gtest_main)
-target_compile_definitions(test_planar_dynamics PRIVATE
-  "MPIC_GOLDEN_DYNAMICS_CSV=\"${MPIC_GOLDEN_DYNAMICS_CSV}\"")
-mpic_target_warnings(test_planar_dynamics)
-add_dependencies(test_planar_dynamics golden_dynamics)
-gtest_discover_tests(test_planar_dynamics TEST_PREFIX "dynamics." DISCOVERY_MODE PRE_TEST)
-
-# Polar task coordinates (mpic/model/polar_task.hpp) in the three builds, against golden
-# vectors of the float64 reference (tasks.polar_map) generated at build time.
-set(MPIC_GOLDEN_POLAR_CSV "${MPIC_GOLDEN_DIR}/polar.csv")
-add_custom_command(
-  OUTPUT "${MPIC_GOLDEN_POLAR_CSV}"
-  COMMAND ${CMAKE_COMMAND} -E env "PYTHONPATH=${PROJECT_SOURCE_DIR}/tools"
-          "${Python3_EXECUTABLE}" "${PROJECT_SOURCE_DIR}/tools/gen_golden_polar.py"
-          --out "${MPIC_GOLDEN_POLAR_CSV}"
-  DEPENDS "${PROJECT_SOURCE_DIR}/tools/gen_golden_polar.py"
-          "${PROJECT_SOURCE_DIR}/tools/gen_golden_kinematics.py"
-          "${PROJECT_SOURCE_DIR}/tools/mpic_ref/arm.py"
-          "${PROJECT_SOURCE_DIR}/tools/mpic_ref/tasks.py"
-  COMMENT "Generating golden polar task vectors from the float64 reference"
-  VERBATIM)
-add_custom_target(golden_polar DEPENDS "${MPIC_GOLDEN_POLAR_CSV}")
-
-add_executable(test_polar_task test_polar_task.cpp)
-target_link_libraries(test_polar_task PRIVATE mpic::model GTest::gtest_main)
-target_compile_definitions(test_polar_task PRIVATE
-  "MPIC_GOLDEN_POLAR_CSV=\"${MPIC_GOLDEN_POLAR_CSV}\"")
-mpic_target_warnings(test_polar_task)
-add_dependencies(test_polar_task golden_polar)
-gtest_discover_tests(test_polar_task TEST_PREFIX "kinematics.polar." DISCOVERY_MODE PRE_TEST)
+# Polar task coordinates (mpic/model/polar_task.hpp) against tasks.polar_map.
+mpic_host_test(test_polar_task PREFIX "kinematics.polar." SOURCES test_polar_task.cpp
+  GOLDEN polar.csv DEFINE MPIC_GOLDEN_POLAR_CSV GENERATOR gen_golden_polar.py
+  DEPENDS "${MPIC_GOLDEN_CSV_TOOL}" "${PROJECT_SOURCE_DIR}/tools/gen_golden_kinematics.py"
+          "${MPIC_REF}/arm.py" "${MPIC_REF}/tasks.py")
 
 # Integer kernels of the fixed-point core (mpic/fixed/intmath.hpp). The references are
 # long double libm and __int128 in the test itself, so there is no golden file.
-add_executable(test_intmath test_intmath.cpp intmath_no_float.cpp)
-target_link_libraries(test_intmath PRIVATE mpic::model GTest::gtest_main)
-mpic_target_warnings(test_intmath)
-gtest_discover_tests(test_intmath TEST_PREFIX "intmath." DISCOVERY_MODE PRE_TEST)
+mpic_host_test(test_intmath PREFIX "intmath." SOURCES test_intmath.cpp intmath_no_float.cpp)
 # The header's constants and polynomial coefficients must be what the script derives.
 add_test(NAME intmath_coeffs_match
          COMMAND "${Python3_EXECUTABLE}" "${PROJECT_SOURCE_DIR}/tools/gen_intmath_coeffs.py"
@@ -96,30 +77,9 @@ add_test(NAME intmath_coeffs_match
 
 # The Q-format scalar (mpic/fixed/fixed.hpp): rounding, saturation, flag, formats, accumulator,
 # against exact __int128 / long double references in the test itself.
-add_executable(test_fixed test_fixed.cpp)
-target_link_libraries(test_fixed PRIVATE mpic::model GTest::gtest_main)
-mpic_target_warnings(test_fixed)
-gtest_discover_tests(test_fixed TEST_PREFIX "fixed." DISCOVERY_MODE PRE_TEST)
+mpic_host_test(test_fixed PREFIX "fixed." SOURCES test_fixed.cpp)
 
-# Linear-algebra kernels (mpic/linalg/) in the float, double and fixed-point builds, against
-# golden vectors of the float64 reference generated into the build tree at build time.
-set(MPIC_GOLDEN_LINALG_TXT "${MPIC_GOLDEN_DIR}/linalg.txt")
-add_custom_command(
-  OUTPUT "${MPIC_GOLDEN_LINALG_TXT}"
-  COMMAND ${CMAKE_COMMAND} -E env "PYTHONPATH=${PROJECT_SOURCE_DIR}/tools"
-          "${Python3_EXECUTABLE}" "${PROJECT_SOURCE_DIR}/tools/gen_golden_linalg.py"
-          --out "${MPIC_GOLDEN_LINALG_TXT}"
-  DEPENDS "${PROJECT_SOURCE_DIR}/tools/gen_golden_linalg.py"
-          "${PROJECT_SOURCE_DIR}/tools/mpic_ref/arm.py"
-          "${PROJECT_SOURCE_DIR}/tools/mpic_ref/scenarios.py"
-  COMMENT "Generating golden linear-algebra vectors from the float64 reference"
-  VERBATIM)
-add_custom_target(golden_linalg DEPENDS "${MPIC_GOLDEN_LINALG_TXT}")
-
-add_executable(test_linalg test_linalg.cpp)
-target_link_libraries(test_linalg PRIVATE mpic::model GTest::gtest_main)
-target_compile_definitions(test_linalg PRIVATE
-  "MPIC_GOLDEN_LINALG_TXT=\"${MPIC_GOLDEN_LINALG_TXT}\"")
-mpic_target_warnings(test_linalg)
-add_dependencies(test_linalg golden_linalg)
-gtest_discover_tests(test_linalg TEST_PREFIX "linalg." DISCOVERY_MODE PRE_TEST)
+# Linear-algebra kernels (mpic/linalg/) in the float, double and fixed-point builds.
+mpic_host_test(test_linalg PREFIX "linalg." SOURCES test_linalg.cpp
+  GOLDEN linalg.txt DEFINE MPIC_GOLDEN_LINALG_TXT GENERATOR gen_golden_linalg.py
+  DEPENDS "${MPIC_REF}/arm.py" "${MPIC_REF}/scenarios.py")
