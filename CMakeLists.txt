@@ -30,6 +30,10 @@ include(Sanitizers) # applies MPIC_SANITIZE to the whole build
 # The pure, templated control core (no I/O, no heap); the benchmark kernels; in cross builds
 # the board port and its image (firmware/board/).
 add_subdirectory(firmware)
+# Host adapters of the core: the controller's C ABI for the host tools.
+if(NOT CMAKE_CROSSCOMPILING)
+  add_subdirectory(host/ctl_abi)
+endif()
 
 if(MPIC_BUILD_TESTS)
   enable_testing()

@@ -1,0 +1,136 @@
+// Types of the controller's quantities, per scalar: one type for floating point, a Q format
+// per quantity for fx::Fixed (ranges and error budget: docs/fixed_point.md, "Controller").
+// Also the conversions the configuration path needs (double -> scalar with a range check)
+// and the angle wrap of task deviations.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <type_traits>
+
+#include "mpic/fixed/fixed.hpp"
+#include "mpic/fixed/intmath.hpp"
+#include "mpic/model/planar_kinematics.hpp"
+
+namespace mpic::control {
+
+/// Floating point: every quantity is Scalar.
+template <typename Scalar, typename Enable = void>
+struct ControlTypes {
+  static_assert(std::is_floating_point_v<Scalar>, "ControlTypes: float, double or fx::Fixed<F>");
+  using time_type = Scalar;           ///< trajectory time t [s]
+  using force_type = Scalar;          ///< measured forces F [N | N m]
+  using task_vel_type = Scalar;       ///< task velocities J qd, Xd^d [m/s | rad/s]
+  using task_accel_type = Scalar;     ///< task accelerations [m/s^2 | rad/s^2]
+  using gain_m_type = Scalar;         ///< M_eff^-1 M_t, dimensionless (<= 1)
+  using gain_b_type = Scalar;         ///< M_eff^-1 B_t [1/s]
+  using gain_k_type = Scalar;         ///< M_eff^-1 K_t [1/s^2]
+  using inv_mass_type = Scalar;       ///< M_eff^-1 [1/kg | 1/(kg m^2)]
+  using sqrt_mass_type = Scalar;      ///< C with C^T C = M_eff [kg^1/2]
+  using mobility_type = Scalar;       ///< M^-1 J^T, its projections [1/(kg m)]
+  using half_mobility_type = Scalar;  ///< L^-1 J^T (Cholesky intermediate) [1/(kg^1/2)]
+  using task_mobility_type = Scalar;  ///< J M^-1 J^T [1/kg]
+  using gram_type = Scalar;           ///< C J M^-1 J^T C^T, dimensionless
+  using gram_inv_type = Scalar;       ///< its pseudo-inverse, dimensionless
+  using task_inertia_type = Scalar;   ///< Lambda, C^T G^+ C [kg]
+  using weighted_accel_type = Scalar; ///< C (a - J qdd) [kg^1/2 m/s^2]
+  using task_force_type = Scalar;     ///< task-space forces of the levels [N]
+  using torque_type = Scalar;         ///< joint torques [N m]
+  using damping_type = Scalar;        ///< d [N m s/rad]
+  using proj_inv_type = Scalar;       ///< (P^T M^-1 J_v^T)^+ of (52) [kg m]
+  using svd_type = Scalar;            ///< J_c in the SVD of the first approach [m]
+  using cmp_m_type = Scalar;          ///< H_M = U^T W^2 M_c^-1 W^2 U [1/kg]
+  using cmp_b_type = Scalar;          ///< H_B [s/N m]
+  using cmp_k_type = Scalar;          ///< H_K [m/N]
+  using imp_m_type = Scalar;          ///< realised M~ in the SVD basis [kg]
+  using imp_b_type = Scalar;          ///< realised B~ [N s/m]
+  using imp_k_type = Scalar;          ///< realised K~ [N/m]
+  using weight_sq_type = Scalar;      ///< W^2 of (22)
+  using limit_rate_type = Scalar;     ///< slew limit per period [N m]
+  using rel_tol_type = Scalar;        ///< relative rank thresholds
+  using mob_rate_type = Scalar;       ///< J M^-1 qd [1/(kg m) rad/s]
+  using momentum_type = Scalar;       ///< Lambda J M^-1 qd, (52)'s coefficients [kg m/s]
+  using ratio_type = Scalar;          ///< Lambda J_e M^-1 J_v^T, dimensionless
+  using poly_type = Scalar;           ///< polynomial factors of (55), dimensionless
+  using inv_time_type = Scalar;       ///< 1 / tf [1/s]
+  using inv_time_sq_type = Scalar;    ///< 1 / tf^2 [1/s^2]
+};
+
+/// Fixed point: the Q formats (Fixed<F>: LSB 2^-F, range +-2^(29-F)).
+template <int F>
+struct ControlTypes<fx::Fixed<F>> {
+  using time_type = fx::Fixed<20>;           // +-512 s, 1 us
+  using force_type = fx::Fixed<22>;          // +-128 N
+  using task_vel_type = fx::Fixed<22>;       // +-128 m/s
+  using task_accel_type = fx::Fixed<18>;     // +-2048 m/s^2
+  using gain_m_type = fx::Fixed<28>;         // +-2
+  using gain_b_type = fx::Fixed<20>;         // +-512 1/s
+  using gain_k_type = fx::Fixed<14>;         // +-32768 1/s^2
+  using inv_mass_type = fx::Fixed<22>;       // +-128 1/kg
+  using sqrt_mass_type = fx::Fixed<24>;      // +-32 kg^1/2
+  using mobility_type = fx::Fixed<23>;       // +-64
+  using half_mobility_type = fx::Fixed<24>;  // +-32
+  using task_mobility_type = fx::Fixed<23>;  // +-64 1/kg
+  using gram_type = fx::Fixed<24>;           // +-32
+  using gram_inv_type = fx::Fixed<18>;       // +-2048
+  using task_inertia_type = fx::Fixed<18>;   // +-2048 kg
+  using weighted_accel_type = fx::Fixed<19>; // +-1024
+  using task_force_type = fx::Fixed<18>;     // +-2048 N
+  using torque_type = fx::Fixed<18>;         // +-2048 N m
+  using damping_type = fx::Fixed<20>;        // +-512 N m s/rad
+  using proj_inv_type = fx::Fixed<16>;       // +-8192 kg m
+  using svd_type = fx::Fixed<25>;            // +-16 m
+  using cmp_m_type = fx::Fixed<24>;          // +-32 1/kg
+  using cmp_b_type = fx::Fixed<26>;          // +-8
+  using cmp_k_type = fx::Fixed<28>;          // +-2
+  using imp_m_type = fx::Fixed<24>;          // +-32 kg
+  using imp_b_type = fx::Fixed<20>;          // +-512
+  using imp_k_type = fx::Fixed<16>;          // +-8192
+  using weight_sq_type = fx::Fixed<24>;      // +-32
+  using limit_rate_type = fx::Fixed<18>;     // +-2048 N m
+  using rel_tol_type = fx::Fixed<28>;        // +-2
+  using mob_rate_type = fx::Fixed<20>;       // +-512
+  using momentum_type = fx::Fixed<18>;       // +-2048
+  using ratio_type = fx::Fixed<24>;          // +-32
+  using poly_type = fx::Fixed<24>;           // +-32
+  using inv_time_type = fx::Fixed<24>;       // +-32 1/s (tf >= 1/32 s)
+  using inv_time_sq_type = fx::Fixed<20>;    // +-512 1/s^2
+};
+
+/// double -> T for the configuration path: false if x does not fit T's range.
+template <typename T>
+bool convert(double x, T& out) {
+  if constexpr (std::is_floating_point_v<T>) {
+    out = static_cast<T>(x);
+    return std::isfinite(x) && std::fabs(x) <= static_cast<double>(std::numeric_limits<T>::max());
+  } else {
+    const double scaled = std::floor(std::ldexp(x, T::kFracBits) + 0.5);
+    if (!(std::fabs(scaled) <= static_cast<double>(fx::kRawMax))) {
+      out = T();
+      return false;
+    }
+    out = T::from_raw(static_cast<std::int64_t>(scaled));
+    return true;
+  }
+}
+
+/// Task deviations on angular axes wrapped to [-pi, pi) [rad].
+template <typename Scalar, typename Enable = void>
+struct AngleOps {
+  static Scalar wrap(Scalar a_rad) {
+    const Scalar two_pi = Scalar(6.283185307179586476925286766559);
+    return static_cast<Scalar>(std::remainder(a_rad, two_pi));
+  }
+};
+
+template <int F>
+struct AngleOps<fx::Fixed<F>> {
+  /// Through a binary angle: the uint32 wrap is the angle wrap (exact up to one rounding).
+  static fx::Fixed<F> wrap(fx::Fixed<F> a_rad) {
+    return fx::Fixed<F>::from_raw(
+        fx::intmath::turn_to_rad(fx::intmath::rad_to_turn(a_rad.raw(), F), F));
+  }
+};
+
+}  // namespace mpic::control

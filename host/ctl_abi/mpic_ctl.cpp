@@ -1,0 +1,62 @@
+// The C ABI of mpic_ctl.h over the controllers of ctl_impl.hpp.
+#include "mpic_ctl.h"
+
+#include <new>
+
+#include "ctl_impl.hpp"
+
+struct mpic_ctl {
+  std::unique_ptr<mpic::ctl_abi::ControllerBase> impl;
+};
+
+extern "C" {
+
+mpic_ctl* mpic_ctl_create(int32_t scalar, int32_t num_joints, int32_t num_virtual) {
+  std::unique_ptr<mpic::ctl_abi::ControllerBase> impl;
+  switch (scalar) {
+    case MPIC_CTL_FIXED: impl = mpic::ctl_abi::make_fixed(num_joints, num_virtual); break;
+    case MPIC_CTL_FLOAT: impl = mpic::ctl_abi::make_float(num_joints, num_virtual); break;
+    case MPIC_CTL_DOUBLE: impl = mpic::ctl_abi::make_double(num_joints, num_virtual); break;
+    default: break;
+  }
+  if (!impl) return nullptr;
+  auto* ctl = new (std::nothrow) mpic_ctl;
+  if (ctl != nullptr) ctl->impl = std::move(impl);
+  return ctl;
+}
+
+void mpic_ctl_destroy(mpic_ctl* ctl) { delete ctl; }
+
+int32_t mpic_ctl_configure(mpic_ctl* ctl, const mpic_ctl_config* config) {
+  if (ctl == nullptr || config == nullptr) return MPIC_CTL_E_SIZE;
+  return ctl->impl->configure(*config);
+}
+
+uint32_t mpic_ctl_step(mpic_ctl* ctl, const mpic_ctl_sample* sample, mpic_ctl_command* command) {
+  if (ctl == nullptr || sample == nullptr || command == nullptr) return MPIC_CTL_STATUS_NOT_CONFIGURED;
+  return ctl->impl->run(*sample, *command, true);
+}
+
+uint32_t mpic_ctl_evaluate(mpic_ctl* ctl, const mpic_ctl_sample* sample, mpic_ctl_command* command) {
+  if (ctl == nullptr || sample == nullptr || command == nullptr) return MPIC_CTL_STATUS_NOT_CONFIGURED;
+  return ctl->impl->run(*sample, *command, false);
+}
+
+uint32_t mpic_ctl_evaluate_many(mpic_ctl* ctl, const mpic_ctl_sample* samples,
+                                mpic_ctl_command* commands, int32_t count) {
+  if (ctl == nullptr || samples == nullptr || commands == nullptr) return MPIC_CTL_STATUS_NOT_CONFIGURED;
+  uint32_t all = 0;
+  for (int32_t i = 0; i < count; ++i) all |= ctl->impl->run(samples[i], commands[i], false);
+  return all;
+}
+
+void mpic_ctl_reset(mpic_ctl* ctl) {
+  if (ctl != nullptr) ctl->impl->reset();
+}
+
+const char* mpic_ctl_error_name(int32_t code) {
+  if (code < 0 || code > MPIC_CTL_E_MODEL) return "unknown";
+  return mpic::control::config_error_name(static_cast<mpic::control::ConfigError>(code));
+}
+
+}  // extern "C"
