@@ -69,6 +69,6 @@ def test_bad_arguments_give_a_clear_error(args, msg, tmp_path):
 
 
 def test_engine_not_built_yet_is_reported(tmp_path):
-    r = _mpic("sim", "--scenario", "fig7", "--engine", "firmware", "--out", str(tmp_path / "x"))
+    r = _mpic("sim", "--scenario", "fig7", "--engine", "hil", "--out", str(tmp_path / "x"))
     assert r.returncode == 2 and "not built yet" in r.stderr
     assert not (tmp_path / "x").exists()

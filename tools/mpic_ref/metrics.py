@@ -204,3 +204,49 @@ def criteria(name: str, run: Run, errs: list[dict], baseline_fig5: Run | None = 
 def as_dicts(crits: list[Criterion]) -> list[dict]:
     return [asdict(c) for c in crits]
 
+
+
+# Agreement of two engines' closed-loop runs of one scenario (`sim --engine firmware`).
+AGREEMENT_LIMIT = 1e-3  # max |fw - ref| within 0.1 % of the axis's peak
+# Floors of an axis's peak: an axis the reference holds still (fig12's joint-3 y moves 9 um in
+# the 2-s window) would otherwise be judged against its own round-off-sized excursion. The
+# floors are the scale of the scenarios' own hold limits (RADIAL_ERR_LIMIT_M, VP_Y_DEV_LIMIT_M).
+AGREEMENT_PEAK_FLOOR_M = 1e-3
+AGREEMENT_PEAK_FLOOR_RAD = 1e-3
+WORLD_AXES = ("x", "y", "phi")
+
+
+def trajectory_agreement(run: Run, ref: Run, window_s: float = CRITERIA_WINDOW_S):
+    """(rows, criterion): world trajectories of run (e.g. firmware) against ref (the reference).
+
+    Per point (xe, xv1, ...) and world axis (x, y, phi): max over the window of |run - ref|,
+    divided by the axis's peak. The peak is defined as metrics' peak |target| is, for the
+    reference's motion: max over the window of |ref(t) - ref(0)|, the axis's excursion, but at
+    least AGREEMENT_PEAK_FLOOR_M (x, y) or AGREEMENT_PEAK_FLOOR_RAD (phi). The criterion: the
+    largest ratio < AGREEMENT_LIMIT. Runs of different length (a diverged run) fail.
+    """
+    w_ref = ref.t <= window_s + 1e-9
+    w_run = run.t <= window_s + 1e-9
+    same = (not run.diverged and w_run.sum() == w_ref.sum()
+            and np.allclose(run.t[w_run], ref.t[w_ref], rtol=0, atol=1e-9))
+    series = [("xe", run.xe_world, ref.xe_world)] + [
+        (f"xv{j + 1}", run.xv_world[:, j], ref.xv_world[:, j]) for j in range(ref.xv_world.shape[1])]
+    rows = []
+    for point, a, b in series:
+        for i, axis in enumerate(WORLD_AXES):
+            rb = b[w_ref, i]
+            excursion = float(np.max(np.abs(rb - rb[0])))
+            floor = AGREEMENT_PEAK_FLOOR_RAD if axis == "phi" else AGREEMENT_PEAK_FLOOR_M
+            peak = max(excursion, floor)
+            diff = float(np.max(np.abs(a[w_run, i] - rb))) if same else float("inf")
+            if not np.isfinite(diff):
+                diff = float("inf")
+            rows.append({"point": point, "axis": axis, "max_abs_diff": diff, "excursion": excursion,
+                         "peak": peak, "diff_over_peak": diff / peak})
+    worst = max(rows, key=lambda r: r["diff_over_peak"])
+    v = worst["diff_over_peak"]
+    crit = Criterion("agreement with the reference run", v, AGREEMENT_LIMIT, bool(v < AGREEMENT_LIMIT),
+                     f"max |run - ref| / peak {v:.2e} < {AGREEMENT_LIMIT:g} (worst "
+                     f"{worst['point']}_{worst['axis']}: {worst['max_abs_diff']:.3g} of peak "
+                     f"{worst['peak']:.3g})" if same else "runs differ in length (diverged?)")
+    return rows, crit

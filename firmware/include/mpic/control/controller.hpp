@@ -223,8 +223,8 @@ class Controller {
     Law law;
     bool use_52;                       ///< dissipation (52) rather than (51)
     Damping d_Nms;
-    Time dt_s, half_dt_s;
-    typename Types::time_type quarter_dt_sq_s2;  ///< dt^2 / 4 [s^2] (in the time format)
+    Time dt_s;                          ///< control period dt [s] (time format: for t + dt)
+    typename Types::period_type half_dt_s;  ///< dt / 2 [s], fine format (the targets' M_eff)
     PointParams pts[linalg::detail::extent(kPoints)];          ///< [v1, v2, e]
     Mat<SqrtMass, kVR, kVR> c_v;       ///< block-diagonal C of the virtual end-points
     // First approach constants, in J_c row order: W^2 A^-1 W^2 for A = M_c, B_c, K_c, W^2 and
@@ -256,7 +256,6 @@ class Controller {
     const double dt = 1.0 / c.rate_hz;
     cv(dt, p.dt_s);
     cv(0.5 * dt, p.half_dt_s);
-    cv(0.25 * dt * dt, p.quarter_dt_sq_s2);
     for (int j = 0; j < kPoints; ++j) {
       const PointConfig& pc = j == kEndEffector ? c.end_effector : c.virtual_points[j];
       ok &= convert_point(pc, dt, p.pts[j]);
@@ -538,15 +537,12 @@ class Controller {
     const bool m_ok = linalg::cholesky_factor(dyn.mass_matrix, kMinPivot, chol) == linalg::Status::kOk;
     Mat<Scalar, N, kRows> jt{};
     linalg::transpose(jc_, jt);
-    linalg::cholesky_solve<HalfMobility>(chol, jt, xm_);
-    for (int i = 0; i < kRows; ++i) {
-      for (int j = i; j < kRows; ++j) {
-        linalg::Dot<Scalar, Mobility> acc{};
-        for (int k = 0; k < N; ++k) acc.mac(jc_(i, k), xm_(k, j));
-        s_(i, j) = acc.template result<TaskMobility>();
-        s_(j, i) = s_(i, j);
-      }
-    }
+    // Y = L^-1 J_c^T, S = Y^T Y (exactly symmetric, and the error of the factor enters
+    // once: cond(L) = sqrt(cond M)), X = L^-T Y = M^-1 J_c^T.
+    Mat<HalfMobility, N, kRows> y_half{};
+    linalg::forward_substitute(chol, jt, y_half);
+    linalg::back_substitute(chol, y_half, xm_);
+    linalg::gram(y_half, s_);
     const auto s_ee = block<kE, kE, 3, 3>(s_);
     Mat<TaskInertia, 3, 3> lambda{};
     const int rank_e = linalg::pinv(s_ee, threshold(Tol::kEigen, detail::trace(s_ee)), lambda);
@@ -661,7 +657,8 @@ class Controller {
     for (int k = 0; k < N; ++k) {
       linalg::Dot<Scalar, TaskForce> acc{};
       for (int i = 0; i < kRows; ++i) acc.mac(jc_(i, k), f_task(i));
-      out.tau_Nm(k) = dyn.bias(k) + tau_d(k) + acc.template result<Torque>();
+      out.tau_Nm(k) = linalg::multiply<Torque>(dyn.bias(k), one_unit()) + tau_d(k) +
+                      acc.template result<Torque>();
     }
     if (!m_ok || rank_e < rank_of_end_effector()) out.status |= kStatusNearSingular;
 
@@ -828,13 +825,14 @@ class Controller {
     using UnitS = linalg::UnitOf<Svd>;
     Mat<UnitS, kRows, N> u{};
     int rank = 0;
+    bool keep[linalg::detail::extent(N)] = {};
     for (int j = 0; j < N; ++j) {
-      const bool keep = tol < sigma(j);
-      rank += keep ? 1 : 0;
-      const Svd sj = SOps::select(keep, sigma(j), SOps::one());
+      keep[j] = tol < sigma(j);
+      rank += keep[j] ? 1 : 0;
+      const Svd sj = SOps::select(keep[j], sigma(j), SOps::one());
       for (int i = 0; i < kRows; ++i) {
         const UnitS uij = linalg::divide<UnitS>(b(i, j), sj);
-        u(i, j) = linalg::ScalarOps<UnitS>::select(keep, uij, linalg::ScalarOps<UnitS>::zero());
+        u(i, j) = linalg::ScalarOps<UnitS>::select(keep[j], uij, linalg::ScalarOps<UnitS>::zero());
       }
     }
     // G = U^T W^2 U; H_A = U^T (W^2 A^-1 W^2) U; A~ (in the basis) = G H_A^+ G.
@@ -847,17 +845,18 @@ class Controller {
     Mat<ImpM, N, N> e_m{};
     Mat<ImpB, N, N> e_b{};
     Mat<ImpK, N, N> e_k{};
-    realised(u, p.q_m, g, e_m);
-    realised(u, p.q_b, g, e_b);
-    realised(u, p.q_k, g, e_k);
-    // E = E_M + dt/2 E_B + dt^2/4 E_K and its pseudo-inverse.
+    realised(u, p.q_m, g, keep, e_m);
+    realised(u, p.q_b, g, keep, e_b);
+    realised(u, p.q_k, g, keep, e_k);
+    // E = E_M + dt/2 E_B + dt^2/4 E_K = E_M + h (E_B + h E_K), h = dt/2, and its inverse.
     Mat<ImpM, N, N> e_eff{};
     for (int i = 0; i < N; ++i)
       for (int j = 0; j < N; ++j)
-        e_eff(i, j) = e_m(i, j) + linalg::multiply<ImpM>(p.half_dt_s, e_b(i, j)) +
-                      linalg::multiply<ImpM>(p.quarter_dt_sq_s2, e_k(i, j));
+        e_eff(i, j) = e_m(i, j) + linalg::multiply<ImpM>(
+                                      p.half_dt_s, e_b(i, j) + linalg::multiply<ImpB>(
+                                                                   p.half_dt_s, e_k(i, j)));
     Mat<InvMass, N, N> e_inv{};
-    linalg::pinv(e_eff, threshold(Tol::kEigen, detail::trace(e_eff)), e_inv);
+    masked_spd_inverse(e_eff, keep, e_inv);
     // U^T g = E_M U^T (Xdd^d + J̇q̇) - E_B U^T dXd - E_K U^T dX + U^T F - U^T M_c J̇q̇
     // (g of (34) with its term (M~ - M_c) J̇q̇).
     Vec<Force, kRows> mc_jdq{};
@@ -911,22 +910,51 @@ class Controller {
     Mat<TaskMobility, N, N> gp{};
     linalg::congruence_t<TaskMobility>(u, s_, gp);
     Mat<TaskInertia, N, N> gp_inv{};
-    linalg::pinv(gp, threshold(Tol::kEigen, detail::trace(gp)), gp_inv);
+    masked_spd_inverse(gp, keep, gp_inv);
     Vec<TaskForce, N> z{};
     linalg::matvec(gp_inv, c, z);
     linalg::matvec(u, z, f);
     return rank;
   }
 
-  /// G H_A^+ G with H_A = U^T Q_A U (Q_A = W^2 A^-1 W^2).
+  /// G H_A^-1 G with H_A = U^T Q_A U (Q_A = W^2 A^-1 W^2), inverted on the kept columns.
   template <typename TQ, typename TE>
   static void realised(const Mat<linalg::UnitOf<Svd>, kRows, N>& u, const Mat<TQ, kRows, kRows>& q,
-                       const Mat<WeightSq, N, N>& g, Mat<TE, N, N>& out) {
+                       const Mat<WeightSq, N, N>& g, const bool (&keep)[linalg::detail::extent(N)],
+                       Mat<TE, N, N>& out) {
     Mat<TQ, N, N> h{};
     linalg::congruence_t<TQ>(u, q, h);
     Mat<TE, N, N> h_inv{};
-    linalg::pinv(h, threshold(Tol::kEigen, detail::trace(h)), h_inv);
+    masked_spd_inverse(h, keep, h_inv);
     linalg::congruence<TE>(g, h_inv, out);
+  }
+
+  /// The inverse of the SPD block of a on the kept rows and columns (zero elsewhere), by
+  /// Cholesky with the dropped rows and columns replaced by the identity: the same
+  /// instructions for every rank. A pivot at the floor (not SPD) gives a bounded result.
+  template <typename TI, typename T>
+  static void masked_spd_inverse(const Mat<T, N, N>& a, const bool (&keep)[linalg::detail::extent(N)],
+                                 Mat<TI, N, N>& out) {
+    // In one working format for all: it must hold the entries and 1/sqrt of the pivots.
+    using W = typename Types::spd_work_type;
+    using TOps = linalg::ScalarOps<W>;
+    Mat<W, N, N> m{};
+    Mat<W, N, N> id{};
+    for (int i = 0; i < N; ++i) {
+      for (int j = 0; j < N; ++j) {
+        const W eye = i == j ? TOps::one() : TOps::zero();
+        m(i, j) = TOps::select(keep[i] && keep[j], linalg::multiply<W>(a(i, j), one_unit()), eye);
+        id(i, j) = eye;
+      }
+    }
+    linalg::CholeskyFactor<W, N> f{};
+    constexpr W kFloor = detail::konst<W>(1e-6);
+    (void)linalg::cholesky_factor(m, kFloor, f);
+    Mat<TI, N, N> inv{};
+    linalg::cholesky_solve<typename Types::chol_tmp_type>(f, id, inv);
+    using IOps = linalg::ScalarOps<TI>;
+    for (int i = 0; i < N; ++i)
+      for (int j = 0; j < N; ++j) out(i, j) = IOps::select(keep[i] && keep[j], inv(i, j), IOps::zero());
   }
 
   Params active_{};

@@ -20,6 +20,7 @@ template <typename Scalar, typename Enable = void>
 struct ControlTypes {
   static_assert(std::is_floating_point_v<Scalar>, "ControlTypes: float, double or fx::Fixed<F>");
   using time_type = Scalar;           ///< trajectory time t [s]
+  using period_type = Scalar;         ///< dt / 2 [s]
   using force_type = Scalar;          ///< measured forces F [N | N m]
   using task_vel_type = Scalar;       ///< task velocities J qd, Xd^d [m/s | rad/s]
   using task_accel_type = Scalar;     ///< task accelerations [m/s^2 | rad/s^2]
@@ -55,12 +56,15 @@ struct ControlTypes {
   using poly_type = Scalar;           ///< polynomial factors of (55), dimensionless
   using inv_time_type = Scalar;       ///< 1 / tf [1/s]
   using inv_time_sq_type = Scalar;    ///< 1 / tf^2 [1/s^2]
+  using chol_tmp_type = Scalar;       ///< l^-1 of the first approach's SPD inverses
+  using spd_work_type = Scalar;       ///< the matrices of those inverses
 };
 
 /// Fixed point: the Q formats (Fixed<F>: LSB 2^-F, range +-2^(29-F)).
 template <int F>
 struct ControlTypes<fx::Fixed<F>> {
   using time_type = fx::Fixed<20>;           // +-512 s, 1 us
+  using period_type = fx::Fixed<28>;         // +-2 s, 3.7e-9 s
   using force_type = fx::Fixed<22>;          // +-128 N
   using task_vel_type = fx::Fixed<22>;       // +-128 m/s
   using task_accel_type = fx::Fixed<18>;     // +-2048 m/s^2
@@ -69,15 +73,15 @@ struct ControlTypes<fx::Fixed<F>> {
   using gain_k_type = fx::Fixed<14>;         // +-32768 1/s^2
   using inv_mass_type = fx::Fixed<22>;       // +-128 1/kg
   using sqrt_mass_type = fx::Fixed<24>;      // +-32 kg^1/2
-  using mobility_type = fx::Fixed<23>;       // +-64
-  using half_mobility_type = fx::Fixed<24>;  // +-32
-  using task_mobility_type = fx::Fixed<23>;  // +-64 1/kg
+  using mobility_type = fx::Fixed<22>;       // +-128
+  using half_mobility_type = fx::Fixed<23>;  // +-64
+  using task_mobility_type = fx::Fixed<21>;  // +-256 1/kg
   using gram_type = fx::Fixed<24>;           // +-32
   using gram_inv_type = fx::Fixed<18>;       // +-2048
   using task_inertia_type = fx::Fixed<18>;   // +-2048 kg
-  using weighted_accel_type = fx::Fixed<19>; // +-1024
-  using task_force_type = fx::Fixed<18>;     // +-2048 N
-  using torque_type = fx::Fixed<18>;         // +-2048 N m
+  using weighted_accel_type = fx::Fixed<17>; // +-4096
+  using task_force_type = fx::Fixed<16>;     // +-8192 N
+  using torque_type = fx::Fixed<16>;         // +-8192 N m
   using damping_type = fx::Fixed<20>;        // +-512 N m s/rad
   using proj_inv_type = fx::Fixed<16>;       // +-8192 kg m
   using svd_type = fx::Fixed<25>;            // +-16 m
@@ -88,14 +92,16 @@ struct ControlTypes<fx::Fixed<F>> {
   using imp_b_type = fx::Fixed<20>;          // +-512
   using imp_k_type = fx::Fixed<16>;          // +-8192
   using weight_sq_type = fx::Fixed<24>;      // +-32
-  using limit_rate_type = fx::Fixed<18>;     // +-2048 N m
+  using limit_rate_type = fx::Fixed<16>;     // +-8192 N m
   using rel_tol_type = fx::Fixed<28>;        // +-2
-  using mob_rate_type = fx::Fixed<20>;       // +-512
-  using momentum_type = fx::Fixed<18>;       // +-2048
+  using mob_rate_type = fx::Fixed<18>;       // +-2048
+  using momentum_type = fx::Fixed<16>;       // +-8192
   using ratio_type = fx::Fixed<24>;          // +-32
-  using poly_type = fx::Fixed<24>;           // +-32
+  using poly_type = fx::Fixed<22>;           // +-128
   using inv_time_type = fx::Fixed<24>;       // +-32 1/s (tf >= 1/32 s)
   using inv_time_sq_type = fx::Fixed<20>;    // +-512 1/s^2
+  using chol_tmp_type = fx::Fixed<20>;       // +-512
+  using spd_work_type = fx::Fixed<24>;       // +-32
 };
 
 /// double -> T for the configuration path: false if x does not fit T's range.

@@ -108,7 +108,9 @@ int pinv_impl(const Mat<T, R, C>& a, T rank_tol, T damping, Mat<TP, C, R>& out) 
     Dot<T, T> sum_sq = sum_sq_a;
     for (int i = kRows; i < kStackRows; ++i) sum_sq.mac(b(i, j), b(i, j));
     const bool keep = sum_sq_a.greater(tol_sq);
-    const T norm = Ops::select(keep, sum_sq.template sqrt_result<T>(), rank_tol);  // > 0
+    // A dropped column divides by 1 (its factor is discarded): dividing by rank_tol would
+    // overflow TP and raise the sticky saturation flag for a value nobody uses.
+    const T norm = Ops::select(keep, sum_sq.template sqrt_result<T>(), Ops::one());
     inv_norm(j) = ScalarOps<TP>::select(keep, divide<TP>(Ops::one(), norm), ScalarOps<TP>::zero());
     rank += static_cast<int>(keep);
   }
