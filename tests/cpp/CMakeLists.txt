@@ -83,3 +83,7 @@ mpic_host_test(test_fixed PREFIX "fixed." SOURCES test_fixed.cpp)
 mpic_host_test(test_linalg PREFIX "linalg." SOURCES test_linalg.cpp
   GOLDEN linalg.txt DEFINE MPIC_GOLDEN_LINALG_TXT GENERATOR gen_golden_linalg.py
   DEPENDS "${MPIC_REF}/arm.py" "${MPIC_REF}/scenarios.py")
+
+# The controller (mpic/control/): configuration, limits, flags, and 100,000 closed-loop steps
+# with the heap interposed.
+mpic_host_test(test_controller PREFIX "controller." SOURCES test_controller.cpp)

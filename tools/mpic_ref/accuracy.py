@@ -28,6 +28,13 @@ Per scenario (`./tools/mpic accuracy`, docs/running.md):
    float build is for (telling quantisation error from algorithm error). Its SNR against the
    exact state and the input-rounding SNR are reported too. The fixed build is judged against the
    exact state (its input formats are finer: q in Q25, 3e-8 rad).
+
+   Operating range: a perturbed state at which the reference itself asks for more than
+   metrics.BOUND_TAU_NM (2000 N m, the scenarios' boundedness limit) on some joint -- the circle's
+   arm near a singular or near-centre posture -- lies outside the range the controller is built
+   for (its torque format saturates there, flagged SATURATED, and the torque limit would clip
+   it); such states are left out and counted ("excluded"), and OVERSAMPLE extra states are drawn
+   so that N remain.
 """
 from __future__ import annotations
 
@@ -37,7 +44,7 @@ import time
 import numpy as np
 
 from . import controller as ctl
-from . import firmware, scenarios, sim, tasks
+from . import firmware, metrics, scenarios, sim, tasks
 
 RATE_HZ = sim.DEFAULT_RATE_HZ
 DEFAULT_STATES = 10_000
@@ -47,6 +54,8 @@ Q_PERTURB_RAD = 0.1
 QD_PERTURB_RADPS = 1.0
 F_PERTURB = 2.0  # [N | N m] per force axis
 POLAR_MIN_R_FRAC = 0.5
+OVERSAMPLE = 1.05  # drawn states per reported state (some leave the operating range)
+TAU_RANGE_NM = metrics.BOUND_TAU_NM
 BUILDS = ("fixed", "float", "double")
 BARS_DB = {"fixed": 80.0, "float": 120.0}  # builds without a bar are reported only
 GOALS_DB = {"fixed": 100.0}
@@ -122,13 +131,24 @@ def scenario_accuracy(name: str, n_states: int = DEFAULT_STATES, seed: int = DEF
     if run.diverged:
         raise RuntimeError(f"{name}: the reference run diverged; no trajectory to sample")
     rng = np.random.default_rng([seed, list(scenarios.SCENARIOS).index(name)])
-    st = sample_states(sc, run, n_states, rng)
+    drawn = sample_states(sc, run, int(math.ceil(n_states * OVERSAMPLE)), rng)
+    with firmware.FirmwareController(sc, rate_hz, builds[0]):
+        pass  # a library or configuration problem shows before the slow reference
+    tau_all = reference_torques(sc, drawn, rate_hz)
+    inside = np.flatnonzero(np.max(np.abs(tau_all), axis=1) <= TAU_RANGE_NM)
+    if inside.size < n_states:
+        raise RuntimeError(f"{name}: only {inside.size} of {tau_all.shape[0]} sampled states are "
+                           f"within the {TAU_RANGE_NM:g}-N m operating range")
+    keep = inside[:n_states]
+    excluded = int(np.sum(np.max(np.abs(tau_all[: keep[-1] + 1]), axis=1) > TAU_RANGE_NM))
+    st = {k: (v[keep] if isinstance(v, np.ndarray) else v) for k, v in drawn.items()}
+    tau_ref = tau_all[keep]
     fw = {}
-    for b in builds:  # first, so that a library or configuration problem shows at once
+    for b in builds:
         with firmware.FirmwareController(sc, rate_hz, b) as c:
             fw[b] = c.evaluate_many(st["t"], st["Q"], st["QD"], st["FE"], st["FV"])
-    tau_ref = reference_torques(sc, st, rate_hz)
-    out = {"scenario": name, "states": n_states, "base_states": st["n_base"], "seed": seed,
+    out = {"scenario": name, "states": n_states, "excluded_states": excluded,
+           "base_states": st["n_base"], "seed": seed,
            "rate_hz": rate_hz, "builds": {}}
     for b, (tau, status) in fw.items():
         rounding = INPUT_ROUNDING.get(b)

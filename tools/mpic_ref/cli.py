@@ -322,7 +322,7 @@ def cmd_accuracy(a) -> int:
         for b, v in r["builds"].items():
             ok &= v["passed"]
             bar = "-" if v["bar_db"] is None else f">= {v['bar_db']:g}"
-            rows.append([r["scenario"], b, r["states"], _db(v["snr_db"]),
+            rows.append([r["scenario"], b, f"{r['states']} (+{r['excluded_states']} out)", _db(v["snr_db"]),
                          _db(v["snr_vs_exact_state_db"]),
                          "-" if v["input_rounding_snr_db"] is None else _db(v["input_rounding_snr_db"]),
                          f"{v['max_abs_dtau_Nm']:.3g}",

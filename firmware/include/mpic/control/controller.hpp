@@ -735,36 +735,31 @@ class Controller {
     // Level 1: c1 = C_e (a_e - nu_e), G1 = C_e S_ee C_e^T, z1 = C_e^T G1^+ c1.
     Vec<TaskAccel, 3> de{};
     for (int r = 0; r < 3; ++r) de(r) = a(kE + r) - nu(kE + r);
-    Vec<WAccel, 3> c1{};
-    linalg::matvec(e.c, de, c1);
+    // P1 = C_e^T G1^+ C_e (the end-effector's task inertia on its constrained axes; Lambda
+    // when no axis is free), z1 = P1 (a_e - nu_e).
     const auto s_ee = block<kE, kE, 3, 3>(s_);
     Mat<Gram, 3, 3> g1{};
     linalg::congruence<TaskMobility>(e.c, s_ee, g1);
     Mat<GramInv, 3, 3> g1_pinv{};
     const int rank_e = linalg::pinv(g1, threshold(Tol::kEigen, detail::trace(g1)), g1_pinv);
-    Vec<WAccel, 3> w1{};
-    linalg::matvec(g1_pinv, c1, w1);
+    Mat<TaskInertia, 3, 3> p1{};
+    linalg::congruence_t<WAccel>(e.c, g1_pinv, p1);
     Vec<TaskForce, 3> z1{};
-    linalg::matvec_t(e.c, w1, z1);
+    linalg::matvec(p1, de, z1);
     f = Vec<TaskForce, kRows>::zero();
     for (int r = 0; r < 3; ++r) f(kE + r) = z1(r);
     rank_v = 0;
     if constexpr (NV > 0) {
       if (p.law != Law::kSecond) return rank_e;
-      // P1 = C_e^T G1^+ C_e (the end-effector's task inertia on its constrained axes).
-      Mat<TaskInertia, 3, 3> p1{};
-      linalg::congruence_t<GramInv>(e.c, g1_pinv, p1);
       const auto s_ve = block<0, kE, kVRows, 3>(s_);
       const auto s_vv = block<0, 0, kVRows, kVRows>(s_);
-      // nu_v after level 1: nu_v + S_ve z1; c2 = C_v (a_v - that).
+      // nu_v after level 1: nu_v + S_ve z1; dv = a_v - that.
       Vec<TaskAccel, kVRows> dv{};
       for (int i = 0; i < kVRows; ++i) {
         linalg::Dot<TaskMobility, TaskForce> acc{};
         for (int r = 0; r < 3; ++r) acc.mac(s_ve(i, r), z1(r));
         dv(i) = a(i) - nu(i) - acc.template result<TaskAccel>();
       }
-      Vec<WAccel, kVRows> c2{};
-      linalg::matvec(p.c_v, dv, c2);
       // T = S_vv - S_ve P1 S_ev (J_v M^-1 J_v^T in the end-effector's null space);
       // G2 = C_v T C_v^T, its rank judged against C_v S_vv C_v^T.
       Mat<Ratio, kVRows, 3> sp{};
@@ -784,10 +779,11 @@ class Controller {
       linalg::congruence<TaskMobility>(p.c_v, s_vv, h2);
       Mat<GramInv, kVRows, kVRows> g2_pinv{};
       rank_v = linalg::pinv(g2, threshold(Tol::kEigen, detail::trace(h2)), g2_pinv);
-      Vec<WAccel, kVRows> w2{};
-      linalg::matvec(g2_pinv, c2, w2);
+      // z2 = C_v^T G2^+ C_v dv.
+      Mat<TaskInertia, kVRows, kVRows> p2{};
+      linalg::congruence_t<WAccel>(p.c_v, g2_pinv, p2);
       Vec<TaskForce, kVRows> z2{};
-      linalg::matvec_t(p.c_v, w2, z2);
+      linalg::matvec(p2, dv, z2);
       // f_v = z2, f_e = z1 - P1 S_ev z2.
       Vec<TaskAccel, 3> sz{};
       for (int r = 0; r < 3; ++r) {

@@ -67,7 +67,7 @@ struct ControlTypes<fx::Fixed<F>> {
   using period_type = fx::Fixed<28>;         // +-2 s, 3.7e-9 s
   using force_type = fx::Fixed<22>;          // +-128 N
   using task_vel_type = fx::Fixed<22>;       // +-128 m/s
-  using task_accel_type = fx::Fixed<18>;     // +-2048 m/s^2
+  using task_accel_type = fx::Fixed<17>;     // +-4096 m/s^2
   using gain_m_type = fx::Fixed<28>;         // +-2
   using gain_b_type = fx::Fixed<20>;         // +-512 1/s
   using gain_k_type = fx::Fixed<14>;         // +-32768 1/s^2
@@ -77,9 +77,9 @@ struct ControlTypes<fx::Fixed<F>> {
   using half_mobility_type = fx::Fixed<23>;  // +-64
   using task_mobility_type = fx::Fixed<21>;  // +-256 1/kg
   using gram_type = fx::Fixed<24>;           // +-32
-  using gram_inv_type = fx::Fixed<18>;       // +-2048
+  using gram_inv_type = fx::Fixed<17>;       // +-4096
   using task_inertia_type = fx::Fixed<18>;   // +-2048 kg
-  using weighted_accel_type = fx::Fixed<17>; // +-4096
+  using weighted_accel_type = fx::Fixed<15>; // +-16384
   using task_force_type = fx::Fixed<16>;     // +-8192 N
   using torque_type = fx::Fixed<16>;         // +-8192 N m
   using damping_type = fx::Fixed<20>;        // +-512 N m s/rad

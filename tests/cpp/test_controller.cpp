@@ -1,0 +1,321 @@
+// The controller (mpic/control/controller.hpp) as a component: configuration validation and
+// error codes (the previous configuration kept), the limits and status flags, bad samples,
+// and 100,000 closed-loop steps with the heap interposed (zero allocations after set-up).
+// Agreement with the float64 reference is tested from Python (tests/python/
+// test_firmware_engine.py: probe, accuracy, the closed loop).
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+
+#include "mpic/control/controller.hpp"
+#include "mpic/fixed/fixed_host.hpp"
+
+// ------------------------------------------------------------------ heap interposition
+namespace {
+std::atomic<long> g_allocations{0};
+}  // namespace
+
+void* operator new(std::size_t n) {
+  g_allocations.fetch_add(1);
+  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) {
+  g_allocations.fetch_add(1);
+  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+#if !defined(__SANITIZE_ADDRESS__)
+// malloc/calloc/realloc/free themselves (glibc's implementations underneath); ASan interposes
+// these itself, so the sanitizer build counts operator new/delete only.
+extern "C" void* __libc_malloc(std::size_t);
+extern "C" void* __libc_calloc(std::size_t, std::size_t);
+extern "C" void* __libc_realloc(void*, std::size_t);
+extern "C" void __libc_free(void*);
+extern "C" void* malloc(std::size_t n) {
+  g_allocations.fetch_add(1);
+  return __libc_malloc(n);
+}
+extern "C" void* calloc(std::size_t n, std::size_t m) {
+  g_allocations.fetch_add(1);
+  return __libc_calloc(n, m);
+}
+extern "C" void* realloc(void* p, std::size_t n) {
+  g_allocations.fetch_add(1);
+  return __libc_realloc(p, n);
+}
+extern "C" void free(void* p) { __libc_free(p); }
+#endif
+
+namespace {
+
+using namespace mpic;
+using control::Config;
+using control::ConfigError;
+using Fx = fx::Fixed<25>;
+
+constexpr int kN = 6;
+constexpr double kRateHz = 1000.0;
+
+/// The paper's fig7 set-up: Table I six-joint arm, second approach, virtual end-point at the
+/// middle of link 3, the same target for both points (Sec. V).
+Config fig7_config() {
+  Config c{};
+  c.num_joints = kN;
+  for (int k = 0; k < kN; ++k) {
+    c.length_m[k] = 0.4;
+    c.com_m[k] = 0.2;
+    c.mass_kg[k] = 3.0;
+    c.inertia_kgm2[k] = 0.32;
+  }
+  c.law = control::Law::kSecond;
+  c.rate_hz = kRateHz;
+  c.d_Nms = 10.0;
+  c.num_virtual = 1;
+  const double m[3] = {0.4, 0.25, 0.4}, b[3] = {2.0, 2.5, 4.0}, k[3] = {10.0, 100.0, 10.0};
+  for (control::PointConfig* p : {&c.end_effector, &c.virtual_points[0]}) {
+    p->dim = 3;
+    p->coords = control::Coords::kCartesian;
+    p->trajectory = control::TrajectoryKind::kHold;
+    for (int i = 0; i < 3; ++i) {
+      p->M[i][i] = m[i];
+      p->B[i][i] = b[i];
+      p->K[i][i] = k[i];
+    }
+  }
+  c.end_effector.link = 6;
+  c.end_effector.s_m = 0.4;
+  c.virtual_points[0].link = 3;
+  c.virtual_points[0].s_m = 0.2;
+  // Desired poses: those of Q0 (deg 90, -90, -45, 90, -90, 45), computed by the model.
+  const double q0_deg[kN] = {90, -90, -45, 90, -90, 45};
+  model::ArmParams<double, kN> arm{};
+  linalg::Vec<double, kN> q0{};
+  for (int j = 0; j < kN; ++j) {
+    arm.length_m[j] = 0.4;
+    q0(j) = q0_deg[j] * 3.14159265358979323846 / 180.0;
+  }
+  const auto xe = model::point_pose(arm, q0, model::LinkPoint<double>{6, 0.4});
+  const auto xv = model::point_pose(arm, q0, model::LinkPoint<double>{3, 0.2});
+  for (int i = 0; i < 3; ++i) {
+    c.end_effector.hold_X[i] = xe(i);
+    c.virtual_points[0].hold_X[i] = xv(i);
+  }
+  return c;
+}
+
+template <typename Ctl>
+typename Ctl::Sample rest_sample() {
+  typename Ctl::Sample s{};
+  const double q0_deg[kN] = {90, -90, -45, 90, -90, 45};
+  for (int j = 0; j < kN; ++j) control::convert(q0_deg[j] * 3.14159265358979323846 / 180.0, s.q_rad(j));
+  return s;
+}
+
+using FixedCtl = control::Controller<Fx, kN, 1>;
+using FloatCtl = control::Controller<float, kN, 1>;
+
+TEST(ControllerConfig, AcceptsThePaperSetup) {
+  static FixedCtl ctl;
+  EXPECT_EQ(ctl.configure(fig7_config()), ConfigError::kOk);
+  FixedCtl::Command cmd{};
+  ctl.step(rest_sample<FixedCtl>(), cmd);
+  EXPECT_EQ(cmd.status, 0u);
+  for (int k = 0; k < kN; ++k) EXPECT_NEAR(fx::to_double(cmd.tau_Nm(k)), 0.0, 1e-3);
+}
+
+struct BadCase {
+  const char* what;
+  void (*mutate)(Config&);
+  ConfigError expected;
+};
+
+TEST(ControllerConfig, RejectsWithSpecificCodesAndKeepsThePrevious) {
+  const BadCase cases[] = {
+      {"non-symmetric K", [](Config& c) { c.end_effector.K[0][1] = 1.0; }, ConfigError::kNotSymmetric},
+      {"negative B", [](Config& c) { c.virtual_points[0].B[1][1] = -1.0; }, ConfigError::kNegative},
+      {"NaN M", [](Config& c) { c.end_effector.M[2][2] = std::nan(""); }, ConfigError::kNotFinite},
+      {"indefinite M", [](Config& c) { c.end_effector.M[0][1] = c.end_effector.M[1][0] = 1.0; },
+       ConfigError::kNotPositive},
+      {"first approach needs PD", [](Config& c) {
+         c.law = control::Law::kFirst;
+         c.end_effector.M[0][0] = c.end_effector.B[0][0] = c.end_effector.K[0][0] = 0.0;
+       }, ConfigError::kNotPositive},
+      {"point beyond its link", [](Config& c) { c.virtual_points[0].s_m = 0.41; }, ConfigError::kPoint},
+      {"link out of range", [](Config& c) { c.end_effector.link = 7; }, ConfigError::kPoint},
+      {"more joints than compiled", [](Config& c) { c.num_joints = 7; }, ConfigError::kSize},
+      {"virtual points differ", [](Config& c) { c.num_virtual = 2; }, ConfigError::kSize},
+      {"stiffness out of Q range", [](Config& c) { c.end_effector.K[1][1] = 1e9; }, ConfigError::kRange},
+      {"rate 0", [](Config& c) { c.rate_hz = 0.0; }, ConfigError::kRate},
+      {"unknown law", [](Config& c) { c.law = static_cast<control::Law>(7); }, ConfigError::kLaw},
+      {"polar with dim 3", [](Config& c) { c.end_effector.coords = control::Coords::kPolar; }, ConfigError::kTask},
+      {"weight with a zero", [](Config& c) { c.W_diag[0] = 1.0; }, ConfigError::kWeight},
+      {"negative torque limit", [](Config& c) { c.tau_max_Nm[2] = -1.0; }, ConfigError::kNegative},
+      {"zero link mass", [](Config& c) { c.mass_kg[1] = 0.0; }, ConfigError::kModel},
+  };
+  static FixedCtl ctl;
+  ASSERT_EQ(ctl.configure(fig7_config()), ConfigError::kOk);
+  FixedCtl::Command good{};
+  auto s = rest_sample<FixedCtl>();
+  s.f_e(0) = FixedCtl::Force::one();  // 1 N: a non-zero torque to compare
+  ctl.evaluate(s, good);
+  for (const auto& bc : cases) {
+    Config c = fig7_config();
+    bc.mutate(c);
+    EXPECT_EQ(ctl.configure(c), bc.expected) << bc.what;
+    FixedCtl::Command cmd{};
+    ctl.evaluate(s, cmd);
+    EXPECT_TRUE(cmd.status & control::kStatusConfigRejected) << bc.what;
+    for (int k = 0; k < kN; ++k) EXPECT_EQ(cmd.tau_Nm(k), good.tau_Nm(k)) << bc.what;  // kept
+  }
+  ASSERT_EQ(ctl.configure(fig7_config()), ConfigError::kOk);
+  FixedCtl::Command cmd{};
+  ctl.evaluate(s, cmd);
+  EXPECT_EQ(cmd.status & control::kStatusConfigRejected, 0u);
+}
+
+TEST(ControllerStep, NotConfiguredGivesZeroTorqueAndSaysSo) {
+  static FixedCtl ctl;
+  FixedCtl::Command cmd{};
+  ctl.step(rest_sample<FixedCtl>(), cmd);
+  EXPECT_TRUE(cmd.status & control::kStatusNotConfigured);
+  for (int k = 0; k < kN; ++k) EXPECT_EQ(cmd.tau_Nm(k), FixedCtl::Torque());
+}
+
+TEST(ControllerStep, TorqueAndSlewLimitsAreAppliedLastAndFlagged) {
+  Config c = fig7_config();
+  for (int k = 0; k < kN; ++k) {
+    c.tau_max_Nm[k] = 5.0;
+    c.slew_max_Nm_per_s[k] = 1000.0;  // 1 N m per 1-ms period
+  }
+  static FixedCtl ctl;
+  ASSERT_EQ(ctl.configure(c), ConfigError::kOk);
+  auto s = rest_sample<FixedCtl>();
+  control::convert(50.0, s.f_e(1));  // 50 N: tens of N m without limits
+  FixedCtl::Command cmd{};
+  ctl.step(s, cmd);  // first step: no previous command, only the torque limit
+  EXPECT_TRUE(cmd.status & control::kStatusTorqueLimit);
+  for (int k = 0; k < kN; ++k) EXPECT_LE(std::fabs(fx::to_double(cmd.tau_Nm(k))), 5.0);
+  const FixedCtl::Command first = cmd;
+  control::convert(-50.0, s.f_e(1));
+  ctl.step(s, cmd);
+  EXPECT_TRUE(cmd.status & control::kStatusSlewLimit);
+  for (int k = 0; k < kN; ++k) {
+    EXPECT_LE(std::fabs(fx::to_double(cmd.tau_Nm(k)) - fx::to_double(first.tau_Nm(k))), 1.0 + 1e-4);
+  }
+  // evaluate() carries no memory: no slew limit.
+  ctl.evaluate(s, cmd);
+  EXPECT_EQ(cmd.status & control::kStatusSlewLimit, 0u);
+}
+
+TEST(ControllerStep, FloatBuildNeverOutputsNaN) {
+  static FloatCtl ctl;
+  ASSERT_EQ(ctl.configure(fig7_config()), ConfigError::kOk);
+  auto s = rest_sample<FloatCtl>();
+  s.qd_radps(3) = std::nanf("");
+  FloatCtl::Command cmd{};
+  ctl.step(s, cmd);
+  EXPECT_TRUE(cmd.status & control::kStatusBadSample);
+  for (int k = 0; k < kN; ++k) EXPECT_EQ(cmd.tau_Nm(k), 0.0f);
+  s = rest_sample<FloatCtl>();
+  s.f_e(0) = std::numeric_limits<float>::infinity();
+  ctl.step(s, cmd);
+  EXPECT_TRUE(cmd.status & control::kStatusBadSample);
+}
+
+TEST(ControllerStep, HugeInputsSaturateBoundedAndFlagged) {
+  static FixedCtl ctl;
+  ASSERT_EQ(ctl.configure(fig7_config()), ConfigError::kOk);
+  auto s = rest_sample<FixedCtl>();
+  for (int k = 0; k < kN; ++k) s.qd_radps(k) = FixedCtl::Rate::max();
+  for (int r = 0; r < 3; ++r) s.f_e(r) = FixedCtl::Force::max();
+  FixedCtl::Command cmd{};
+  ctl.step(s, cmd);
+  EXPECT_TRUE(cmd.status & control::kStatusSaturated);
+  for (int k = 0; k < kN; ++k) EXPECT_LE(std::fabs(fx::to_double(cmd.tau_Nm(k))), 8192.0);
+}
+
+/// Plant for the heap test: the model's own dynamics in double, semi-implicit Euler.
+struct Plant {
+  model::DynamicsParams<double, kN> p{};
+  linalg::Vec<double, kN> q{}, qd{};
+  void step(const linalg::Vec<double, kN>& tau, const linalg::Vec<double, kN>& ext, double dt) {
+    const auto d = model::dynamics(p, q, qd);
+    linalg::Vec<double, kN> rhs{};
+    for (int k = 0; k < kN; ++k) rhs(k) = tau(k) + ext(k) - d.bias(k);
+    linalg::Vec<double, kN> qdd{};
+    (void)linalg::spd_solve<double>(d.mass_matrix, 1e-9, rhs, qdd);
+    for (int k = 0; k < kN; ++k) {
+      qd(k) += dt * qdd(k);
+      q(k) += dt * qd(k);
+    }
+  }
+};
+
+TEST(ControllerHeap, HundredThousandClosedLoopStepsAllocateNothing) {
+  static FixedCtl ctl;  // static storage, as on the target
+  const Config c = fig7_config();
+  ASSERT_EQ(ctl.configure(c), ConfigError::kOk);
+  Plant plant{};
+  for (int k = 0; k < kN; ++k) {
+    plant.p.geometry.length_m[k] = c.length_m[k];
+    plant.p.com_m[k] = c.com_m[k];
+    plant.p.mass_kg[k] = c.mass_kg[k];
+    plant.p.inertia_kgm2[k] = c.inertia_kgm2[k];
+  }
+  const auto s0 = rest_sample<FixedCtl>();
+  for (int k = 0; k < kN; ++k) plant.q(k) = fx::to_double(s0.q_rad(k));
+  const double fe[3] = {-2.0, -2.0, 2.0};  // the paper's step forces (Sec. V)
+  constexpr int kSteps = 100000;
+  constexpr double kDt = 1.0 / kRateHz;
+  {  // the interposition is live: one new and one malloc are counted
+    const long c0 = g_allocations.load();
+    int* volatile a = new int(1);
+    void* volatile b = std::malloc(8);
+    delete a;
+    std::free(b);
+#if defined(__SANITIZE_ADDRESS__)
+    ASSERT_GE(g_allocations.load() - c0, 1);  // operator new only (ASan owns malloc)
+#else
+    ASSERT_GE(g_allocations.load() - c0, 2);  // operator new (and its malloc) + malloc
+#endif
+  }
+  const long before = g_allocations.load();
+  double max_tau = 0.0;
+  std::uint32_t status_or = 0;
+  for (int i = 0; i < kSteps; ++i) {
+    FixedCtl::Sample s{};
+    for (int k = 0; k < kN; ++k) {
+      s.q_rad(k) = fx::from_double<25>(plant.q(k));
+      s.qd_radps(k) = fx::from_double<FixedCtl::Rate::kFracBits>(plant.qd(k));
+    }
+    for (int r = 0; r < 3; ++r) s.f_e(r) = fx::from_double<FixedCtl::Force::kFracBits>(fe[r]);
+    s.t_s = fx::from_double<FixedCtl::Time::kFracBits>(std::fmod(i * kDt, 256.0));
+    FixedCtl::Command cmd{};
+    ctl.step(s, cmd);
+    status_or |= cmd.status;
+    linalg::Vec<double, kN> tau{}, ext{};
+    for (int k = 0; k < kN; ++k) {
+      tau(k) = fx::to_double(cmd.tau_Nm(k));
+      max_tau = std::fmax(max_tau, std::fabs(tau(k)));
+    }
+    const auto je = model::point_jacobian(plant.p.geometry, plant.q, model::LinkPoint<double>{6, 0.4});
+    for (int k = 0; k < kN; ++k)
+      for (int r = 0; r < 3; ++r) ext(k) += je(r, k) * fe[r];
+    plant.step(tau, ext, kDt);
+  }
+  EXPECT_EQ(g_allocations.load() - before, 0) << "allocations during the control loop";
+  EXPECT_EQ(status_or & (control::kStatusSaturated | control::kStatusBadSample), 0u);
+  EXPECT_LT(max_tau, 2000.0);
+  for (int k = 0; k < kN; ++k) EXPECT_TRUE(std::isfinite(plant.q(k)));
+}
+
+}  // namespace
