@@ -124,9 +124,15 @@ bool convert(double x, T& out) {
 /// Task deviations on angular axes wrapped to [-pi, pi) [rad].
 template <typename Scalar, typename Enable = void>
 struct AngleOps {
+  /// a - 2 pi k, k = round(a / 2 pi), with 2 pi split in two (Cody-Waite): in float, 2 pi
+  /// rounded to float is 1.7e-7 rad off, which a wrapped deviation would keep and a stiff,
+  /// light target (the circle's 31 N m/rad on 0.0135 kg m^2) would amplify ~70-fold in torque.
   static Scalar wrap(Scalar a_rad) {
-    const Scalar two_pi = Scalar(6.283185307179586476925286766559);
-    return static_cast<Scalar>(std::remainder(a_rad, two_pi));
+    constexpr double kTwoPi = 6.283185307179586476925286766559;
+    constexpr Scalar kHi = static_cast<Scalar>(kTwoPi);
+    constexpr Scalar kLo = static_cast<Scalar>(kTwoPi - static_cast<double>(kHi));
+    const Scalar k = std::nearbyint(a_rad / kHi);
+    return (a_rad - k * kHi) - k * kLo;
   }
 };
 
