@@ -206,6 +206,7 @@ class Controller {
     Scalar center_x_m, center_y_m;
     bool angular[kPointRows];          ///< rows whose deviation is an angle (wrapped)
     bool row_used[kPointRows];         ///< rows that are task axes (l = 2: the third is not)
+    bool all_axes_used;                ///< no free axis among the dim task axes
     bool quintic;                      ///< (55) rather than hold
     Vec<Scalar, kPointRows> hold_X;    ///< kHold: desired task coordinates
     Scalar quintic_r_m, quintic_phi0_rad;
@@ -347,6 +348,8 @@ class Controller {
     // Cholesky factor (docs/discrete_time.md); free axes (zero rows and columns) drop out.
     bool used[3];
     detail::used_axes(pc, used);
+    pp.all_axes_used = true;
+    for (int r = 0; r < pc.dim; ++r) pp.all_axes_used &= used[r];
     double eff[3][3] = {};
     for (int r = 0; r < 3; ++r)
       for (int s = 0; s < 3; ++s)
@@ -543,9 +546,24 @@ class Controller {
     linalg::forward_substitute(chol, jt, y_half);
     linalg::back_substitute(chol, y_half, xm_);
     linalg::gram(y_half, s_);
+    // The end-effector level's task inertia P1 = C_e^T G1^+ C_e, G1 = C_e S_ee C_e^T (step 6),
+    // and Lambda = S_ee^+ (41): the same matrix when no end-effector axis is free (one
+    // pseudo-inverse then serves both).
     const auto s_ee = block<kE, kE, 3, 3>(s_);
-    Mat<TaskInertia, 3, 3> lambda{};
-    const int rank_e = linalg::pinv(s_ee, threshold(Tol::kEigen, detail::trace(s_ee)), lambda);
+    Mat<TaskInertia, 3, 3> p1{};
+    int rank_e = 0;
+    {
+      const PointParams& e = p.pts[kEndEffector];
+      Mat<Gram, 3, 3> g1{};
+      linalg::congruence<TaskMobility>(e.c, s_ee, g1);
+      Mat<GramInv, 3, 3> g1_pinv{};
+      rank_e = linalg::pinv(g1, threshold(Tol::kEigen, detail::trace(g1)), g1_pinv);
+      linalg::congruence_t<typename Types::gram_c_type>(e.c, g1_pinv, p1);
+    }
+    Mat<TaskInertia, 3, 3> lambda = p1;
+    if (!p.pts[kEndEffector].all_axes_used) {
+      (void)linalg::pinv(s_ee, threshold(Tol::kEigen, detail::trace(s_ee)), lambda);
+    }
 
     // Task velocities J qd.
     Vec<TaskVel, kRows> v{};
@@ -650,7 +668,8 @@ class Controller {
     } else {
       Vec<TaskAccel, kRows> a{};
       for (int j = 0; j < kPoints; ++j) target_accel(p.pts[j], j, dx, dxd, add, f_c, a);
-      out.level_rank[0] = hierarchical(p, a, nu, f_task, out.level_rank[1]);
+      hierarchical(p, p1, a, nu, f_task, out.level_rank[1]);
+      out.level_rank[0] = rank_e;
     }
 
     // 7. tau = h + tau_d + J_c^T f.
@@ -727,30 +746,21 @@ class Controller {
   }
 
   /// Conventional and second approach: the end-effector level, then (second approach) the
-  /// virtual end-points in what it leaves free (step 6). Returns the end-effector level's
-  /// rank; rank_v gets the virtual end-points'.
-  int hierarchical(const Params& p, const Vec<TaskAccel, kRows>& a,
-                   const Vec<TaskAccel, kRows>& nu, Vec<TaskForce, kRows>& f, int& rank_v) const {
-    const PointParams& e = p.pts[kEndEffector];
-    // Level 1: c1 = C_e (a_e - nu_e), G1 = C_e S_ee C_e^T, z1 = C_e^T G1^+ c1.
+  /// virtual end-points in what it leaves free (step 6); rank_v gets the virtual end-points'
+  /// rank. p1 is the end-effector level's task inertia C_e^T G1^+ C_e.
+  void hierarchical(const Params& p, const Mat<TaskInertia, 3, 3>& p1,
+                    const Vec<TaskAccel, kRows>& a, const Vec<TaskAccel, kRows>& nu,
+                    Vec<TaskForce, kRows>& f, int& rank_v) const {
+    // Level 1: z1 = P1 (a_e - nu_e).
     Vec<TaskAccel, 3> de{};
     for (int r = 0; r < 3; ++r) de(r) = a(kE + r) - nu(kE + r);
-    // P1 = C_e^T G1^+ C_e (the end-effector's task inertia on its constrained axes; Lambda
-    // when no axis is free), z1 = P1 (a_e - nu_e).
-    const auto s_ee = block<kE, kE, 3, 3>(s_);
-    Mat<Gram, 3, 3> g1{};
-    linalg::congruence<TaskMobility>(e.c, s_ee, g1);
-    Mat<GramInv, 3, 3> g1_pinv{};
-    const int rank_e = linalg::pinv(g1, threshold(Tol::kEigen, detail::trace(g1)), g1_pinv);
-    Mat<TaskInertia, 3, 3> p1{};
-    linalg::congruence_t<WAccel>(e.c, g1_pinv, p1);
     Vec<TaskForce, 3> z1{};
     linalg::matvec(p1, de, z1);
     f = Vec<TaskForce, kRows>::zero();
     for (int r = 0; r < 3; ++r) f(kE + r) = z1(r);
     rank_v = 0;
     if constexpr (NV > 0) {
-      if (p.law != Law::kSecond) return rank_e;
+      if (p.law != Law::kSecond) return;
       const auto s_ve = block<0, kE, kVRows, 3>(s_);
       const auto s_vv = block<0, 0, kVRows, kVRows>(s_);
       // nu_v after level 1: nu_v + S_ve z1; dv = a_v - that.
@@ -781,7 +791,7 @@ class Controller {
       rank_v = linalg::pinv(g2, threshold(Tol::kEigen, detail::trace(h2)), g2_pinv);
       // z2 = C_v^T G2^+ C_v dv.
       Mat<TaskInertia, kVRows, kVRows> p2{};
-      linalg::congruence_t<WAccel>(p.c_v, g2_pinv, p2);
+      linalg::congruence_t<typename Types::gram_c_type>(p.c_v, g2_pinv, p2);
       Vec<TaskForce, kVRows> z2{};
       linalg::matvec(p2, dv, z2);
       // f_v = z2, f_e = z1 - P1 S_ev z2.
@@ -796,7 +806,6 @@ class Controller {
       for (int r = 0; r < 3; ++r) f(kE + r) = z1(r) - pz(r);
       for (int i = 0; i < kVRows; ++i) f(i) = z2(i);
     }
-    return rank_e;
   }
 
   /// First approach (step 6): all points in one level with the realised impedance (35)-(37)

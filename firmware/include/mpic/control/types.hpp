@@ -58,6 +58,7 @@ struct ControlTypes {
   using inv_time_sq_type = Scalar;    ///< 1 / tf^2 [1/s^2]
   using chol_tmp_type = Scalar;       ///< l^-1 of the first approach's SPD inverses
   using spd_work_type = Scalar;       ///< the matrices of those inverses
+  using gram_c_type = Scalar;         ///< G^+ C, the intermediate of P = C^T G^+ C [kg^-1/2]
 };
 
 /// Fixed point: the Q formats (Fixed<F>: LSB 2^-F, range +-2^(29-F)).
@@ -102,6 +103,7 @@ struct ControlTypes<fx::Fixed<F>> {
   using inv_time_sq_type = fx::Fixed<20>;    // +-512 1/s^2
   using chol_tmp_type = fx::Fixed<20>;       // +-512
   using spd_work_type = fx::Fixed<24>;       // +-32
+  using gram_c_type = fx::Fixed<21>;         // +-256
 };
 
 /// double -> T for the configuration path: false if x does not fit T's range.
