@@ -30,8 +30,10 @@ include(Sanitizers) # applies MPIC_SANITIZE to the whole build
 # The pure, templated control core (no I/O, no heap); the benchmark kernels; in cross builds
 # the board port and its image (firmware/board/).
 add_subdirectory(firmware)
-# Host adapters of the core: the controller's C ABI for the host tools.
-if(NOT CMAKE_CROSSCOMPILING)
+# Host adapters of the core: the controller's C ABI for the host tools (probe, accuracy,
+# sim --engine firmware load it from the host preset). Not in the sanitizer build: nothing
+# there loads it, and the controller itself runs under the sanitizers in tests/cpp.
+if(NOT CMAKE_CROSSCOMPILING AND NOT MPIC_SANITIZE)
   add_subdirectory(host/ctl_abi)
 endif()
 
