@@ -20,6 +20,12 @@ Per scenario (`./tools/mpic accuracy`, docs/running.md):
    tau_ref)^2) [dB], max |dtau| [Nm], max |dtau| / rms(tau_ref), and the states whose status has
    NEAR_SINGULAR or SATURATED. Bars: fixed >= 80 dB (goal 100 dB), float >= 120 dB.
 
+   States whose command the build flags SATURATED (a fixed-point value left its format: the
+   output is bounded, not exact -- the firmware's declared range limit) are counted and left
+   out of the SNR and max |dtau|; the bar also requires them to be at most
+   MAX_SATURATED_FRACTION of the states. Along the paper's scenarios none saturate; the few that
+   do are fig11's folded-arm perturbations with reference torques near the 2000-N m range edge.
+
    The float build's inputs are float32: rounding the state (t, q ~ 3 rad, qd, forces) to float32
    alone moves the float64 reference's torque by as much as 119-125 dB (fig11: 119 dB), so no
    float32 controller could meet a 120-dB bar against the exact state. The float build is
@@ -54,6 +60,7 @@ Q_PERTURB_RAD = 0.1
 QD_PERTURB_RADPS = 1.0
 F_PERTURB = 2.0  # [N | N m] per force axis
 POLAR_MIN_R_FRAC = 0.5
+MAX_SATURATED_FRACTION = 1e-3
 OVERSAMPLE = 1.05  # drawn states per reported state (some leave the operating range)
 TAU_RANGE_NM = metrics.BOUND_TAU_NM
 BUILDS = ("fixed", "float", "double")
@@ -109,16 +116,21 @@ def reference_torques(sc: scenarios.Scenario, states: dict, rate_hz: float = RAT
 
 def compare(tau_ref: np.ndarray, tau_fw: np.ndarray, status: np.ndarray) -> dict:
     """The agreement numbers of one build (module docstring, step 3)."""
+    saturated = (status & firmware.STATUS_SATURATED) != 0
+    d_all = tau_fw - tau_ref
+    tau_ref, tau_fw = tau_ref[~saturated], tau_fw[~saturated]
     d = tau_fw - tau_ref
     sig, err = float(np.sum(tau_ref**2)), float(np.sum(d**2))
     snr = math.inf if err == 0 else (10 * math.log10(sig / err) if sig > 0 else -math.inf)
     rms = math.sqrt(sig / tau_ref.size)
     absd = np.abs(d)
-    worst = int(np.argmax(absd.max(axis=1))) if d.size else 0
+    worst = int(np.flatnonzero(~saturated)[np.argmax(absd.max(axis=1))]) if d.size else 0
     flagged = (status & (firmware.STATUS_NEAR_SINGULAR | firmware.STATUS_SATURATED)) != 0
     return {"snr_db": snr, "max_abs_dtau_Nm": float(absd.max()), "rms_tau_ref_Nm": rms,
             "max_abs_dtau_over_rms": float(absd.max()) / rms if rms > 0 else math.inf,
-            "flagged_states": int(flagged.sum()),
+            "flagged_states": int(flagged.sum()), "saturated_states": int(saturated.sum()),
+            "saturated_fraction": float(saturated.mean()) if saturated.size else 0.0,
+            "max_abs_dtau_saturated_Nm": float(np.abs(d_all[saturated]).max()) if saturated.any() else 0.0,
             "status_counts": firmware.status_counts(status), "worst_state": worst}
 
 
@@ -157,7 +169,8 @@ def scenario_accuracy(name: str, n_states: int = DEFAULT_STATES, seed: int = DEF
             st_b = {k: (rounding(v) if k in ("t", "Q", "QD", "FE", "FV") else v) for k, v in st.items()}
             ref_b = reference_torques(sc, st_b, rate_hz)
         r = compare(ref_b, tau, status)
-        r["snr_vs_exact_state_db"] = _snr_db(tau_ref, tau)
+        ok = (status & firmware.STATUS_SATURATED) == 0  # as compare(): saturated states apart
+        r["snr_vs_exact_state_db"] = _snr_db(tau_ref[ok], tau[ok])
         r["input_rounding_snr_db"] = _snr_db(tau_ref, ref_b) if rounding is not None else None
         i = r.pop("worst_state")
         r["worst"] = {"t": st["t"][i], "q": st["Q"][i], "qd": st["QD"][i], "f_e": st["FE"][i],
@@ -166,7 +179,8 @@ def scenario_accuracy(name: str, n_states: int = DEFAULT_STATES, seed: int = DEF
         bar = BARS_DB.get(b)
         r["bar_db"] = bar
         r["goal_db"] = GOALS_DB.get(b)
-        r["passed"] = True if bar is None else bool(r["snr_db"] >= bar)
+        r["passed"] = True if bar is None else bool(
+            r["snr_db"] >= bar and r["saturated_fraction"] <= MAX_SATURATED_FRACTION)
         out["builds"][b] = r
     out["wall_time_s"] = time.perf_counter() - t0
     return out

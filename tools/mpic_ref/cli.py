@@ -332,6 +332,9 @@ def cmd_accuracy(a) -> int:
     print(_table(rows, ["scenario", "build", "states", "SNR [dB]", "vs exact state [dB]",
                         "input rounding [dB]", "max|dtau| [Nm]",
                         "max|dtau|/rms(tau_ref)", "NEAR_SINGULAR|SATURATED", "bar [dB]", "result"]))
+    print(f"States flagged SATURATED (the output left a fixed-point format: bounded, not exact) are "
+          f"left out of the SNR and max|dtau|; the bar allows at most "
+          f"{accuracy.MAX_SATURATED_FRACTION:g} of the states.")
     goals = ", ".join(f"{b} {g:g} dB" for b, g in accuracy.GOALS_DB.items())
     print("SNR: against the float64 reference at the state as the build receives it (float: "
           "inputs rounded to float32; fixed: the exact state); 'vs exact state' always against "

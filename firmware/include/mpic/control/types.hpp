@@ -68,7 +68,7 @@ struct ControlTypes<fx::Fixed<F>> {
   using period_type = fx::Fixed<28>;         // +-2 s, 3.7e-9 s
   using force_type = fx::Fixed<22>;          // +-128 N
   using task_vel_type = fx::Fixed<22>;       // +-128 m/s
-  using task_accel_type = fx::Fixed<17>;     // +-4096 m/s^2
+  using task_accel_type = fx::Fixed<16>;     // +-8192 m/s^2
   using gain_m_type = fx::Fixed<28>;         // +-2
   using gain_b_type = fx::Fixed<20>;         // +-512 1/s
   using gain_k_type = fx::Fixed<14>;         // +-32768 1/s^2
