@@ -1,14 +1,21 @@
 // Tests of the Q-format scalar Fixed<F> (firmware/include/mpic/fixed/fixed.hpp): rounding,
 // saturation at the edges with the sticky overflow flag, mixed formats, the accumulator's
-// headroom, against exact integer / long double references computed here.
+// headroom, against exact integer / long double references computed here. Also the scalar
+// layer the linear algebra puts on it (mpic/linalg/scalar_ops_fixed.hpp): its 32-bit and
+// one-test saturations, products, sums, quotients and roots are those of the scalar bit for
+// bit, its CLZ normalisations and register shifts those of the fixed-step versions they
+// replaced (ported below as references), and the Jacobi rotation is the half angle.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <random>
+#include <vector>
 
 #include "mpic/fixed/fixed.hpp"
 #include "mpic/fixed/fixed_host.hpp"
+#include "mpic/linalg/scalar_ops_fixed.hpp"
 
 namespace fx = mpic::fx;
 
@@ -173,6 +180,279 @@ TEST_F(FixedTest, DivisionAndSqrtAgreeWithLongDouble) {
   fx::clear_overflow();
   EXPECT_EQ(fx::sqrt(-Q16::one()).raw(), 0);  // sqrt of a negative: 0, flagged
   EXPECT_TRUE(fx::overflowed());
+}
+
+// ------------------------------------------------- the scalar layer (scalar_ops_fixed.hpp)
+namespace la = mpic::linalg;
+namespace lad = mpic::linalg::detail;
+
+/// Random int64 values of every magnitude and sign, with the edges of the Q range.
+std::vector<std::int64_t> wide_values(std::uint64_t seed) {
+  std::vector<std::int64_t> vs = {0, 1, -1, fx::kRawMax, -fx::kRawMax, fx::kRawMax + 1,
+                                  -fx::kRawMax - 1, std::numeric_limits<std::int64_t>::max(),
+                                  std::numeric_limits<std::int64_t>::min() + 1,
+                                  std::int64_t{1} << 32, -(std::int64_t{1} << 32),
+                                  (std::int64_t{1} << 32) + 5, -(std::int64_t{1} << 32) - 5};
+  std::mt19937_64 rng(seed);
+  for (int i = 0; i < 200000; ++i) {
+    const auto mag = static_cast<std::int64_t>(rng() >> (1 + rng() % 63));
+    vs.push_back((rng() & 1) ? -mag : mag);
+  }
+  return vs;
+}
+
+TEST_F(FixedTest, ScalarLayerSaturationsAreTheScalarsBitForBit) {
+  for (const std::int64_t v : wide_values(5)) {
+    fx::clear_overflow();
+    const std::int32_t want = fx::saturate(v);
+    const bool want_flag = fx::overflowed();
+    fx::clear_overflow();
+    ASSERT_EQ(lad::saturate_wide(v), want) << v;
+    ASSERT_EQ(fx::overflowed(), want_flag) << v;
+    if (v >= std::numeric_limits<std::int32_t>::min() && v <= std::numeric_limits<std::int32_t>::max()) {
+      fx::clear_overflow();
+      ASSERT_EQ(lad::saturate_narrow(static_cast<std::int32_t>(v)), want) << v;
+      ASSERT_EQ(fx::overflowed(), want_flag) << v;
+    }
+  }
+  fx::clear_overflow();
+  EXPECT_EQ(lad::saturate_narrow(std::numeric_limits<std::int32_t>::min()), -fx::kRawMax);
+  EXPECT_TRUE(fx::overflowed());
+}
+
+TEST_F(FixedTest, ScalarLayerSsatSaturationsAreTheScalarsBitForBit) {
+  // The ARM form (two SSAT #30, __ARM_FEATURE_SAT) with the instruction's clamp emulated: the
+  // same algorithm as the target runs, against fx::saturate (the target's outputs are also
+  // compared with the host's by target.<preset>.bit_exact).
+  for (const std::int64_t v : wide_values(10)) {
+    fx::clear_overflow();
+    const std::int32_t want = fx::saturate(v);
+    const bool want_flag = fx::overflowed();
+    fx::clear_overflow();
+    ASSERT_EQ(lad::saturate_wide_by(v, lad::ssat30_portable), want) << v;
+    ASSERT_EQ(fx::overflowed(), want_flag) << v;
+  }
+  for (const std::int64_t v : {std::int64_t{std::numeric_limits<std::int32_t>::min()},
+                               std::int64_t{std::numeric_limits<std::int32_t>::max()},
+                               -(std::int64_t{1} << 29), std::int64_t{1} << 29,
+                               -(std::int64_t{1} << 29) + 1, (std::int64_t{1} << 29) - 1}) {
+    fx::clear_overflow();
+    const std::int32_t want = fx::saturate(v);
+    const bool want_flag = fx::overflowed();
+    fx::clear_overflow();
+    ASSERT_EQ(lad::saturate_narrow_by(static_cast<std::int32_t>(v), lad::ssat30_portable), want) << v;
+    ASSERT_EQ(fx::overflowed(), want_flag) << v;
+  }
+}
+
+TEST_F(FixedTest, ScalarLayerProductsSumsQuotientsAndRootsAreTheScalars) {
+  using Q19 = fx::Fixed<19>;
+  using Q22 = fx::Fixed<22>;
+  using Q25 = fx::Fixed<25>;
+  using Q28 = fx::Fixed<28>;
+  std::mt19937_64 rng(6);
+  const auto raw = [&rng](int shift) {
+    const auto v = static_cast<std::int32_t>(rng() >> 35) >> (shift % 29);  // < 2^29 >> k
+    return (rng() & 1) ? -v : v;
+  };
+  for (int i = 0; i < 100000; ++i) {
+    const Q25 a = Q25::from_raw(raw(i));
+    const Q19 b = Q19::from_raw(raw(i / 3));
+    const Q22 c = Q22::from_raw(raw(i / 7));
+    const Q22 d = Q22::from_raw(raw(i / 5));
+    fx::clear_overflow();
+    const auto want_mul = fx::mul<28>(a, b);
+    const bool flag_mul = fx::overflowed();
+    fx::clear_overflow();
+    ASSERT_EQ(la::multiply<Q28>(a, b).raw(), want_mul.raw());
+    ASSERT_EQ(fx::overflowed(), flag_mul);
+    // A sum of three products rounded into a coarser format.
+    la::Dot<Q25, Q19> dot{};
+    fx::Accumulator<44> acc{};
+    for (int k = 0; k < 3; ++k) {
+      const Q25 x = Q25::from_raw(raw(i + k));
+      const Q19 y = Q19::from_raw(raw(i + 2 * k));
+      dot.mac(x, y);
+      acc.mac(x, y);
+    }
+    fx::clear_overflow();
+    const auto want_sum = acc.result<22>();
+    const bool flag_sum = fx::overflowed();
+    fx::clear_overflow();
+    ASSERT_EQ(dot.result<Q22>().raw(), want_sum.raw());
+    ASSERT_EQ(fx::overflowed(), flag_sum);
+    // The quotient is Fixed's operator/ (div_q, then saturation), flag included.
+    fx::clear_overflow();
+    const auto want_div = c / d;
+    const bool flag_div = fx::overflowed();
+    fx::clear_overflow();
+    ASSERT_EQ(la::divide<Q22>(c, d).raw(), want_div.raw()) << c.raw() << " / " << d.raw();
+    ASSERT_EQ(fx::overflowed(), flag_div);
+    // sqrt of an exact sum: round(sqrt(sum)) saturated to kRawMax (reference: exact integer).
+    la::Dot<Q22, Q22> sq{};
+    sq.mac(c, c);
+    sq.mac(d, d);
+    const auto sum = static_cast<std::uint64_t>(std::int64_t{c.raw()} * c.raw() +
+                                                std::int64_t{d.raw()} * d.raw());
+    std::uint64_t r = static_cast<std::uint64_t>(std::sqrt(static_cast<long double>(sum)));
+    while (r * r > sum) --r;
+    while ((r + 1) * (r + 1) <= sum) ++r;
+    r += (sum - r * r > r) ? 1 : 0;
+    fx::clear_overflow();
+    ASSERT_EQ(sq.sqrt_result<Q22>().raw(), static_cast<std::int64_t>(ref_sat(static_cast<std::int64_t>(r))));
+    ASSERT_EQ(fx::overflowed(), r > static_cast<std::uint64_t>(fx::kRawMax));
+  }
+}
+
+// The fixed-step versions that the CLZ normalisation and the register shifts replaced.
+int reference_normalize_31(std::uint64_t& v) {
+  int s = 0;
+  for (const int k : {32, 16, 8, 4, 2, 1}) {
+    if ((v >> (30 + k)) != 0) {
+      v >>= k;
+      s += k;
+    }
+  }
+  for (const int k : {16, 8, 4, 2, 1}) {
+    if (v != 0 && v < (std::uint64_t{1} << (31 - k))) {
+      v <<= k;
+      s -= k;
+    }
+  }
+  return s;
+}
+std::int64_t reference_round_shift_right(std::int64_t v, int r) {
+  const int pre = r > 0 ? r - 1 : 0;
+  for (const int k : {32, 16, 8, 4, 2, 1}) {
+    if ((pre & k) != 0) v >>= k;
+  }
+  return r > 0 ? (v + 1) >> 1 : v;
+}
+
+TEST_F(FixedTest, ScalarLayerNormalisationAndShiftsAreTheFixedStepVersions) {
+  std::mt19937_64 rng(7);
+  for (int i = 0; i < 200000; ++i) {
+    std::uint64_t v = rng() >> (rng() % 64);
+    if (i == 0) v = 0;
+    std::uint64_t want = v;
+    const int want_s = reference_normalize_31(want);
+    std::uint64_t got = v;
+    ASSERT_EQ(lad::normalize_31(got), want_s) << v;
+    ASSERT_EQ(got, want) << v;
+    const auto p = static_cast<std::int64_t>(rng() >> (4 + rng() % 60)) * ((rng() & 1) ? -1 : 1);
+    const int r = static_cast<int>(rng() % 64);
+    ASSERT_EQ(lad::round_shift_right_ct(p, r), reference_round_shift_right(p, r)) << p << " " << r;
+    const std::int64_t small = static_cast<std::int32_t>(rng());
+    const int l = static_cast<int>(rng() % 32);
+    ASSERT_EQ(lad::shift_left_ct(small, l), small * (std::int64_t{1} << l)) << small << " " << l;
+  }
+}
+
+/// The division-based Reciprocal<Dot>::of / times that intmath::reciprocal and the register
+/// shifts replaced, for a sum in Q(kDenFrac): the same outputs and flags are required.
+template <int kDenFrac, int Fo, int Fx>
+std::int32_t reference_reciprocal_times(std::int64_t den, std::int32_t x, bool& overflow) {
+  std::uint64_t d = static_cast<std::uint64_t>(den < 0 ? -den : den);
+  const int s = reference_normalize_31(d);
+  const std::int32_t m = mpic::fx::intmath::div_q(std::int32_t{1} << 30, static_cast<std::int32_t>(d), 30, overflow);
+  constexpr int kExp = Fo + kDenFrac - Fx - 60;
+  const std::int64_t p = std::int64_t{x} * m;
+  const std::int64_t signed_p = den < 0 ? -p : p;
+  const int right = s - kExp;
+  std::int64_t v = 0;
+  if (right >= 0) {
+    v = reference_round_shift_right(signed_p, right);
+  } else {
+    constexpr std::int64_t kClamp = std::int64_t{1} << 31;
+    const std::int64_t c = signed_p > kClamp ? kClamp : (signed_p < -kClamp ? -kClamp : signed_p);
+    v = c * (std::int64_t{1} << (-right > 31 ? 31 : -right));
+  }
+  const std::int32_t out = fx::saturate(v);
+  overflow = overflow || v > fx::kRawMax || v < -fx::kRawMax;
+  return out;
+}
+
+TEST_F(FixedTest, ScalarLayerReciprocalIsTheDivisionBasedOneBitForBit) {
+  // The formats of sym_inverse3 (det in Q51, cofactors Q25, Lambda Q18) and sym_inverse2
+  // (Q52, Q26, Q18); determinants of every magnitude and sign, and 0.
+  using Q18 = fx::Fixed<18>;
+  using Q25 = fx::Fixed<25>;
+  using Q26 = fx::Fixed<26>;
+  std::mt19937_64 rng(8);
+  for (int i = 0; i < 100000; ++i) {
+    const auto mag = static_cast<std::int64_t>(rng() >> (1 + rng() % 63));
+    const std::int64_t den = i == 0 ? 0 : ((rng() & 1) ? -mag : mag);
+    const auto xr = static_cast<std::int32_t>(static_cast<std::int32_t>(rng() >> 35) >> (rng() % 29));
+    {
+      la::Dot<Q26, Q25> det{};
+      det.acc.raw = den;
+      fx::clear_overflow();
+      const auto got = la::reciprocal(det).times<Q18>(Q25::from_raw(xr));
+      const bool got_flag = fx::overflowed();
+      bool want_flag = false;
+      const std::int32_t want = reference_reciprocal_times<51, 18, 25>(den, xr, want_flag);
+      ASSERT_EQ(got.raw(), want) << den << " " << xr;
+      ASSERT_EQ(got_flag, want_flag) << den << " " << xr;
+    }
+    {
+      la::Dot<Q26, Q26> det{};
+      det.acc.raw = den;
+      fx::clear_overflow();
+      const auto got = la::reciprocal(det).times<Q18>(Q26::from_raw(xr));
+      const bool got_flag = fx::overflowed();
+      bool want_flag = false;
+      const std::int32_t want = reference_reciprocal_times<52, 18, 26>(den, xr, want_flag);
+      ASSERT_EQ(got.raw(), want) << den << " " << xr;
+      ASSERT_EQ(got_flag, want_flag) << den << " " << xr;
+    }
+  }
+}
+
+TEST_F(FixedTest, ScalarLayerRotationIsTheHalfAngleAndRoundsOnce) {
+  // theta = 1/2 atan2(2 gamma sgn(beta - alpha), |beta - alpha|) from sums of random columns;
+  // the rotated pair rounded once and saturated.
+  using Q25 = fx::Fixed<25>;
+  constexpr long double kQ30 = 1073741824.0L;
+  std::mt19937_64 rng(9);
+  long double worst = 0.0L;
+  for (int i = 0; i < 20000; ++i) {
+    la::Dot<Q25, Q25> alpha{}, beta{}, gamma{};
+    const int rows = 2 + static_cast<int>(rng() % 8);
+    const int shrink = static_cast<int>(rng() % 20);
+    for (int r = 0; r < rows; ++r) {
+      const auto p = Q25::from_raw((static_cast<std::int32_t>(rng() >> 35) - (1 << 28)) >> shrink);
+      const auto q = Q25::from_raw(static_cast<std::int32_t>(rng() >> 35) - (1 << 28));
+      alpha.mac(p, p);
+      beta.mac(q, q);
+      gamma.mac(p, q);
+    }
+    if (i % 10 == 0) gamma = la::Dot<Q25, Q25>{};  // already orthogonal: no rotation
+    const auto rot = la::Rotation<Q25>::from_sums(alpha, beta, gamma);
+    const long double diff = static_cast<long double>(beta.acc.raw) - static_cast<long double>(alpha.acc.raw);
+    const long double y = 2.0L * static_cast<long double>(gamma.acc.raw) * (diff < 0 ? -1.0L : 1.0L);
+    const long double theta = (y == 0.0L) ? 0.0L : 0.5L * std::atan2(y, std::fabs(diff));
+    worst = std::fmax(worst, std::fabs(rot.c_q30 - std::cos(theta) * kQ30));
+    worst = std::fmax(worst, std::fabs(rot.s_q30 - std::sin(theta) * kQ30));
+    if (gamma.acc.raw == 0) {
+      ASSERT_EQ(rot.c_q30, std::int32_t{1} << 30);
+      ASSERT_EQ(rot.s_q30, 0);
+    }
+    // apply: round((c x - s y) / 2^30), round((s x + c y) / 2^30), saturated to kRawMax.
+    const std::int32_t xr = static_cast<std::int32_t>(rng() >> 34) - fx::kRawMax;
+    const std::int32_t yr = static_cast<std::int32_t>(rng() >> 34) - fx::kRawMax;
+    Q25 xa = Q25::from_raw(xr);
+    Q25 ya = Q25::from_raw(yr);
+    fx::clear_overflow();
+    rot.apply(xa, ya);
+    const bool flag = fx::overflowed();
+    const std::int64_t xw = fx::round_shift(std::int64_t{rot.c_q30} * xr - std::int64_t{rot.s_q30} * yr, 30);
+    const std::int64_t yw = fx::round_shift(std::int64_t{rot.s_q30} * xr + std::int64_t{rot.c_q30} * yr, 30);
+    ASSERT_EQ(xa.raw(), ref_sat(xw));
+    ASSERT_EQ(ya.raw(), ref_sat(yw));
+    ASSERT_EQ(flag, xw != ref_sat(xw) || yw != ref_sat(yw));
+  }
+  std::printf("[fixed] Rotation<Q25>::from_sums: max |c, s - cos, sin theta| = %.3Lf LSB of Q1.30\n", worst);
+  EXPECT_LE(worst, 1.5L);
 }
 
 }  // namespace

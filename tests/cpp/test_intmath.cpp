@@ -497,6 +497,325 @@ TEST(Reciprocal, ExactRoundingSaturationAndZero) {
   EXPECT_TRUE(overflow);
 }
 
+TEST(Reciprocal, EdgesOfEveryFormat) {
+  // Around the saturation limits and the powers of two (where the normalised divisor is 2^31
+  // and floor(2^64 / d) is the one case the reciprocal word misses by 1), every f.
+  constexpr std::int32_t kMax = std::numeric_limits<std::int32_t>::max();
+  constexpr std::int32_t kMin = std::numeric_limits<std::int32_t>::min();
+  std::vector<std::int32_t> xs = {1, -1, 2, -2, 3, -3, kMax, kMin, kMin + 1, kMax - 1};
+  for (int b = 1; b < 31; ++b) {
+    for (const std::int32_t d : {-1, 0, 1}) {
+      xs.push_back((std::int32_t{1} << b) + d);
+      xs.push_back(-((std::int32_t{1} << b) + d));
+    }
+  }
+  for (int f = 0; f <= im::kMaxFracBits; ++f) {
+    for (const std::int32_t x : xs) {
+      bool overflow = false;
+      const std::int32_t got = im::reciprocal(x, f, overflow);
+      const DivExpect want = reference_div(i128{1} << (2 * f), x);
+      ASSERT_EQ(got, want.value) << "1 / " << x << " f " << f;
+      ASSERT_EQ(overflow, want.overflow) << "1 / " << x << " f " << f;
+    }
+  }
+}
+
+// ------------------------------------------------ Newton-Raphson internals (intmath::detail)
+namespace imd = mpic::fx::intmath::detail;
+
+TEST(Clz, EveryBitPositionAndZero) {
+  EXPECT_EQ(imd::clz32(0), 32);
+  EXPECT_EQ(imd::clz64(0), 64);
+  for (int b = 0; b < 32; ++b) {
+    EXPECT_EQ(imd::clz32(std::uint32_t{1} << b), 31 - b);
+    EXPECT_EQ(imd::clz32(0xFFFFFFFFu >> (31 - b)), 31 - b);
+  }
+  for (int b = 0; b < 64; ++b) {
+    EXPECT_EQ(imd::clz64(std::uint64_t{1} << b), 63 - b);
+    EXPECT_EQ(imd::clz64(~std::uint64_t{0} >> (63 - b)), 63 - b);
+  }
+}
+
+/// floor((2^64 - 1) / d) - 2^32 for a normalised d: the reciprocal word of the 2-by-1 division.
+std::uint32_t reference_reciprocal_word(std::uint32_t d) {
+  return static_cast<std::uint32_t>((((u128{1} << 64) - 1) / d) - (u128{1} << 32));
+}
+
+/// Checks reciprocal_normalized for the divisors d (normalised); returns the number checked.
+long long check_reciprocal_words(std::uint64_t first, std::uint64_t last, std::uint64_t step) {
+  long long n = 0;
+  for (std::uint64_t d = first; d <= last; d += step, ++n) {
+    const auto d32 = static_cast<std::uint32_t>(d);
+    EXPECT_EQ(imd::reciprocal_normalized(d32), reference_reciprocal_word(d32)) << d32;
+    if (imd::reciprocal_normalized(d32) != reference_reciprocal_word(d32)) return n;
+  }
+  return n;
+}
+
+TEST(Div, ReciprocalWordExactOnSampledDivisors) {
+  // A stride through [2^31, 2^32), both ends of every seed interval (8 bits below the leading
+  // one) with their neighbours, and random divisors. The whole range: the disabled test below.
+  long long n = check_reciprocal_words(std::uint64_t{1} << 31, (std::uint64_t{1} << 32) - 1, 509);
+  for (std::uint64_t i = 0; i < 256; ++i) {
+    const std::uint64_t lo = (std::uint64_t{256} + i) << 23;
+    n += check_reciprocal_words(lo, lo + 2, 1);
+    n += check_reciprocal_words(lo + (std::uint64_t{1} << 23) - 3, lo + (std::uint64_t{1} << 23) - 1, 1);
+  }
+  std::mt19937_64 rng(kSeed + 20);
+  for (int i = 0; i < (1 << 20); ++i) {
+    const auto d = static_cast<std::uint32_t>(rng()) | 0x80000000u;
+    ASSERT_EQ(imd::reciprocal_normalized(d), reference_reciprocal_word(d)) << d;
+    ++n;
+  }
+  std::printf("[intmath] reciprocal word: %lld normalised divisors exact\n", n);
+}
+
+/// All 2^31 normalised divisors (about 20 s on the host):
+///   build/host/tests/cpp/test_intmath --gtest_also_run_disabled_tests --gtest_filter='*Exhaustive*'
+TEST(Div, DISABLED_ExhaustiveReciprocalWordExactForEveryNormalisedDivisor) {
+  const long long n = check_reciprocal_words(std::uint64_t{1} << 31, (std::uint64_t{1} << 32) - 1, 1);
+  std::printf("[intmath] reciprocal word: all %lld normalised divisors exact\n", n);
+}
+
+TEST(Div, TwoByOneDivisionExactAtItsCorrections) {
+  // u = q d + r with the remainders where the two mask corrections act (0, d - 1, d / 2 +- 1)
+  // and the extreme quotients; normalised and (through div_rounded) any divisor.
+  std::mt19937_64 rng(kSeed + 21);
+  long long n = 0;
+  for (int i = 0; i < (1 << 18); ++i) {
+    const auto d = static_cast<std::uint32_t>(rng() >> (32 + rng() % 32)) | 1u;
+    const std::uint32_t dn = d << imd::clz32(d);
+    const std::uint32_t q_cases[] = {0, 1, 0xFFFFFFFFu, 0xFFFFFFFEu, static_cast<std::uint32_t>(rng()),
+                                     static_cast<std::uint32_t>(rng() >> (32 + rng() % 32))};
+    for (const std::uint32_t q : q_cases) {
+      for (const std::uint64_t r : {std::uint64_t{0}, std::uint64_t{d} - 1, std::uint64_t{d} / 2,
+                                    std::uint64_t{d} / 2 + 1, (std::uint64_t{d} + 1) / 2 - 1,
+                                    rng() % d}) {
+        if (r >= d) continue;
+        const std::uint64_t u = std::uint64_t{q} * d + r;
+        // Normalised: the same quotient, the remainder times 2^s.
+        const int s = imd::clz32(d);
+        const imd::QuotRem qr = imd::divide_normalized(u << s, dn, imd::reciprocal_normalized(dn));
+        ASSERT_EQ(qr.quot, q) << u << " / " << d;
+        ASSERT_EQ(qr.rem, static_cast<std::uint32_t>(r << s)) << u << " / " << d;
+        // Rounded, half up.
+        const std::uint64_t want = q + static_cast<std::uint64_t>(2 * r >= d);
+        ASSERT_EQ(imd::div_rounded(u, d), want) << u << " / " << d;
+        ++n;
+      }
+    }
+  }
+  std::printf("[intmath] 2-by-1 division: %lld cases exact (quotient, remainder, rounding)\n", n);
+}
+
+/// 1/sqrt(A) for A = a / 2^32, a in [2^30, 2^32): the relative error of sqrt_normalized's
+/// inv_q30 (which depends on the leading word a only) over all of [a, a + 1) / 2^32.
+struct RsqrtStepError {
+  long double low = 0.0L;   // most negative (under-estimate)
+  long double high = 0.0L;  // most positive (over-estimate)
+  long long count = 0;
+};
+
+void check_rsqrt_steps(std::uint64_t first, std::uint64_t last, std::uint64_t step,
+                       RsqrtStepError& e) {
+  constexpr long double kQ30Unit = 1073741824.0L;
+  constexpr long double kWord = 4294967296.0L;
+  for (std::uint64_t a = first; a <= last; a += step) {
+    const std::uint32_t inv = imd::sqrt_normalized(a << 32).inv_q30;
+    const long double r = static_cast<long double>(inv) / kQ30Unit;
+    const long double hi = r * std::sqrt(static_cast<long double>(a) / kWord) - 1.0L;
+    const long double lo = r * std::sqrt(static_cast<long double>(a + 1) / kWord) - 1.0L;
+    e.high = std::fmax(e.high, hi);
+    e.low = std::fmin(e.low, lo);
+    ++e.count;
+  }
+}
+
+/// Bounds of that relative error, docs/intmath.md (measured over every a: -1.184e-8, +3.704e-9).
+constexpr long double kRsqrtStepLow = -1.2e-8L;
+constexpr long double kRsqrtStepHigh = 4e-9L;
+
+TEST(Sqrt, SeedAndNewtonStepsWithinBoundOnSampledLeadingWords) {
+  RsqrtStepError e;
+  check_rsqrt_steps(std::uint64_t{1} << 30, (std::uint64_t{1} << 32) - 1, 1021, e);
+  for (std::uint64_t i = 0; i < 96; ++i) {  // both ends of every seed interval
+    const std::uint64_t lo = (std::uint64_t{32} + i) << 25;
+    check_rsqrt_steps(lo, lo + 3, 1, e);
+    check_rsqrt_steps(lo + (std::uint64_t{1} << 25) - 4, lo + (std::uint64_t{1} << 25) - 1, 1, e);
+  }
+  report("sqrt_normalized 1/sqrt relative error, sampled a, min", e.low, "");
+  report("sqrt_normalized 1/sqrt relative error, sampled a, max", e.high, "");
+  EXPECT_GE(e.low, kRsqrtStepLow);
+  EXPECT_LE(e.high, kRsqrtStepHigh);
+}
+
+/// Every leading word a in [2^30, 2^32) (about 45 s on the host): see the sampled test.
+TEST(Sqrt, DISABLED_ExhaustiveSeedAndNewtonStepsWithinBound) {
+  RsqrtStepError e;
+  check_rsqrt_steps(std::uint64_t{1} << 30, (std::uint64_t{1} << 32) - 1, 1, e);
+  report("sqrt_normalized 1/sqrt relative error, all a, min", e.low, "");
+  report("sqrt_normalized 1/sqrt relative error, all a, max", e.high, "");
+  EXPECT_GE(e.low, kRsqrtStepLow);
+  EXPECT_LE(e.high, kRsqrtStepHigh);
+}
+
+/// Random normalised inputs xn in [2^62, 2^64), with the ends and the squares near them.
+std::vector<std::uint64_t> normalised_inputs(std::uint64_t seed) {
+  std::vector<std::uint64_t> xs = {std::uint64_t{1} << 62, (std::uint64_t{1} << 62) + 1,
+                                   ~std::uint64_t{0}, ~std::uint64_t{0} - 1,
+                                   std::uint64_t{0xFFFFFFFF} * 0xFFFFFFFF,
+                                   std::uint64_t{0xFFFFFFFF} * 0xFFFFFFFF + 0xFFFFFFFF};
+  std::mt19937_64 rng(seed);
+  for (int i = 0; i < (1 << 20); ++i) {
+    xs.push_back(rng() | (std::uint64_t{1} << 62) | ((rng() & 1) << 63));
+    const std::uint64_t k = (rng() >> 33) | (std::uint64_t{1} << 31);  // in [2^31, 2^32)
+    xs.push_back(k * k + (rng() & 1) * k);                              // squares, k^2 + k
+  }
+  return xs;
+}
+
+TEST(Sqrt, NormalisedEstimatesWithinBound) {
+  // root within 0.51 of sqrt(xn) (docs/intmath.md: 0.5 rounding + < 1e-5), and the refined
+  // 1/sqrt within a relative 2^-31.
+  long double worst_root = 0.0L;
+  long double worst_rsqrt = 0.0L;
+  for (const std::uint64_t xn : normalised_inputs(kSeed + 22)) {
+    const long double exact = std::sqrt(static_cast<long double>(xn));
+    const imd::RootEstimate est = imd::sqrt_normalized(xn);
+    const long double target = std::fmin(exact, 4294967295.0L);  // the clamp at 2^32 - 1
+    worst_root = std::fmax(worst_root, std::fabs(static_cast<long double>(est.root) - target));
+    // 2^63 / sqrt(xn), saturated at 2^32 - 1 (only xn near 2^62).
+    const long double inv = std::fmin(9223372036854775808.0L / exact, 4294967295.0L);
+    const long double rel =
+        std::fabs(static_cast<long double>(imd::rsqrt_normalized(xn)) / inv - 1.0L);
+    worst_rsqrt = std::fmax(worst_rsqrt, rel);
+  }
+  report("sqrt_normalized root max abs error", worst_root, "");
+  report("rsqrt_normalized max relative error [2^-31]", worst_rsqrt * 2147483648.0L, "");
+  EXPECT_LE(worst_root, 0.51L);
+  EXPECT_LE(worst_rsqrt, 1.0L / 2147483648.0L);
+}
+
+TEST(Sqrt, EstimateWithinThreeQuartersForEveryScale) {
+  // sqrt_estimate: within 0.76 of sqrt(x) for every even normalisation shift, so within 1 of
+  // round(sqrt(x)), which sqrt_u64's exact test needs.
+  std::mt19937_64 rng(kSeed + 23);
+  long double worst = 0.0L;
+  for (int i = 0; i < (1 << 20); ++i) {
+    const std::uint64_t x = (rng() >> (rng() % 64)) | 1u;
+    const long double exact = std::sqrt(static_cast<long double>(x));
+    worst = std::fmax(worst, std::fabs(static_cast<long double>(imd::sqrt_estimate(x)) - exact));
+  }
+  report("sqrt_estimate max abs error", worst, "");
+  EXPECT_LE(worst, 0.76L);
+}
+
+// --------------------------------------------------------------------------- half angle
+/// sin/cos of 1/2 atan2(y, x) by half_angle_sin_cos against long double on the exact inputs.
+struct HalfAngleMax {
+  long double sin_lsb = 0.0L;
+  long double cos_lsb = 0.0L;
+  long double norm_lsb = 0.0L;  // |sin^2 + cos^2 - 1| in units of 2^-30
+  long long count = 0;
+};
+
+void check_half_angle(std::uint64_t x, std::uint64_t y, bool y_negative, HalfAngleMax& m) {
+  std::int32_t s = 0;
+  std::int32_t c = 0;
+  im::half_angle_sin_cos(x, y, y_negative, s, c);
+  const long double yl = y_negative ? -static_cast<long double>(y) : static_cast<long double>(y);
+  const long double theta = (x == 0 && y == 0) ? 0.0L : 0.5L * std::atan2(yl, static_cast<long double>(x));
+  m.sin_lsb = std::fmax(m.sin_lsb, std::fabs(static_cast<long double>(s) - std::sin(theta) * kQ30));
+  m.cos_lsb = std::fmax(m.cos_lsb, std::fabs(static_cast<long double>(c) - std::cos(theta) * kQ30));
+  const long double norm = (static_cast<long double>(s) * s + static_cast<long double>(c) * c) / kQ30;
+  m.norm_lsb = std::fmax(m.norm_lsb, std::fabs(norm - kQ30));
+  ++m.count;
+  ASSERT_GE(c, 759250124) << x << ", " << y;  // cos >= 1/sqrt(2), within the rounding
+  ASSERT_LE(c, im::kOneQ30) << x << ", " << y;
+  ASSERT_LE(std::abs(s), 759250125) << x << ", " << y;  // |sin| <= 1/sqrt(2)
+}
+
+/// Bounds (docs/intmath.md): each output 1.5 LSB of Q1.30 (0.7 from the inputs truncated to
+/// 31 bits, the rest from the roots and roundings); sin^2 + cos^2 within 2.5 2^-30 of 1.
+constexpr long double kHalfAngleBoundLsb = 1.5L;
+constexpr long double kHalfAngleNormBound = 2.5L;
+
+TEST(HalfAngle, ErrorWithinBoundOverScalesAndRatios) {
+  HalfAngleMax m;
+  std::mt19937_64 rng(kSeed + 24);
+  for (int i = 0; i < (1 << 20); ++i) {
+    std::uint64_t x = rng() >> (rng() % 64);
+    std::uint64_t y = rng() >> (rng() % 64);
+    if (i % 4 == 1) x = y >> (rng() % 48);  // steep and flat vectors
+    if (i % 4 == 2) y = x >> (rng() % 48);
+    check_half_angle(x, y, (rng() & 1) != 0, m);
+  }
+  // A circle of radius 2^40 in the right half plane, and the grid [0, 64] x [-64, 64].
+  constexpr int kCircle = 1 << 16;
+  for (int i = 0; i <= kCircle; ++i) {
+    const long double a = kPi * (static_cast<long double>(i) / kCircle - 0.5L);
+    const auto x = static_cast<std::uint64_t>(std::llround(std::ldexp(std::cos(a), 40)));
+    const long double yv = std::ldexp(std::sin(a), 40);
+    check_half_angle(x, static_cast<std::uint64_t>(std::llround(std::fabs(yv))), yv < 0, m);
+  }
+  for (std::uint64_t x = 0; x <= 64; ++x) {
+    for (std::uint64_t y = 0; y <= 64; ++y) {
+      check_half_angle(x, y, false, m);
+      check_half_angle(x, y, true, m);
+    }
+  }
+  for (const std::uint64_t x : {std::uint64_t{0}, std::uint64_t{1}, ~std::uint64_t{0}, ~std::uint64_t{0} >> 1}) {
+    for (const std::uint64_t y : {std::uint64_t{0}, std::uint64_t{1}, ~std::uint64_t{0}, ~std::uint64_t{0} >> 1}) {
+      check_half_angle(x, y, false, m);
+      check_half_angle(x, y, true, m);
+    }
+  }
+  report("half_angle_sin_cos max abs error of sin [Q1.30 LSB]", m.sin_lsb, "LSB");
+  report("half_angle_sin_cos max abs error of cos [Q1.30 LSB]", m.cos_lsb, "LSB");
+  report("half_angle_sin_cos max |sin^2 + cos^2 - 1| [2^-30]", m.norm_lsb, "");
+  std::printf("[intmath] half_angle_sin_cos: %lld vectors\n", m.count);
+  EXPECT_LE(m.sin_lsb, kHalfAngleBoundLsb);
+  EXPECT_LE(m.cos_lsb, kHalfAngleBoundLsb);
+  EXPECT_LE(m.norm_lsb, kHalfAngleNormBound);
+}
+
+TEST(HalfAngle, ExactCasesAndSymmetries) {
+  std::int32_t s = 1;
+  std::int32_t c = 1;
+  // y = 0 (and 0, 0): exactly no rotation.
+  for (const std::uint64_t x : {std::uint64_t{0}, std::uint64_t{1}, std::uint64_t{12345}, ~std::uint64_t{0}}) {
+    im::half_angle_sin_cos(x, 0, false, s, c);
+    EXPECT_EQ(s, 0) << x;
+    EXPECT_EQ(c, im::kOneQ30) << x;
+    im::half_angle_sin_cos(x, 0, true, s, c);
+    EXPECT_EQ(s, 0) << x;
+    EXPECT_EQ(c, im::kOneQ30) << x;
+  }
+  // x = 0: theta = +-pi/4, sin = cos = round(2^30 / sqrt(2)).
+  for (const std::uint64_t y : {std::uint64_t{1}, std::uint64_t{7}, ~std::uint64_t{0}}) {
+    im::half_angle_sin_cos(0, y, false, s, c);
+    EXPECT_EQ(s, 759250125) << y;
+    EXPECT_EQ(c, 759250125) << y;
+    im::half_angle_sin_cos(0, y, true, s, c);
+    EXPECT_EQ(s, -759250125) << y;
+  }
+  // The sign of y only flips sin; a power-of-two scale changes nothing, bit for bit.
+  std::mt19937_64 rng(kSeed + 25);
+  for (int i = 0; i < (1 << 16); ++i) {
+    const std::uint64_t x = rng() >> (8 + rng() % 56);
+    const std::uint64_t y = rng() >> (8 + rng() % 56);
+    const int k = static_cast<int>(rng() % 8);
+    std::int32_t s1 = 0, c1 = 0, s2 = 0, c2 = 0, s3 = 0, c3 = 0;
+    im::half_angle_sin_cos(x, y, false, s1, c1);
+    im::half_angle_sin_cos(x, y, true, s2, c2);
+    im::half_angle_sin_cos(x << k, y << k, false, s3, c3);
+    ASSERT_EQ(s2, -s1) << x << ", " << y;
+    ASSERT_EQ(c2, c1) << x << ", " << y;
+    ASSERT_EQ(s3, s1) << x << ", " << y << " << " << k;
+    ASSERT_EQ(c3, c1) << x << ", " << y << " << " << k;
+  }
+}
+
 // --------------------------------------------------------------------------------- atan2
 struct Atan2Max {
   long double error_rad = 0.0L;
@@ -650,6 +969,16 @@ static_assert(constexpr_div(1, 2, 0) == 1 && constexpr_div(-1, 2, 0) == -1);
 static_assert(constexpr_div(1 << 16, 3 << 16, 16) == 21845);
 static_assert(constexpr_div_overflows(1, 0, 16) && !constexpr_div_overflows(1, 3, 16));
 static_assert(constexpr_recip(4 << 16, 16) == (1 << 14));
+static_assert(constexpr_recip(3 << 16, 16) == 21845);
+static_assert(mpic::fx::intmath::detail::reciprocal_normalized(0x80000000u) == 0xFFFFFFFFu);
+static_assert(mpic::fx::intmath::detail::reciprocal_normalized(0xFFFFFFFFu) == 1u);
+constexpr std::int32_t constexpr_half_angle_cos(std::uint64_t x, std::uint64_t y) {
+  std::int32_t s = 0, c = 0;
+  im::half_angle_sin_cos(x, y, false, s, c);
+  return c;
+}
+static_assert(constexpr_half_angle_cos(1, 0) == im::kOneQ30);
+static_assert(constexpr_half_angle_cos(0, 1) == 759250125);
 static_assert(im::atan2_turn(1, 1) == im::kTurnEighth && im::atan2_turn(0, 0) == 0u);
 static_assert(im::atan2_turn(0, -1) == im::kTurnHalf);
 

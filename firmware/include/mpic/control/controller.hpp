@@ -435,7 +435,7 @@ class Controller {
     const Poly ddfrac = linalg::multiply<Poly>(
         linalg::multiply<Poly>(linalg::multiply<Poly>(k120, s), one_minus), one_minus_2s);
     (void)k3;
-    const bool moving = !(before || after);
+    const bool moving = !(before | after);  // | and &: no branch on data
     const TaskVel phid = linalg::multiply<TaskVel>(linalg::multiply<Poly>(dfrac, kPi), pp.inv_tf);
     const TaskAccel phidd =
         linalg::multiply<TaskAccel>(linalg::multiply<Poly>(ddfrac, kPi), pp.inv_tf_sq);
@@ -482,7 +482,7 @@ class Controller {
   }
 
   void compute(const Sample& s, Command& out, bool with_memory) {
-    out.status = rejected_ ? kStatusConfigRejected : 0u;
+    out.status = rejected_ ? std::uint32_t{kStatusConfigRejected} : 0u;
     out.level_rank[0] = out.level_rank[1] = 0;
     out.tau_Nm = Vec<Torque, N>::zero();
     if (!active_valid_) {
@@ -679,7 +679,7 @@ class Controller {
       out.tau_Nm(k) = linalg::multiply<Torque>(dyn.bias(k), one_unit()) + tau_d(k) +
                       acc.template result<Torque>();
     }
-    if (!m_ok || rank_e < rank_of_end_effector()) out.status |= kStatusNearSingular;
+    out.status |= flag(!m_ok | (rank_e < rank_of_end_effector()), kStatusNearSingular);
 
     // 8. Limits, last: slew rate against the previous command, then the torque limit.
     using TOps = linalg::ScalarOps<Torque>;
@@ -696,19 +696,21 @@ class Controller {
         const bool lim_on = TOps::zero() < slew;
         const Torque hi = last_tau_(k) + slew;
         const Torque lo = last_tau_(k) - slew;
-        const bool clip = lim_on && (hi < t || t < lo);
-        out.status |= clip ? kStatusSlewLimit : 0u;
-        t = TOps::select(lim_on && hi < t, hi, TOps::select(lim_on && t < lo, lo, t));
+        const bool above = lim_on & (hi < t);
+        const bool below = lim_on & (t < lo);
+        out.status |= flag(above | below, kStatusSlewLimit);
+        t = TOps::select(above, hi, TOps::select(below, lo, t));
       }
       const Torque tmax = p.tau_max_Nm[k];
       const bool on = TOps::zero() < tmax;
-      const bool clip = on && (tmax < t || t < -tmax);
-      out.status |= clip ? kStatusTorqueLimit : 0u;
-      t = TOps::select(on && tmax < t, tmax, TOps::select(on && t < -tmax, -tmax, t));
+      const bool above = on & (tmax < t);
+      const bool below = on & (t < -tmax);
+      out.status |= flag(above | below, kStatusTorqueLimit);
+      t = TOps::select(above, tmax, TOps::select(below, -tmax, t));
       out.tau_Nm(k) = t;
     }
     if constexpr (!std::is_floating_point_v<Scalar>) {
-      if (fx::overflowed()) out.status |= kStatusSaturated;
+      out.status |= flag(fx::overflowed(), kStatusSaturated);
     }
     if (with_memory) {
       last_tau_ = out.tau_Nm;
@@ -717,6 +719,10 @@ class Controller {
   }
 
   static Unit one_unit() { return linalg::ScalarOps<Unit>::one(); }
+  /// bit if cond, else 0, without a branch.
+  static std::uint32_t flag(bool cond, StatusBit bit) {
+    return static_cast<std::uint32_t>(cond) * static_cast<std::uint32_t>(bit);
+  }
   static Unit half_unit() { return detail::konst<Unit>(0.5); }
 
   int rank_of_end_effector() const {
@@ -750,7 +756,7 @@ class Controller {
   /// rank. p1 is the end-effector level's task inertia C_e^T G1^+ C_e.
   void hierarchical(const Params& p, const Mat<TaskInertia, 3, 3>& p1,
                     const Vec<TaskAccel, kRows>& a, const Vec<TaskAccel, kRows>& nu,
-                    Vec<TaskForce, kRows>& f, int& rank_v) const {
+                    Vec<TaskForce, kRows>& f, std::int32_t& rank_v) const {
     // Level 1: z1 = P1 (a_e - nu_e).
     Vec<TaskAccel, 3> de{};
     for (int r = 0; r < 3; ++r) de(r) = a(kE + r) - nu(kE + r);
@@ -833,7 +839,7 @@ class Controller {
     bool keep[linalg::detail::extent(N)] = {};
     for (int j = 0; j < N; ++j) {
       keep[j] = tol < sigma(j);
-      rank += keep[j] ? 1 : 0;
+      rank += static_cast<int>(keep[j]);
       const Svd sj = SOps::select(keep[j], sigma(j), SOps::one());
       for (int i = 0; i < kRows; ++i) {
         const UnitS uij = linalg::divide<UnitS>(b(i, j), sj);
@@ -948,7 +954,7 @@ class Controller {
     for (int i = 0; i < N; ++i) {
       for (int j = 0; j < N; ++j) {
         const W eye = i == j ? TOps::one() : TOps::zero();
-        m(i, j) = TOps::select(keep[i] && keep[j], linalg::multiply<W>(a(i, j), one_unit()), eye);
+        m(i, j) = TOps::select(keep[i] & keep[j], linalg::multiply<W>(a(i, j), one_unit()), eye);
         id(i, j) = eye;
       }
     }
@@ -959,7 +965,7 @@ class Controller {
     linalg::cholesky_solve<typename Types::chol_tmp_type>(f, id, inv);
     using IOps = linalg::ScalarOps<TI>;
     for (int i = 0; i < N; ++i)
-      for (int j = 0; j < N; ++j) out(i, j) = IOps::select(keep[i] && keep[j], inv(i, j), IOps::zero());
+      for (int j = 0; j < N; ++j) out(i, j) = IOps::select(keep[i] & keep[j], inv(i, j), IOps::zero());
   }
 
   Params active_{};

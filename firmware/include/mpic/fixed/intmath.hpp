@@ -1,5 +1,6 @@
 // Integer kernels of the fixed-point core on raw integers: binary angles, sin/cos, square
-// root, division and reciprocal, atan2. The Q-format scalar (mpic/fixed/fixed.hpp) wraps them.
+// root, division and reciprocal, atan2, and the half angle of a vector (the Jacobi rotation).
+// The Q-format scalar (mpic/fixed/fixed.hpp) wraps them.
 //
 // Formats (docs/intmath.md has the algorithms, the error bounds and the measured errors):
 //   * Binary angle ("turn"): std::uint32_t, a full turn = 2^32 LSB, so one LSB is
@@ -8,6 +9,7 @@
 //   * Q(f): a raw std::int32_t with f fraction bits, value = raw / 2^f (0 <= f <= 31).
 //   * Q1.30: sin and cos outputs, raw / 2^30, so -1 and +1 (+-2^30) are exact.
 //   * Q62: the polynomial coefficients and the Horner sums (unsigned 64-bit).
+//   * Q15, Q28..Q32: the Newton-Raphson seeds (uint16 tables) and iterates (internal).
 //
 // Rules kept by every kernel:
 //   * Integers only (no libm, no real-number types), so no soft-FP helper routine
@@ -15,11 +17,15 @@
 //   * No heap, no exceptions, noexcept; usable in constant expressions (constexpr).
 //   * No signed overflow: the arithmetic is on unsigned integers (modular by definition);
 //     a signed value is formed only from a magnitude known to be in range.
-//   * Constant time: fixed trip counts (32 steps for square root and division), selections
-//     by masks instead of branches, no data-dependent shift counts (the only variable
-//     shifts are by frac_bits, a format constant).
-//   * Products are 32 x 32 -> 64-bit (UMULL on Cortex-M3/M4); no 64-bit division, so no
-//     __aeabi_uldivmod / __aeabi_ldivmod (data-dependent loops on Cortex-M).
+//   * Constant time: no loop with a data-dependent trip count (division and square root are
+//     straight-line: a CLZ normalisation, a seed from a small table, a FIXED number of
+//     Newton-Raphson steps, an exact correction), selections by masks instead of branches.
+//     Data-dependent shift counts come only from CLZ (normalisations): register shifts,
+//     single-cycle on Cortex-M3/M4, and 64-bit ones that GCC expands without a branch. The
+//     seed tables are read at a data-dependent index (no data cache on Cortex-M3/M4).
+//   * Products are 32 x 32 -> 64-bit (UMULL, SMULL, UMLAL on Cortex-M3/M4); no division
+//     instruction at all: no __aeabi_uldivmod / __aeabi_ldivmod (data-dependent loops on
+//     Cortex-M), and no UDIV / SDIV (early-terminating, so not constant time on silicon).
 //   * Status outputs (overflow, domain_error) are sticky: a kernel sets them to true when the
 //     event happens and otherwise leaves them unchanged (the caller clears them).
 #pragma once
@@ -49,8 +55,6 @@ inline constexpr std::uint32_t kTurnQuarter = kTurnEighth << 1;
 inline constexpr std::uint32_t kTurnHalf = kTurnEighth << 2;
 /// Fraction bits of the stored polynomial coefficients and of the Horner sums.
 inline constexpr int kCoeffFracBits = 62;
-/// Steps of the restoring division and of the bit-by-bit square root: one per result bit.
-inline constexpr int kResultBits = 32;
 
 // ----------------------------------------------------------- derived constants (offline)
 // Derived by tools/gen_intmath_coeffs.py (integers, exact fractions and 80-digit decimals;
@@ -97,6 +101,46 @@ inline constexpr std::uint64_t kAtanPolyQ62[] = {
 };
 /// Squared upper end of the atan argument, 0.4143^2, in Q0.32 (rounded up).
 inline constexpr std::uint32_t kAtanZMaxQ32 = 737207472u;
+/// Seeds of 1/D in Q15 for D = d / 2^32 in [1/2, 1), indexed by the 8 bits of d below
+/// its leading one: entry i is 2 / (lower + upper end) of [(256 + i)/512, (257 + i)/512)
+/// (max |1 - D x0| = 2.0e-03).
+inline constexpr std::uint16_t kRecipSeedQ15[256] = {
+    65408u, 65154u, 64902u, 64652u, 64404u, 64158u, 63913u, 63671u, 63430u, 63191u, 62954u, 62719u,
+    62485u, 62253u, 62023u, 61795u, 61568u, 61343u, 61119u, 60897u, 60677u, 60458u, 60241u, 60026u,
+    59812u, 59599u, 59388u, 59179u, 58971u, 58764u, 58559u, 58356u, 58153u, 57952u, 57753u, 57555u,
+    57358u, 57163u, 56968u, 56776u, 56584u, 56394u, 56205u, 56017u, 55831u, 55646u, 55462u, 55279u,
+    55098u, 54917u, 54738u, 54560u, 54383u, 54207u, 54033u, 53859u, 53687u, 53516u, 53346u, 53177u,
+    53009u, 52842u, 52676u, 52511u, 52347u, 52184u, 52022u, 51862u, 51702u, 51543u, 51385u, 51228u,
+    51072u, 50917u, 50763u, 50610u, 50458u, 50306u, 50156u, 50007u, 49858u, 49710u, 49563u, 49417u,
+    49272u, 49128u, 48985u, 48842u, 48700u, 48559u, 48419u, 48280u, 48141u, 48003u, 47867u, 47730u,
+    47595u, 47460u, 47326u, 47193u, 47061u, 46929u, 46798u, 46668u, 46539u, 46410u, 46282u, 46155u,
+    46028u, 45902u, 45777u, 45652u, 45528u, 45405u, 45283u, 45161u, 45040u, 44919u, 44799u, 44680u,
+    44561u, 44443u, 44326u, 44209u, 44093u, 43977u, 43862u, 43748u, 43634u, 43521u, 43408u, 43296u,
+    43185u, 43074u, 42963u, 42854u, 42744u, 42636u, 42528u, 42420u, 42313u, 42207u, 42101u, 41996u,
+    41891u, 41786u, 41683u, 41579u, 41476u, 41374u, 41272u, 41171u, 41070u, 40970u, 40870u, 40771u,
+    40672u, 40574u, 40476u, 40378u, 40281u, 40185u, 40089u, 39993u, 39898u, 39804u, 39709u, 39616u,
+    39522u, 39429u, 39337u, 39245u, 39153u, 39062u, 38971u, 38881u, 38791u, 38702u, 38613u, 38524u,
+    38436u, 38348u, 38260u, 38173u, 38087u, 38000u, 37915u, 37829u, 37744u, 37659u, 37575u, 37491u,
+    37407u, 37324u, 37241u, 37159u, 37077u, 36995u, 36914u, 36833u, 36752u, 36672u, 36592u, 36512u,
+    36433u, 36354u, 36275u, 36197u, 36119u, 36041u, 35964u, 35887u, 35810u, 35734u, 35658u, 35583u,
+    35507u, 35432u, 35358u, 35283u, 35209u, 35136u, 35062u, 34989u, 34916u, 34844u, 34771u, 34700u,
+    34628u, 34557u, 34486u, 34415u, 34344u, 34274u, 34204u, 34135u, 34065u, 33996u, 33928u, 33859u,
+    33791u, 33723u, 33655u, 33588u, 33521u, 33454u, 33387u, 33321u, 33255u, 33189u, 33124u, 33059u,
+    32994u, 32929u, 32864u, 32800u,
+};
+/// Seeds of 1/sqrt(A) in Q15 for A = a / 2^32 in [1/4, 1), indexed by a / 2^25 - 32:
+/// entry i is 2 / (sqrt(lower) + sqrt(upper end)) of [(32 + i)/128, (33 + i)/128)
+/// (max |x0 sqrt(A) - 1| = 7.7e-03).
+inline constexpr std::uint16_t kRsqrtSeedQ15[96] = {
+    65032u, 64054u, 63119u, 62223u, 61365u, 60541u, 59749u, 58988u, 58255u, 57549u, 56868u, 56211u,
+    55575u, 54961u, 54367u, 53792u, 53234u, 52694u, 52169u, 51660u, 51166u, 50685u, 50218u, 49764u,
+    49321u, 48891u, 48471u, 48062u, 47663u, 47274u, 46894u, 46523u, 46161u, 45808u, 45462u, 45124u,
+    44793u, 44470u, 44153u, 43843u, 43540u, 43243u, 42952u, 42666u, 42386u, 42112u, 41843u, 41579u,
+    41320u, 41066u, 40816u, 40571u, 40330u, 40093u, 39861u, 39633u, 39408u, 39187u, 38970u, 38757u,
+    38547u, 38340u, 38136u, 37936u, 37739u, 37545u, 37354u, 37166u, 36981u, 36798u, 36618u, 36441u,
+    36266u, 36094u, 35924u, 35756u, 35591u, 35428u, 35268u, 35109u, 34953u, 34798u, 34646u, 34496u,
+    34347u, 34201u, 34056u, 33913u, 33772u, 33633u, 33496u, 33360u, 33225u, 33093u, 32962u, 32832u,
+};
 // ---- END GENERATED by tools/gen_intmath_coeffs.py ----
 
 namespace detail {
@@ -179,43 +223,209 @@ constexpr std::uint32_t round_q62_to_q30(std::uint64_t v_q62) noexcept {
   return static_cast<std::uint32_t>((v_q62 + (std::uint64_t{1} << (kDrop - 1))) >> kDrop);
 }
 
-/// Quotient and remainder of an unsigned division.
-struct QuotRem {
-  std::uint32_t quot;  ///< floor(n / d)
-  std::uint64_t rem;   ///< n - quot d, < d
-};
-
-/// n / d by restoring division in kResultBits (32) fixed steps of shift, compare, subtract.
-/// Exact when d != 0, d <= 2^32 and (n >> 32) < d (so the quotient fits 32 bits; the partial
-/// remainder then stays below 2 d <= 2^33). Otherwise the result is meaningless (but defined).
-constexpr QuotRem divmod_restoring(std::uint64_t n, std::uint64_t d) noexcept {
-  std::uint64_t rem = n >> 32;
-  std::uint32_t low = static_cast<std::uint32_t>(n);
-  std::uint32_t quot = 0;
-  for (int step = 0; step < kResultBits; ++step) {
-    rem = (rem << 1) | (low >> 31);
-    low = low << 1;
-    const bool fits = rem >= d;
-    rem -= d & mask64(fits);
-    quot = (quot << 1) | static_cast<std::uint32_t>(fits);
-  }
-  return {quot, rem};
+/// Leading zero bits of v, 0..32 (32 for v = 0): one CLZ on ARMv7-M (the v | 1 keeps
+/// __builtin_clz defined at 0; the top bit, the only one that matters, is unchanged).
+constexpr int clz32(std::uint32_t v) noexcept {
+  return __builtin_clz(v | 1u) + static_cast<int>(v == 0);
 }
 
-/// round(n / d) (half away from zero) with the sign `negative`, saturated to int32; d == 0
-/// saturates toward the sign (0 / 0 = 0). Sets overflow on saturation or d == 0.
-constexpr std::int32_t div_round_saturate(std::uint64_t n, std::uint32_t d, bool negative,
-                                          bool& overflow) noexcept {
-  const bool wide = (n >> 32) >= d;  // quotient >= 2^32, or d == 0
-  const QuotRem qr = divmod_restoring(n, d);
-  // Round half away from zero on the magnitude: up iff rem >= d / 2, i.e. rem >= d - rem.
-  const std::uint64_t rounded =
-      std::uint64_t{qr.quot} + static_cast<std::uint64_t>(qr.rem >= d - qr.rem);
+/// Leading zero bits of v, 0..64 (64 for v = 0): CLZ of the upper word, or 32 + CLZ of the
+/// lower one, chosen by a mask (__builtin_clzll branches on Thumb-2).
+constexpr int clz64(std::uint64_t v) noexcept {
+  const auto hi = static_cast<std::uint32_t>(v >> 32);
+  const auto lo = static_cast<std::uint32_t>(v);
+  const bool high_zero = hi == 0;
+  return clz32(select32(high_zero, lo, hi)) + static_cast<int>(mask32(high_zero) & 32u);
+}
+
+/// v = floor((2^64 - 1) / d) - 2^32 for a normalised divisor d in [2^31, 2^32): the
+/// reciprocal of the 2-by-1 division below (N. Moller and T. Granlund, "Improved division by
+/// invariant integers", IEEE Trans. Computers 60(2), 2011). Fixed steps, with D = d / 2^32 in
+/// [1/2, 1) and x ~ 1/D:
+///   x0 = kRecipSeedQ15[8 bits of d below its leading one]        |1 - D x0| <= 2^-8.97
+///   x1 = 2 x0 - D x0^2 - 2^-30 (Q30, one UMULL)   1 - D x1 = (1 - D x0)^2 + [0, 2^-30] >= 0
+///   x2 = x1 + x1 (1 - D x1) (Q32, two UMULL)       x2 in [2^64/d - 1.2, 2^64/d]: V or V - 1
+///   one exact correction: +1 if 2^64 - 1 - x2 d >= d.
+/// Every intermediate is proven in range in docs/intmath.md, and the result is checked for all
+/// 2^31 normalised d by a disabled exhaustive test.
+constexpr std::uint32_t reciprocal_normalized(std::uint32_t d) noexcept {
+  constexpr int kSeedIndexShift = 23;     // 8 bits below the leading one (bit 31)
+  constexpr std::uint32_t kSeedBase = 256;  // d >> 23 is in [256, 512)
+  const std::uint32_t x0 = kRecipSeedQ15[(d >> kSeedIndexShift) - kSeedBase];  // Q15, < 2^16
+  const std::uint32_t x0_sq = x0 * x0;                                           // Q30, < 2^32
+  // 2 x0 in Q30 is x0 << 16; D x0^2 in Q30 is floor(d x0^2 / 2^32).
+  const std::uint32_t x1 =
+      (x0 << 16) - static_cast<std::uint32_t>((std::uint64_t{d} * x0_sq) >> 32) - 1u;
+  // 1 - D x1 in Q62, exact (d x1 = 2^62 D x1 <= 2^62); <= 2^44.3, so e1 >> 13 < 2^32.
+  const std::uint64_t e1 = (std::uint64_t{1} << 62) - std::uint64_t{d} * x1;
+  // x2 = 4 x1 + floor(x1 e1 / 2^60) in Q32, in [2^32, 2^33): its low word is x2 - 2^32.
+  const std::uint64_t x2 =
+      (std::uint64_t{x1} << 2) + ((std::uint64_t{x1} * static_cast<std::uint32_t>(e1 >> 13)) >> 47);
+  const auto v2 = static_cast<std::uint32_t>(x2);
+  // 2^64 - 1 - x2 d in [0, 2 d): exact in uint64 (x2 d = 2^32 d + v2 d).
+  const std::uint64_t rem = ~(std::uint64_t{d} << 32) - std::uint64_t{v2} * d;
+  return v2 + static_cast<std::uint32_t>(rem >= d);
+}
+
+/// Quotient and remainder of a 64-by-32-bit division.
+struct QuotRem {
+  std::uint32_t quot;  ///< floor(u / d)
+  std::uint32_t rem;   ///< u - quot d, < d
+};
+
+/// u / d for a normalised d in [2^31, 2^32) with v = reciprocal_normalized(d), exact when
+/// u < d 2^32 (the quotient fits 32 bits); otherwise meaningless but defined. Moller and
+/// Granlund's 2-by-1 division: a quotient estimate from one UMLAL, the remainder modulo 2^32
+/// from one MLS, then two corrections by masks (-1 if the remainder wrapped, +1 if it is
+/// still >= d).
+constexpr QuotRem divide_normalized(std::uint64_t u, std::uint32_t d, std::uint32_t v) noexcept {
+  const auto u1 = static_cast<std::uint32_t>(u >> 32);
+  const auto u0 = static_cast<std::uint32_t>(u);
+  const std::uint64_t q = std::uint64_t{v} * u1 + u;  // modulo 2^64
+  std::uint32_t q1 = static_cast<std::uint32_t>(q >> 32) + 1u;
+  const auto q0 = static_cast<std::uint32_t>(q);
+  std::uint32_t r = u0 - q1 * d;  // modulo 2^32
+  const std::uint32_t wrapped = mask32(r > q0);
+  q1 += wrapped;  // -1
+  r += d & wrapped;
+  const std::uint32_t still = mask32(r >= d);
+  q1 -= still;  // +1
+  r -= d & still;
+  return {q1, r};
+}
+
+/// round(u / dn) half up for a normalised dn in [2^31, 2^32), exact when u < dn 2^32 (the
+/// remainder and dn may both carry a common factor 2^s: the rounding test does not mind).
+constexpr std::uint64_t div_rounded_normalized(std::uint64_t u, std::uint32_t dn) noexcept {
+  const QuotRem qr = divide_normalized(u, dn, reciprocal_normalized(dn));
+  // Up iff rem >= d / 2, i.e. rem >= d - rem (rem < d: no wrap).
+  return std::uint64_t{qr.quot} + static_cast<std::uint64_t>(qr.rem >= dn - qr.rem);
+}
+
+/// round(n / d) half up (which is half away from zero for magnitudes), d != 0, exact when
+/// n < d 2^32, i.e. floor(n / d) < 2^32; the result is then <= 2^32. Otherwise (and for
+/// d = 0) meaningless but defined. CLZ normalisation (the quotient is unchanged and the
+/// remainder scaled), the reciprocal, the division.
+constexpr std::uint64_t div_rounded(std::uint64_t n, std::uint32_t d) noexcept {
+  const std::uint32_t d_safe = d | static_cast<std::uint32_t>(d == 0);  // no CLZ of 0
+  const int s = clz32(d_safe);  // 0..31
+  return div_rounded_normalized(n << s, d_safe << s);
+}
+
+/// The signed, saturated result of a rounded quotient magnitude: the limit is 2^31 - 1, or
+/// 2^31 when negative; `wide` (the quotient needs more than 32 bits, or d == 0) saturates too,
+/// a zero numerator gives 0. Sets overflow on saturation.
+constexpr std::int32_t finish_quotient(std::uint64_t rounded, bool wide, bool zero_numerator,
+                                       bool negative, bool& overflow) noexcept {
   const std::uint64_t limit = (std::uint64_t{1} << 31) - 1 + static_cast<std::uint64_t>(negative);
   const bool saturated = wide | (rounded > limit);
-  const std::uint64_t mag = select64(saturated, limit, rounded) & ~mask64(n == 0);
+  const std::uint64_t mag = select64(saturated, limit, rounded) & ~mask64(zero_numerator);
   overflow = overflow | saturated;
   return apply_sign(static_cast<std::uint32_t>(mag), negative);
+}
+
+/// min(v, 2^32 - 1), without a branch.
+constexpr std::uint32_t saturate_u32(std::uint64_t v) noexcept {
+  return static_cast<std::uint32_t>(v) | mask32((v >> 32) != 0);
+}
+
+/// round(2^k / d) half up for d != 0 and 0 <= k <= 62, exact when the quotient is below 2^32
+/// (then k + clz(d) <= 63); otherwise meaningless but defined. No division: with dn = d 2^s
+/// normalised, floor(2^64 / dn) = 2^32 + v (+1 only for dn = 2^31, which divides 2^64), and
+/// round(2^k / d) = (floor(2^(k+s+1) / dn) + 1) / 2 with floor(2^(k+s+1) / dn) =
+/// floor(floor(2^64 / dn) / 2^(63 - k - s)).
+constexpr std::uint64_t reciprocal_rounded(int k, std::uint32_t d) noexcept {
+  const std::uint32_t d_safe = d | static_cast<std::uint32_t>(d == 0);  // no CLZ of 0
+  const int s = clz32(d_safe);
+  const std::uint32_t dn = d_safe << s;
+  constexpr std::uint32_t kTopBit = std::uint32_t{1} << 31;
+  const std::uint64_t floor_2_64 = (std::uint64_t{1} << 32) + reciprocal_normalized(dn) +
+                                   static_cast<std::uint64_t>(dn == kTopBit);  // <= 2^33
+  const int drop = (63 - k - s) & 63;  // in [0, 63] whenever the quotient fits 32 bits
+  return ((floor_2_64 >> drop) + 1) >> 1;
+}
+
+/// An estimate of sqrt(xn) and of its reciprocal for a normalised xn in [2^62, 2^64).
+struct RootEstimate {
+  std::uint32_t root;     ///< sqrt(xn) within 0.51 (an integer <= 2^32 - 1)
+  std::uint32_t inv_q30;  ///< 2^62 / sqrt(xn) = 1/sqrt(X) in Q30 (X = xn / 2^64), rel. error < 2^-25
+};
+
+/// sqrt(xn) and 1/sqrt(xn) for xn in [2^62, 2^64), in fixed steps (A = floor(xn / 2^32) / 2^32
+/// in [1/4, 1), r ~ 1/sqrt(A)):
+///   r0 = kRsqrtSeedQ15[a / 2^25 - 32]                    |r0 sqrt(A) - 1| <= 7.7e-3
+///   r1 = r0 (3 - A r0^2) / 2 (Q30), r2 = r1 (3 - A r1^2) / 2 (Q30; the square in Q28)
+///   y0 = A r2 2^32 ~ sqrt(xn), then one Newton step on the exact residual xn - y0^2:
+///   root = y0 + round((xn - y0^2) r2 / 2^63) (SMULL), i.e. y0 + (xn - y0^2) / (2 sqrt(xn)).
+/// docs/intmath.md bounds every step; a disabled exhaustive test checks r2 for every a.
+constexpr RootEstimate sqrt_normalized(std::uint64_t xn) noexcept {
+  constexpr int kSeedIndexShift = 25;    // a / 2^25 in [32, 128)
+  constexpr std::uint32_t kSeedBase = 32;
+  constexpr std::uint32_t kThreeQ30 = std::uint32_t{3} << 30;
+  constexpr std::uint32_t kThreeQ28 = std::uint32_t{3} << 28;
+  const auto a = static_cast<std::uint32_t>(xn >> 32);                        // >= 2^30
+  const std::uint32_t r0 = kRsqrtSeedQ15[(a >> kSeedIndexShift) - kSeedBase];  // Q15, < 2^16
+  const std::uint32_t r0_sq = r0 * r0;                                          // Q30, < 2^32
+  const auto t0 = static_cast<std::uint32_t>((std::uint64_t{a} * r0_sq) >> 32);  // A r0^2, Q30
+  // r0 (3 - A r0^2) / 2: Q15 x Q30 = Q45, halved: >> 16 to Q30; <= 2^31 (Newton from below).
+  const auto r1 = static_cast<std::uint32_t>((std::uint64_t{r0} * (kThreeQ30 - t0)) >> 16);
+  const auto r1_sq = static_cast<std::uint32_t>((std::uint64_t{r1} * r1) >> 32);  // Q28
+  const auto t1 = static_cast<std::uint32_t>((std::uint64_t{a} * r1_sq) >> 32);  // A r1^2, Q28
+  const auto r2 = static_cast<std::uint32_t>((std::uint64_t{r1} * (kThreeQ28 - t1)) >> 29);
+  // y0 = a r2 / 2^30 ~ 2^32 sqrt(A) (r2 may exceed 1/sqrt(A) by 4e-9); clamped to 2^32 - 1
+  // (sqrt(xn) < 2^32, so the clamp only moves it closer), so y0^2 is one exact UMULL.
+  const std::uint64_t y0_wide = (std::uint64_t{a} * r2) >> 30;
+  const std::uint32_t y0 = saturate_u32(y0_wide);
+  // Residual xn - y0^2: |.| <= 2^33 |y0 - sqrt(xn)| < 2^41 (|y0 - sqrt(xn)| < 2^8), so its
+  // modular difference read as int64 is exact and >> 10 fits int32.
+  const auto resid = static_cast<std::int64_t>(xn - std::uint64_t{y0} * y0);
+  const auto resid_s = static_cast<std::int32_t>(resid >> 10);
+  const auto r2_half = static_cast<std::int32_t>(r2 >> 1);  // Q29
+  // resid r2 / 2^63 = (resid / 2^10) (r2 / 2) / 2^52, rounded (the shift is arithmetic).
+  constexpr int kCorrShift = 52;
+  const std::int64_t corr =
+      (std::int64_t{resid_s} * r2_half + (std::int64_t{1} << (kCorrShift - 1))) >> kCorrShift;
+  const std::uint64_t y1 = std::uint64_t{y0} + static_cast<std::uint64_t>(corr);  // modular
+  return {saturate_u32(y1), r2};
+}
+
+/// sqrt(x) within 0.75 for any x >= 1: the even CLZ normalisation by 2 k, sqrt_normalized
+/// (within 0.51), then round(estimate / 2^k) (0.51 / 2^k + 0.5 <= 0.76 in all; for k = 0 the
+/// estimate itself, within 0.51). So it is within 1 of round(sqrt(x)) (sqrt_u64 then corrects
+/// it exactly) and within 2^-31 relative: callers that need no exact rounding use it as is.
+constexpr std::uint32_t sqrt_estimate(std::uint64_t x) noexcept {
+  const int shift = clz64(x) & ~1;  // x >= 1: 0..62
+  const int k = shift / 2;          // 0..31
+  const std::uint32_t root = sqrt_normalized(x << shift).root;  // <= 2^32 - 1
+  // round(root / 2^k) without a carry out of 32 bits: the bit below the kept ones, none for
+  // k = 0 (then root is kept whole; for k >= 1 root >> k < 2^31).
+  const std::uint32_t half_bit = (root >> ((k - 1) & 31)) & static_cast<std::uint32_t>(k != 0);
+  return (root >> k) + half_bit;
+}
+
+/// 2^63 / sqrt(xn) in Q31 (1/sqrt(X), X = xn / 2^64 in [1/4, 1)) from sqrt_normalized's
+/// estimates of xn: one Newton step for the reciprocal of the root, inv (2 - root inv / 2^62),
+/// from the exact product root inv (one UMULL, one SMULL). Relative error < 2^-31
+/// (docs/intmath.md); saturated to 2^32 - 1 (1/sqrt(X) = 2 at X = 1/4).
+constexpr std::uint32_t refine_rsqrt(const RootEstimate& est) noexcept {
+  // e = 2^62 - root inv: |e| <= 2^62 (1.2e-8 + 2^-31.9) < 2^37, exact as int64.
+  const auto e = static_cast<std::int64_t>((std::uint64_t{1} << 62) -
+                                           std::uint64_t{est.root} * est.inv_q30);
+  const auto e_s = static_cast<std::int32_t>(e >> 8);  // |.| < 2^29
+  // inv e / 2^62 in Q31 = (inv (e / 2^8)) / 2^53, rounded; inv_q30 < 2^31.
+  constexpr int kShift = 53;
+  const std::int64_t corr =
+      (std::int64_t{static_cast<std::int32_t>(est.inv_q30)} * e_s +
+       (std::int64_t{1} << (kShift - 1))) >> kShift;
+  const std::uint64_t inv_q31 =
+      (std::uint64_t{est.inv_q30} << 1) + static_cast<std::uint64_t>(corr);  // modular
+  return saturate_u32(inv_q31);
+}
+
+/// 2^63 / sqrt(xn) for a normalised xn in [2^62, 2^64), i.e. 1/sqrt(X) in Q31 (X = xn / 2^64),
+/// relative error < 2^-31, saturated to 2^32 - 1.
+constexpr std::uint32_t rsqrt_normalized(std::uint64_t xn) noexcept {
+  return refine_rsqrt(sqrt_normalized(xn));
 }
 
 static_assert(coefficients_nest(kSinPolyQ62, kSinCosZMaxQ32),
@@ -300,24 +510,21 @@ constexpr void sin_cos(std::uint32_t angle_turn, std::int32_t& sin_q30,
 }
 
 // --------------------------------------------------------------------------- square root
-/// round(sqrt(x)) (to nearest; no ties exist for integers), by the bit-by-bit method in 32
-/// fixed steps. Results that would round to 2^32 (x > 2^64 - 2^32) saturate to 2^32 - 1.
+/// round(sqrt(x)) (to nearest; no ties exist for integers). Results that would round to 2^32
+/// (x > 2^64 - 2^32) saturate to 2^32 - 1. Fixed steps: an even CLZ normalisation to
+/// [2^62, 2^64), detail::sqrt_normalized (a seed, two Newton steps on 1/sqrt, one on sqrt),
+/// the rounded shift back, which is within 1 of round(sqrt(x)), then one exact test each way
+/// on the integer remainder x - y^2 (one UMULL), by masks.
 constexpr std::uint32_t sqrt_u64(std::uint64_t x) noexcept {
-  std::uint64_t rem = x;      // x - root^2 (scaled as the method goes)
-  std::uint64_t root = 0;     // the root so far, shifted left by the bits still to come
-  std::uint64_t bit = std::uint64_t{1} << 62;  // the current result bit, squared
-  for (int step = 0; step < kResultBits; ++step) {
-    const std::uint64_t trial = root + bit;
-    const std::uint64_t take = detail::mask64(rem >= trial);
-    rem -= trial & take;
-    root = (root >> 1) + (bit & take);
-    bit >>= 2;
-  }
-  // root = floor(sqrt(x)), rem = x - root^2 <= 2 root. sqrt(x) >= root + 1/2 iff
-  // x >= root^2 + root + 1/4 iff rem > root.
-  constexpr std::uint64_t kRootMax = 0xFFFFFFFFu;  // largest uint32
-  const bool up = (rem > root) & (root < kRootMax);
-  return static_cast<std::uint32_t>(root + static_cast<std::uint64_t>(up));
+  const std::uint64_t xs = x | static_cast<std::uint64_t>(x == 0);  // 0 -> 1, masked below
+  const std::uint32_t y = detail::sqrt_estimate(xs);
+  // round(sqrt(xs)) = y iff (y - 1/2)^2 < xs < (y + 1/2)^2, i.e. -y < xs - y^2 <= y.
+  const auto e = static_cast<std::int64_t>(xs - std::uint64_t{y} * y);  // |e| < 2^35
+  const std::int64_t yy = y;
+  const std::uint64_t rounded = std::uint64_t{y} + static_cast<std::uint64_t>(e > yy) -
+                                static_cast<std::uint64_t>(e <= -yy);  // <= 2^32
+  const std::uint64_t saturated = rounded - (rounded >> 32);  // 2^32 -> 2^32 - 1
+  return static_cast<std::uint32_t>(saturated) & ~detail::mask32(x == 0);
 }
 
 /// sqrt of x_raw in Q(frac_bits), 0 <= frac_bits <= 31, rounded to nearest (exact rounding,
@@ -337,21 +544,36 @@ constexpr std::int32_t sqrt_q(std::int32_t x_raw, int frac_bits, bool& domain_er
 /// round(num_raw 2^frac_bits / den_raw), half away from zero, saturated to int32: the Q(f)
 /// quotient of two Q(f) values (or of any two raw values sharing a scale), 0 <= f <= 31.
 /// Exact rounding. Saturation (to INT32_MAX or INT32_MIN) and den_raw == 0 set overflow;
-/// x / 0 saturates toward the sign of x, 0 / 0 = 0. Restoring division, 32 fixed steps.
+/// x / 0 saturates toward the sign of x, 0 / 0 = 0. Fixed steps: CLZ normalisation of the
+/// divisor, its reciprocal (detail::reciprocal_normalized), the 2-by-1 division with its two
+/// mask corrections (detail::divide_normalized), the rounding from the exact remainder.
 constexpr std::int32_t div_q(std::int32_t num_raw, std::int32_t den_raw, int frac_bits,
                              bool& overflow) noexcept {
   const int f = detail::checked_frac_bits(frac_bits, kMaxFracBits);
-  const std::uint64_t n = std::uint64_t{detail::magnitude(num_raw)} << f;  // <= 2^62
-  return detail::div_round_saturate(n, detail::magnitude(den_raw),
-                                    (num_raw < 0) != (den_raw < 0), overflow);
+  const std::uint32_t num = detail::magnitude(num_raw);  // n = num 2^f <= 2^62
+  const std::uint32_t den = detail::magnitude(den_raw);
+  // floor(n / 2^32) >= den: the quotient needs more than 32 bits, or den == 0.
+  const bool wide = ((num >> 1) >> (31 - f)) >= den;
+  // n 2^s in one 64-bit shift (f + s <= 62); it keeps every bit unless the quotient is wide.
+  const std::uint32_t den_safe = den | static_cast<std::uint32_t>(den == 0);
+  const int s = detail::clz32(den_safe);
+  const std::uint64_t rounded =
+      detail::div_rounded_normalized(std::uint64_t{num} << (f + s), den_safe << s);
+  return detail::finish_quotient(rounded, wide, num == 0, (num_raw < 0) != (den_raw < 0),
+                                 overflow);
 }
 
 /// round(2^(2 frac_bits) / x_raw), half away from zero, saturated: 1 / x in Q(frac_bits),
 /// 0 <= frac_bits <= 31. Exact rounding; saturation and x_raw == 0 (-> INT32_MAX) set overflow.
+/// No division: the numerator is a power of two, so the quotient is a shift of the reciprocal
+/// word of the normalised x (detail::reciprocal_rounded).
 constexpr std::int32_t reciprocal(std::int32_t x_raw, int frac_bits, bool& overflow) noexcept {
   const int f = detail::checked_frac_bits(frac_bits, kMaxFracBits);
-  const std::uint64_t one_q2f = std::uint64_t{1} << (2 * f);  // 1.0 in Q(2f), <= 2^62
-  return detail::div_round_saturate(one_q2f, detail::magnitude(x_raw), x_raw < 0, overflow);
+  const std::uint32_t x = detail::magnitude(x_raw);
+  // 2^(2f) / 2^32 >= x: the quotient needs more than 32 bits, or x == 0 (2f - 32 < 31 here).
+  const bool wide = 2 * f >= 32 ? (std::uint32_t{1} << ((2 * f - 32) & 31)) >= x : x == 0;
+  return detail::finish_quotient(detail::reciprocal_rounded(2 * f, x), wide, false, x_raw < 0,
+                                 overflow);
 }
 
 // --------------------------------------------------------------------------------- atan2
@@ -362,7 +584,8 @@ constexpr std::int32_t reciprocal(std::int32_t x_raw, int frac_bits, bool& overf
 /// LSB) from the ratio in Q0.33, <= 0.011 LSB from t^2 in Q0.32, < 2e-4 LSB polynomial.
 /// Reduction: by signs to the first quadrant, by swapping to [0, pi/4] (ratio min/max),
 /// then above tan(pi/8) atan(r) = pi/4 - atan((1 - r) / (1 + r)), so the ratio t is in
-/// [0, tan(pi/8)]; one 32-step division, then atan(t) / (2 pi) = t R(t^2) (8 terms).
+/// [0, tan(pi/8)]; one exact division (detail::div_rounded), then atan(t) / (2 pi) = t R(t^2)
+/// (8 terms).
 constexpr std::uint32_t atan2_turn(std::int32_t y, std::int32_t x) noexcept {
   // Angles in "fine" units, 2^-62 turn (kFineBits below a turn LSB), modulo 2^62 turns.
   constexpr int kFineBits = kCoeffFracBits - 32;  // 30
@@ -382,10 +605,11 @@ constexpr std::uint32_t atan2_turn(std::int32_t y, std::int32_t x) noexcept {
   const std::uint64_t den = detail::select64(upper, big + small, big);
   // t in Q0.33 (num 2^33 < 2^64; t < 0.4143 keeps the quotient below 2^32, i.e.
   // (n >> 32) = 2 num < den as the division needs).
+  // den = 2^32 only for x = y = INT32_MIN, where num = 0: clamping it keeps t = 0.
   constexpr int kRatioFracBits = 33;
-  const detail::QuotRem qr = detail::divmod_restoring(num << kRatioFracBits, den);
-  const std::uint32_t t_q33 =
-      qr.quot + static_cast<std::uint32_t>(qr.rem >= den - qr.rem);  // rounded, < 0.4143 2^33
+  const auto den32 = static_cast<std::uint32_t>(den - (den >> 32));
+  const auto t_q33 = static_cast<std::uint32_t>(
+      detail::div_rounded(num << kRatioFracBits, den32));  // rounded, < 0.4143 2^33
   // t^2 in Q0.32, rounded: t_q33^2 / 2^34 (t_q33^2 < 0.18 2^66 < 2^64).
   constexpr int kSquareDrop = 2 * kRatioFracBits - 32;  // 34
   const std::uint32_t z_q32 = static_cast<std::uint32_t>(
@@ -406,6 +630,61 @@ constexpr std::uint32_t atan2_turn(std::int32_t y, std::int32_t x) noexcept {
   const std::uint32_t angle_turn = static_cast<std::uint32_t>(
       (angle_fine + (std::uint64_t{1} << (kFineBits - 1))) >> kFineBits);
   return angle_turn & ~detail::mask32((ax | ay) == 0);  // atan2(0, 0) = 0
+}
+
+// ------------------------------------------------------------------------- half angle
+/// sin and cos of the half angle theta = 1/2 atan2(y, x) of the vector (x, y), x >= 0, in
+/// Q1.30: |theta| <= pi/4, cos >= 1/sqrt(2), |sin| <= 1/sqrt(2). x and |y| = y_mag are any
+/// unsigned 64-bit magnitudes at a common scale (a power-of-two scale changes nothing, bit for
+/// bit); y = 0 (x = 0 included) gives exactly (0, 1). For a Jacobi rotation from the sums
+/// alpha, beta, gamma: x = |beta - alpha|, y = 2 gamma sgn(beta - alpha).
+/// Max error of each output <= 1.5 LSB of Q1.30 (1.4e-9) against the exact half angle of the
+/// exact (x, y): <= 0.7 LSB from truncating the inputs to 31 bits, the roots' 2^-31, the
+/// roundings; |sin^2 + cos^2 - 1| <= 2.5 2^-30 (docs/intmath.md; measured 1.25, 0.78, 2.05).
+/// No angle is formed: (x', y') = (x, y) scaled by a CLZ shift so that x'^2 + y'^2 is in
+/// [2^62, 2^64) (the top 31 or 32 bits of the larger one, truncated); rho' = |(x', y')| and
+/// 1/rho' by detail::sqrt_normalized and one refinement; cos 2 theta = x'/rho', sin 2 theta =
+/// y'/rho'; cos theta = sqrt((1 + cos 2 theta) / 2) (whose argument is already normalised:
+/// detail::sqrt_normalized again) and sin theta = sin 2 theta / (2 cos theta), from the
+/// refined reciprocal of that root. Two square roots, no division, no table but the seeds.
+constexpr void half_angle_sin_cos(std::uint64_t x, std::uint64_t y_mag, bool y_negative,
+                                  std::int32_t& sin_q30, std::int32_t& cos_q30) noexcept {
+  // The larger one's leading one to bit 63 (exact), then to bit 30 (truncated).
+  constexpr int kDown = 63 - 30;
+  const int lz = detail::clz64(x | y_mag) & 63;  // both 0: 64 -> 0, they stay 0
+  const auto x30 = static_cast<std::uint32_t>((x << lz) >> kDown);
+  const auto y30 = static_cast<std::uint32_t>((y_mag << lz) >> kDown);
+  // (0, 0) -> (2^30, 0): the identity, like y = 0. max(x30, y30) in [2^30, 2^31).
+  const std::uint32_t xs = x30 | (static_cast<std::uint32_t>((x30 | y30) == 0) << 30);
+  // q = x^2 + y^2 in [2^60, 2^63): one more bit for each when q < 2^62 (x, y < 2^31, so
+  // x << 1 < 2^32), after which q' = q 4^k is in [2^62, 2^64).
+  const std::uint64_t q = std::uint64_t{xs} * xs + std::uint64_t{y30} * y30;
+  const int k = static_cast<int>(q < (std::uint64_t{1} << 62));
+  const std::uint32_t xn = xs << k;
+  const std::uint32_t yn = y30 << k;
+  const detail::RootEstimate rho = detail::sqrt_normalized(std::uint64_t{xn} * xn +
+                                                           std::uint64_t{yn} * yn);
+  const std::uint32_t inv_rho = detail::refine_rsqrt(rho);  // 2^63 / rho', Q31
+  // cos 2 theta, sin 2 theta in Q31, rounded: (x' inv) / 2^32 (x' inv < 2^63 (1 + 2^-30)).
+  constexpr std::uint64_t kHalfWord = std::uint64_t{1} << 31;
+  constexpr std::uint32_t kOneQ31 = std::uint32_t{1} << 31;
+  const auto cos2_raw = static_cast<std::uint32_t>((std::uint64_t{xn} * inv_rho + kHalfWord) >> 32);
+  const std::uint32_t cos2 = detail::select32(cos2_raw > kOneQ31, kOneQ31, cos2_raw);
+  const auto sin2 = static_cast<std::uint32_t>((std::uint64_t{yn} * inv_rho + kHalfWord) >> 32);
+  // z = (1 + cos 2 theta) / 2 = cos^2 theta in Q64: 2^63 + cos2 2^32, in [2^63, 2^64]; the
+  // end 2^64 (cos2 = 1) is stored as 2^64 - 1 (modular arithmetic: 2^64 wraps to 0, - 1).
+  const std::uint64_t z = ((std::uint64_t{1} << 63) + (std::uint64_t{cos2} << 32)) -
+                          static_cast<std::uint64_t>(cos2 >> 31);
+  const detail::RootEstimate c = detail::sqrt_normalized(z);  // root ~ cos theta 2^32
+  const std::uint32_t inv_c = detail::refine_rsqrt(c);        // 1 / cos theta, Q31
+  // cos in Q30: root / 4, rounded ((root + 2) >> 2 without the carry out of 32 bits; <= 2^30).
+  const std::uint32_t cos_mag = (c.root >> 2) + ((c.root >> 1) & 1u);
+  // sin = sin 2 theta / (2 cos): Q31 x Q31 = Q62, halved, to Q30: >> 33, rounded.
+  const auto sin_mag = static_cast<std::uint32_t>(
+      (std::uint64_t{sin2} * inv_c + (std::uint64_t{1} << 32)) >> 33);
+  const bool no_turn = y30 == 0;  // exactly the identity
+  cos_q30 = static_cast<std::int32_t>(detail::select32(no_turn, std::uint32_t{kOneQ30}, cos_mag));
+  sin_q30 = detail::apply_sign(sin_mag & ~detail::mask32(no_turn), y_negative);
 }
 
 }  // namespace mpic::fx::intmath

@@ -41,10 +41,13 @@ inline std::int64_t select_raw64(bool cond, std::int64_t a, std::int64_t b) noex
       select_u64(cond, static_cast<std::uint64_t>(a), static_cast<std::uint64_t>(b)));
 }
 
-/// |v| of an int64 known to be > INT64_MIN, as uint64, without a branch.
+/// |v| of an int64 known to be > INT64_MIN, as uint64, without a branch. The sign mask is
+/// arithmetic on the bits (0 - the sign bit), not a select, so it needs no opaque barrier
+/// (which would force the 64-bit mask through memory on Thumb-2).
 inline std::uint64_t magnitude64(std::int64_t v) noexcept {
-  const std::uint64_t neg = opaque_mask64(v < 0);
-  return (static_cast<std::uint64_t>(v) ^ neg) - neg;
+  const auto u = static_cast<std::uint64_t>(v);
+  const std::uint64_t neg = std::uint64_t{0} - (u >> 63);
+  return (u ^ neg) - neg;
 }
 
 }  // namespace mpic::fx::detail

@@ -1,7 +1,8 @@
 // The scalar layer of scalar_ops.hpp for the Q-format Fixed<F> (mpic/fixed/fixed.hpp):
-// integers only, no floating point, no data-dependent branches or shift counts (selects are
-// masks hidden from the optimiser, detail::opaque_mask32/64; data-dependent shifts are fixed
-// sequences of conditional constant shifts).
+// integers only, no floating point, no data-dependent branches (selects are masks hidden from
+// the optimiser, detail::opaque_mask32/64); data-dependent shift counts come only from CLZ
+// normalisations (register shifts: single-cycle on Cortex-M3/M4, branch-free sequences for
+// 64-bit values).
 //
 //   Dot<Fixed<Fa>, Fixed<Fb>>   fx::Accumulator<Fa + Fb>: exact 64-bit sum of exact products,
 //                               rounded once (to nearest, saturating) by result<Fixed<Fo>>().
@@ -9,13 +10,15 @@
 //                               one); the kernels use at most 2 N + 1 <= 19 per sum.
 //   sqrt_result, scaled_result  intmath::sqrt_u64 of the exact sum, the exact sum times a
 //                               factor (64 x 32 bits): one rounding each.
-//   Arith (multiply / divide)   fx::mul and intmath::div_q: one rounding each.
-//   Reciprocal                  1 / an exact sum as a normalised mantissa and exponent (one
-//                               division), to multiply by with ~30 significant bits.
-//   Rotation                    cos and sin in Q1.30 from intmath::sin_cos of half the
-//                               intmath::atan2_turn angle of the exact sums, normalised to
-//                               31 bits by fixed-step shifts; applied with exact 64-bit
-//                               products and one rounding.
+//   Arith (multiply / divide)   the product rounded once, intmath::div_q: one rounding each.
+//                               Every rounding and saturation here is fx::rescale /
+//                               fx::saturate bit for bit (cheaper 32-bit or one-test forms;
+//                               on ARM two SSAT instructions).
+//   Reciprocal                  1 / an exact sum as a normalised mantissa and exponent (CLZ,
+//                               intmath::reciprocal), to multiply by with ~30 significant bits.
+//   Rotation                    cos and sin in Q1.30 of the half angle of the exact sums,
+//                               intmath::half_angle_sin_cos (two Newton square roots, no angle,
+//                               no division); applied with exact 64-bit products, one rounding.
 //   unit_type                   Fixed<kUnitFracBits> = Q28 (|x| < 2; 1.0 exact) for the
 //                               entries of orthogonal matrices.
 #pragma once
@@ -49,6 +52,95 @@ template <int F, int Fx>
 std::int64_t raw_in_format(fx::Fixed<Fx> x) noexcept {
   static_assert(Fx <= F && F - Fx <= 29, "a value joins a sum only in a finer format");
   return std::int64_t{x.raw()} * (std::int64_t{1} << (F - Fx));
+}
+
+/// The clamp of the SSAT #30 instruction: v to [-2^29, 2^29 - 1], without a branch (on the host
+/// and any target without SSAT; the tests run the SSAT form of the saturations with it).
+inline std::int32_t ssat30_portable(std::int32_t v) noexcept {
+  constexpr std::int32_t kHi = (std::int32_t{1} << 29) - 1;
+  constexpr std::int32_t kLo = -(std::int32_t{1} << 29);
+  return select_raw(v > kHi, kHi, select_raw(v < kLo, kLo, v));
+}
+
+#if defined(__ARM_FEATURE_SAT)
+/// SSAT #30: v clamped to [-2^29, 2^29 - 1] in one instruction (ARMv6 and later, Cortex-M3 and
+/// M4 alike; constant time). A plain asm statement rather than __builtin_arm_ssat: the builtin
+/// is modelled as having side effects (SSAT sets the sticky Q flag, which no compiled code
+/// reads), which kept GCC from holding the overflow flag in a register across it.
+inline std::int32_t ssat30(std::int32_t v) noexcept {
+  std::int32_t r;
+  __asm__("ssat %0, #30, %1" : "=r"(r) : "r"(v));
+  return r;
+}
+#endif
+
+/// fx::saturate of an int32, bit for bit, from a 30-bit signed clamp: the clamp of v, then the
+/// clamp of its negation (which maps -2^29 to -(2^29 - 1) and leaves the rest), negated back:
+/// the symmetric [-kRawMax, kRawMax] in two SSATs and two negations; the flag when it moved v.
+template <typename Ssat30>
+std::int32_t saturate_narrow_by(std::int32_t v, Ssat30 ssat) noexcept {
+  static_assert(fx::kRawMax == (std::int32_t{1} << 29) - 1, "kRawMax is the 30-bit clamp's");
+  const std::int32_t once = ssat(v);  // [-2^29, 2^29 - 1]: its negation cannot overflow
+  const std::int32_t twice = ssat(static_cast<std::int32_t>(0u - static_cast<std::uint32_t>(once)));
+  const std::int32_t r = -twice;  // [-kRawMax, kRawMax]
+  fx::note_overflow(r != v);
+  return r;
+}
+
+/// fx::saturate of an int64, bit for bit, by saturate_narrow_by: a value that does not fit an
+/// int32 (its upper word is not the sign of the lower) is first replaced by INT32_MAX or
+/// INT32_MIN, which saturate the same way.
+template <typename Ssat30>
+std::int32_t saturate_wide_by(std::int64_t v, Ssat30 ssat) noexcept {
+  const auto u = static_cast<std::uint64_t>(v);
+  const auto lo = static_cast<std::int32_t>(static_cast<std::uint32_t>(u));
+  const auto hi = static_cast<std::int32_t>(static_cast<std::uint32_t>(u >> 32));
+  const bool fits = hi == (lo >> 31);  // arithmetic shift: the sign word of lo
+  const auto limit = static_cast<std::int32_t>(static_cast<std::uint32_t>(hi >> 31) ^ 0x7FFFFFFFu);
+  return saturate_narrow_by(select_raw(fits, lo, limit), ssat);
+}
+
+/// v clamped to [-kRawMax, kRawMax], noting an overflow: fx::saturate for an int32 value
+/// (32-bit operations instead of 64-bit ones), bit for bit. On ARM: two SSAT instructions.
+inline std::int32_t saturate_narrow(std::int32_t v) noexcept {
+#if defined(__ARM_FEATURE_SAT)
+  return saturate_narrow_by(v, ssat30);
+#else
+  // On the magnitude, in unsigned arithmetic (|INT32_MIN| = 2^31 is fine).
+  const std::uint32_t neg = opaque_mask32(v < 0);
+  const std::uint32_t mag = (static_cast<std::uint32_t>(v) ^ neg) - neg;
+  const bool over = mag > static_cast<std::uint32_t>(fx::kRawMax);
+  fx::note_overflow(over);
+  const std::uint32_t clamped =
+      static_cast<std::uint32_t>(select_raw(over, fx::kRawMax, static_cast<std::int32_t>(mag)));
+  return static_cast<std::int32_t>((clamped ^ neg) - neg);
+#endif
+}
+
+/// v clamped to [-kRawMax, kRawMax], noting an overflow: fx::saturate, bit for bit. On ARM by
+/// saturate_wide_by (two SSATs); elsewhere with one unsigned range test (v + kRawMax <=
+/// 2 kRawMax, modulo 2^64) instead of two signed 64-bit compares.
+inline std::int32_t saturate_wide(std::int64_t v) noexcept {
+#if defined(__ARM_FEATURE_SAT)
+  return saturate_wide_by(v, ssat30);
+#else
+  constexpr auto kMax = static_cast<std::uint64_t>(fx::kRawMax);
+  const auto u = static_cast<std::uint64_t>(v);
+  const bool in_range = u + kMax <= 2 * kMax;
+  fx::note_overflow(!in_range);
+  const std::uint32_t sign = opaque_mask32(v < 0);
+  const std::uint32_t limit = (static_cast<std::uint32_t>(fx::kRawMax) ^ sign) - sign;  // +-kRawMax
+  return select_raw(in_range, static_cast<std::int32_t>(static_cast<std::uint32_t>(u)),
+                    static_cast<std::int32_t>(limit));
+#endif
+}
+
+/// fx::rescale(v, Fi, Fo) (round to nearest, half up, then saturate), bit for bit, for an exact
+/// 64-bit value v in Q(Fi) -> Q(Fo), Fi >= Fo.
+template <int Fi, int Fo>
+std::int32_t round_saturate(std::int64_t v) noexcept {
+  static_assert(Fi >= Fo, "round_saturate narrows a format");
+  return saturate_wide(fx::round_shift(v, Fi - Fo));
 }
 
 }  // namespace detail
@@ -92,7 +184,11 @@ struct Dot<fx::Fixed<Fa>, fx::Fixed<Fb>> {
   /// The sum rounded once into Fixed<Fo> (saturating, noting an overflow).
   template <typename TC>
   TC result() const noexcept {
-    return acc.template result<TC::kFracBits>();
+    if constexpr (kFrac >= TC::kFracBits) {
+      return TC::from_raw_unchecked(detail::round_saturate<kFrac, TC::kFracBits>(acc.raw));
+    } else {
+      return acc.template result<TC::kFracBits>();
+    }
   }
   /// sum * factor rounded once (to nearest, half up; saturating) into Fixed<Fo>: the exact
   /// 64 x 32-bit product (two 32 x 32 -> 64-bit multiplies; |sum| < 2^63, |f| < 2^29, so
@@ -114,7 +210,7 @@ struct Dot<fx::Fixed<Fa>, fx::Fixed<Fb>> {
     const std::uint64_t mag = q32 >> (kShift - kWordBits);  // < 2^61
     const std::int64_t value = static_cast<std::int64_t>(mag);
     const std::int64_t sign_mask = static_cast<std::int64_t>(detail::opaque_mask64(negative));
-    return TC::from_raw((value ^ sign_mask) - sign_mask);  // +-value without a branch
+    return TC::from_raw_unchecked(detail::saturate_wide((value ^ sign_mask) - sign_mask));
   }
   /// sqrt(sum) rounded once into Fixed<Fo>, Fo = kFrac / 2 (a negative sum gives 0 and
   /// notes an overflow).
@@ -124,7 +220,10 @@ struct Dot<fx::Fixed<Fa>, fx::Fixed<Fb>> {
     const bool negative = acc.raw < 0;
     fx::note_overflow(negative);
     const std::uint64_t mag = static_cast<std::uint64_t>(detail::select_raw64(negative, 0, acc.raw));
-    return TC::from_raw(std::int64_t{fx::intmath::sqrt_u64(mag)});
+    const std::uint32_t root = fx::intmath::sqrt_u64(mag);  // <= 2^32 - 1
+    const bool over = root > static_cast<std::uint32_t>(fx::kRawMax);
+    fx::note_overflow(over);
+    return TC::from_raw_unchecked(detail::select_raw(over, fx::kRawMax, static_cast<std::int32_t>(root)));
   }
   /// True if sum > x (exact).
   template <int Fx>
@@ -154,10 +253,16 @@ template <int Fo, int Fa, int Fb>
 struct Arith<fx::Fixed<Fo>, fx::Fixed<Fa>, fx::Fixed<Fb>> {
   /// a b rounded once into Fixed<Fo> (saturating, noting an overflow).
   static fx::Fixed<Fo> multiply(fx::Fixed<Fa> a, fx::Fixed<Fb> b) noexcept {
-    return fx::mul<Fo>(a, b);
+    if constexpr (Fa + Fb >= Fo) {
+      const std::int64_t p = std::int64_t{a.raw()} * b.raw();  // exact
+      return fx::Fixed<Fo>::from_raw_unchecked(detail::round_saturate<Fa + Fb, Fo>(p));
+    } else {
+      return fx::mul<Fo>(a, b);
+    }
   }
   /// num / den rounded once (half away from zero): round(n 2^(Fo + Fb - Fa) / d) by
-  /// intmath::div_q (32 fixed steps); saturates and notes an overflow on overflow or den = 0.
+  /// intmath::div_q (fixed Newton-Raphson steps); saturates and notes an overflow on overflow
+  /// or den = 0.
   static fx::Fixed<Fo> divide(fx::Fixed<Fa> num, fx::Fixed<Fb> den) noexcept {
     constexpr int kShift = Fo + Fb - Fa;
     static_assert(0 <= kShift && kShift <= fx::intmath::kMaxFracBits,
@@ -165,115 +270,65 @@ struct Arith<fx::Fixed<Fo>, fx::Fixed<Fa>, fx::Fixed<Fb>> {
     bool overflow = false;
     const std::int32_t q = fx::intmath::div_q(num.raw(), den.raw(), kShift, overflow);
     fx::note_overflow(overflow);
-    return fx::Fixed<Fo>::from_raw(std::int64_t{q});
+    return fx::Fixed<Fo>::from_raw_unchecked(detail::saturate_narrow(q));
   }
 };
 
 namespace detail {
 
-/// Shift the non-negative pair (a, b) right by the same amount s, the least that makes both
-/// < 2^31, so that their ratio keeps >= 30 significant bits; returns s (0..33). Six fixed
-/// steps (32, 16, 8, 4, 2, 1: a binary decomposition of the excess length), each a mask
-/// select: no data-dependent branch or shift count.
-inline int normalize_pair_31(std::uint64_t& a_io, std::uint64_t& b_io) noexcept {
-  constexpr int kKeepBits = 30;  // a shift by k is taken while (a | b) >= 2^(30 + k)
-  std::uint64_t a = a_io;  // locals: no aliasing through the references between steps
-  std::uint64_t b = b_io;
-  int s = 0;
-  const auto step = [&a, &b, &s](auto k_const) {
-    constexpr int k = decltype(k_const)::value;
-    const bool take = ((a | b) >> (kKeepBits + k)) != 0;
-    a = select_u64(take, a >> k, a);
-    b = select_u64(take, b >> k, b);
-    s += select_raw(take, k, 0);
-  };
-  step(std::integral_constant<int, 32>{});
-  step(std::integral_constant<int, 16>{});
-  step(std::integral_constant<int, 8>{});
-  step(std::integral_constant<int, 4>{});
-  step(std::integral_constant<int, 2>{});
-  step(std::integral_constant<int, 1>{});
-  a_io = a;
-  b_io = b;
-  return s;
-}
-
-/// Normalise v to a 31-bit mantissa: v <- v' in [2^30, 2^31) (0 stays 0) with
-/// v ~ v' 2^s; returns s in [-30, 33]. Right by fixed steps 32..1 (the low bits are dropped),
-/// then left by fixed steps 16..1; each step a mask select.
+/// Normalise v to a 31-bit mantissa: v <- v' in [2^30, 2^31) (0 stays 0) with v ~ v' 2^s;
+/// returns s = bitlength(v) - 31 in [-30, 33] (0 for v = 0); a right shift drops the low
+/// bits. One CLZ and two register shifts: v << clz(v) puts the leading one at bit 63 (exact),
+/// >> 33 moves it to bit 30.
 inline int normalize_31(std::uint64_t& v_io) noexcept {
-  std::uint64_t unused = 0;
-  std::uint64_t v = v_io;
-  int s = normalize_pair_31(v, unused);  // now v < 2^31
-  constexpr int kTopBit = 30;
-  const auto step = [&v, &s](auto k_const) {
-    constexpr int k = decltype(k_const)::value;
-    const bool take = (v != 0) & (v < (std::uint64_t{1} << (kTopBit + 1 - k)));
-    v = select_u64(take, v << k, v);
-    s -= select_raw(take, k, 0);
-  };
-  step(std::integral_constant<int, 16>{});
-  step(std::integral_constant<int, 8>{});
-  step(std::integral_constant<int, 4>{});
-  step(std::integral_constant<int, 2>{});
-  step(std::integral_constant<int, 1>{});
-  v_io = v;
-  return s;
+  constexpr int kDown = 63 - 30;
+  const std::uint64_t v = v_io;
+  const int lz = fx::intmath::detail::clz64(v);  // 64 for v = 0
+  v_io = (v << (lz & 63)) >> kDown;              // v = 0 stays 0
+  return select_raw(v == 0, 0, kDown - lz);
 }
 
-/// round((c x - s y) / 2^30) for c, s in Q1.30: exact 64-bit products, one rounding.
-inline std::int64_t rotate_raw(std::int32_t c_q30, std::int32_t s_q30, std::int32_t x,
+/// round((c x + n y) / 2^30) for c, n in Q1.30 with |c| <= 2^30, |n| <= 2^30 / sqrt(2) and
+/// |x|, |y| <= kRawMax (a rotation, n = -s or s): the exact sum of the two products plus the
+/// rounding constant (SMULL, SMLAL) is below 1.71 2^59, so the rounded value is below 2^30 and
+/// its low word is exact.
+inline std::int32_t rotate_raw(std::int32_t c_q30, std::int32_t n_q30, std::int32_t x,
                                std::int32_t y) noexcept {
-  const std::int64_t v = std::int64_t{c_q30} * x - std::int64_t{s_q30} * y;  // < 2^60
-  return fx::round_shift(v, fx::intmath::kSinCosFracBits);
+  constexpr int kShift = fx::intmath::kSinCosFracBits;
+  const std::int64_t v =
+      (std::int64_t{1} << (kShift - 1)) + std::int64_t{c_q30} * x + std::int64_t{n_q30} * y;
+  return static_cast<std::int32_t>(v >> kShift);
 }
+
 
 }  // namespace detail
 
 namespace detail {
 
-/// v / 2^r rounded to nearest (half up) for a data-dependent 0 <= r <= 63, by fixed steps:
-/// floor(v / 2^(r - 1)) by six conditional shifts (32, 16, ..., 1), then one rounded halving
+/// v / 2^r rounded to nearest (half up) for a data-dependent r >= 0 (r > 63 counts as 63),
+/// |v| < 2^62: floor(v / 2^(r - 1)) by one register shift, then one rounded halving
 /// (round(floor(v / 2^(r-1)) / 2) = round(v / 2^r)).
 inline std::int64_t round_shift_right_ct(std::int64_t v, int r) noexcept {
-  const bool any = r > 0;
-  const int pre = r - static_cast<int>(any);  // r - 1, or 0
-  const auto step = [&v, pre](auto k_const) {
-    constexpr int k = decltype(k_const)::value;
-    v = select_raw64((pre & k) != 0, v >> k, v);
-  };
-  step(std::integral_constant<int, 32>{});
-  step(std::integral_constant<int, 16>{});
-  step(std::integral_constant<int, 8>{});
-  step(std::integral_constant<int, 4>{});
-  step(std::integral_constant<int, 2>{});
-  step(std::integral_constant<int, 1>{});
-  return select_raw64(any, (v + 1) >> 1, v);
+  const int rc = select_raw(r > 63, 63, r);
+  const bool any = rc > 0;
+  const std::int64_t t = v >> (rc - static_cast<int>(any));  // arithmetic: floor
+  return select_raw64(any, (t + 1) >> 1, t);
 }
 
-/// v 2^l for a data-dependent 0 <= l <= 31 and |v| <= 2^31, by fixed steps; the result is
-/// exact (|v 2^l| <= 2^62) and saturated by the caller.
+/// v 2^l for a data-dependent 0 <= l <= 31 and |v| <= 2^31: exact (|v 2^l| <= 2^62), one
+/// register shift of the two's-complement bits.
 inline std::int64_t shift_left_ct(std::int64_t v, int l) noexcept {
   assert(0 <= l && l <= 31);
-  const auto step = [&v, l](auto k_const) {
-    constexpr int k = decltype(k_const)::value;
-    v = select_raw64((l & k) != 0, v * (std::int64_t{1} << k), v);
-  };
-  step(std::integral_constant<int, 16>{});
-  step(std::integral_constant<int, 8>{});
-  step(std::integral_constant<int, 4>{});
-  step(std::integral_constant<int, 2>{});
-  step(std::integral_constant<int, 1>{});
-  return v;
+  return static_cast<std::int64_t>(static_cast<std::uint64_t>(v) << l);
 }
 
 }  // namespace detail
 
 /// 1 / den for an exact 64-bit sum den in the format Fden = Fa + Fb, as a mantissa and an
-/// exponent: |den| = d 2^s (d in [2^30, 2^31) by fixed-step shifts, right or left, so that
-/// d keeps 31 significant bits; s in [-30, 33]) and m = round(2^60 / d) in (2^29, 2^30] by
-/// intmath::div_q (one 32-step division). times<Fixed<Fo>>(x) = round(x m 2^(Fo + Fden -
-/// Fx - 60 - s)): one 32 x 32 -> 64-bit product and a rounded shift by fixed steps.
+/// exponent: |den| = d 2^s (d in [2^30, 2^31) by one CLZ shift, right or left, so that d keeps
+/// 31 significant bits; s in [-30, 33]) and m = round(2^60 / d) in (2^29, 2^30] by
+/// intmath::reciprocal (no division). times<Fixed<Fo>>(x) = round(x m 2^(Fo + Fden - Fx - 60
+/// - s)): one 32 x 32 -> 64-bit product and a rounded register shift.
 /// Error of x / den: <= 1/2 LSB of Fo plus a relative 2^-29 (d's truncation, m's rounding).
 /// den = 0 saturates (with the overflow flag) as a division by zero.
 template <int Fa, int Fb>
@@ -291,9 +346,11 @@ struct Reciprocal<Dot<fx::Fixed<Fa>, fx::Fixed<Fb>>> {
     std::uint64_t d = detail::magnitude64(den.acc.raw);
     const int s = detail::normalize_31(d);
     bool overflow = false;
-    const std::int32_t m = fx::intmath::div_q(std::int32_t{1} << kMantissaBits,
-                                              static_cast<std::int32_t>(d),
-                                              kInvFrac - kMantissaBits, overflow);
+    // round(2^60 / d) = intmath::reciprocal in Q30 (no division: the seed, two Newton steps,
+    // a shift); d = 0 saturates to INT32_MAX with the flag, as a division by zero.
+    static_assert(2 * kMantissaBits == kInvFrac, "m = 1 / d in Q(kMantissaBits) of Q(kMantissaBits)");
+    const std::int32_t m =
+        fx::intmath::reciprocal(static_cast<std::int32_t>(d), kMantissaBits, overflow);
     fx::note_overflow(overflow);
     return Reciprocal{m, s, den.acc.raw < 0};
   }
@@ -317,15 +374,20 @@ struct Reciprocal<Dot<fx::Fixed<Fa>, fx::Fixed<Fb>>> {
     const std::int64_t clamped = detail::select_raw64(
         signed_p > kClamp, kClamp, detail::select_raw64(signed_p < -kClamp, -kClamp, signed_p));
     const int left = detail::select_raw(go_right, 0, -right);
-    const bool huge = left > 31;
-    const std::int64_t shifted_left = detail::shift_left_ct(
-        detail::select_raw64(huge, clamped * 2, clamped), detail::select_raw(huge, 30, left));
-    return TO::from_raw(detail::select_raw64(go_right, shifted_right, shifted_left));
+    const std::int64_t shifted_left =
+        detail::shift_left_ct(clamped, detail::select_raw(left > 31, 31, left));
+    return TO::from_raw_unchecked(
+        detail::saturate_wide(detail::select_raw64(go_right, shifted_right, shifted_left)));
   }
 };
 
-/// Plane rotation of a one-sided Jacobi step in fixed point (see Rotation in scalar_ops.hpp):
-/// theta = 1/2 atan2(gamma sgn(beta - alpha), |beta - alpha| / 2) from the exact sums.
+/// Plane rotation of a one-sided Jacobi step in fixed point (see Rotation in scalar_ops.hpp),
+/// theta = 1/2 atan2(2 gamma sgn(beta - alpha), |beta - alpha|) from the exact sums, without
+/// computing the angle: intmath::half_angle_sin_cos of (|beta - alpha|, 2 gamma sgn(beta -
+/// alpha)) (cos 2 theta and sin 2 theta from one Newton square root and its reciprocal, then
+/// cos theta = sqrt((1 + cos 2 theta) / 2) and sin theta = sin 2 theta / (2 cos theta); each
+/// within 1.5 LSB of Q1.30, |theta| <= pi/4, exactly (1, 0) for gamma = 0). No tan/cot
+/// quotient: a tiny gamma or beta = alpha cannot overflow anything.
 template <int F>
 struct Rotation<fx::Fixed<F>> {
   using T = fx::Fixed<F>;
@@ -336,33 +398,26 @@ struct Rotation<fx::Fixed<F>> {
   static Rotation from_sums(const Dot<T, T>& alpha, const Dot<T, T>& beta,
                             const Dot<T, T>& gamma) noexcept {
     const std::int64_t diff = beta.acc.raw - alpha.acc.raw;  // both in [0, 2^63): no overflow
-    std::uint64_t y_mag = detail::magnitude64(gamma.acc.raw);
-    std::uint64_t x_mag = detail::magnitude64(diff) >> 1;  // |beta - alpha| / 2
-    (void)detail::normalize_pair_31(y_mag, x_mag);
-    // sgn(y) = sgn(gamma) sgn(beta - alpha); both magnitudes are now < 2^31.
-    const bool y_negative = (gamma.acc.raw < 0) != (diff < 0);
-    const std::int32_t y = fx::intmath::detail::apply_sign(static_cast<std::uint32_t>(y_mag), y_negative);
-    const std::int32_t x = static_cast<std::int32_t>(x_mag);
-    // 2 theta in [-pi/2, pi/2] (x >= 0); halve the binary angle read as int32.
-    const std::int32_t two_theta = static_cast<std::int32_t>(fx::intmath::atan2_turn(y, x));
-    const std::uint32_t theta_turn = static_cast<std::uint32_t>(two_theta / 2);
+    // x = |beta - alpha| < 2^63, |y| = 2 |gamma| < 2^64 (|gamma| <= sqrt(alpha beta) < 2^63),
+    // sgn(y) = sgn(gamma) sgn(beta - alpha) (sgn(0) = +).
     Rotation r{};
-    fx::intmath::sin_cos(theta_turn, r.s_q30, r.c_q30);
+    fx::intmath::half_angle_sin_cos(detail::magnitude64(diff),
+                                    detail::magnitude64(gamma.acc.raw) << 1,
+                                    (gamma.acc.raw < 0) != (diff < 0), r.s_q30, r.c_q30);
     return r;
   }
   /// (x, y) <- (c x - s y, s x + c y), each rounded once (saturating).
-  void apply(T& x, T& y) const noexcept {
-    const std::int64_t x_new = detail::rotate_raw(c_q30, s_q30, x.raw(), y.raw());
-    const std::int64_t y_new = detail::rotate_raw(c_q30, -s_q30, y.raw(), x.raw());
-    x = T::from_raw(x_new);
-    y = T::from_raw(y_new);
-  }
+  void apply(T& x, T& y) const noexcept { apply_raw(x, y); }
   /// The same on entries of an orthogonal matrix.
-  void apply_unit(unit_type& x, unit_type& y) const noexcept {
-    const std::int64_t x_new = detail::rotate_raw(c_q30, s_q30, x.raw(), y.raw());
-    const std::int64_t y_new = detail::rotate_raw(c_q30, -s_q30, y.raw(), x.raw());
-    x = unit_type::from_raw(x_new);
-    y = unit_type::from_raw(y_new);
+  void apply_unit(unit_type& x, unit_type& y) const noexcept { apply_raw(x, y); }
+
+ private:
+  template <typename TE>
+  void apply_raw(TE& x, TE& y) const noexcept {
+    const std::int32_t x0 = x.raw();
+    const std::int32_t y0 = y.raw();
+    x = TE::from_raw_unchecked(detail::saturate_narrow(detail::rotate_raw(c_q30, -s_q30, x0, y0)));
+    y = TE::from_raw_unchecked(detail::saturate_narrow(detail::rotate_raw(c_q30, s_q30, y0, x0)));
   }
 };
 
