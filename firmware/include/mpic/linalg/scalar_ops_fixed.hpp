@@ -104,7 +104,8 @@ std::int32_t saturate_wide_by(std::int64_t v, Ssat30 ssat) noexcept {
 /// (32-bit operations instead of 64-bit ones), bit for bit. On ARM: two SSAT instructions.
 inline std::int32_t saturate_narrow(std::int32_t v) noexcept {
 #if defined(__ARM_FEATURE_SAT)
-  return saturate_narrow_by(v, ssat30);
+  // A lambda, not the function pointer: a call the compiler does not inline stays direct.
+  return saturate_narrow_by(v, [](std::int32_t x) noexcept { return ssat30(x); });
 #else
   // On the magnitude, in unsigned arithmetic (|INT32_MIN| = 2^31 is fine).
   const std::uint32_t neg = opaque_mask32(v < 0);
@@ -122,7 +123,7 @@ inline std::int32_t saturate_narrow(std::int32_t v) noexcept {
 /// 2 kRawMax, modulo 2^64) instead of two signed 64-bit compares.
 inline std::int32_t saturate_wide(std::int64_t v) noexcept {
 #if defined(__ARM_FEATURE_SAT)
-  return saturate_wide_by(v, ssat30);
+  return saturate_wide_by(v, [](std::int32_t x) noexcept { return ssat30(x); });
 #else
   constexpr auto kMax = static_cast<std::uint64_t>(fx::kRawMax);
   const auto u = static_cast<std::uint64_t>(v);
