@@ -1,14 +1,26 @@
 """Parser of the benchmark images' line protocol (docs/target.md).
 
-Lines of firmware/board/mps2/kernel_bench.cpp and of the host's mpic_kernel_bench_host:
+Lines of firmware/board/mps2/kernel_bench.cpp and step_bench.cpp, and of the host's
+mpic_kernel_bench_host and mpic_step_bench_host:
     out <kernel> <set> <index> <hex>...        outputs (host and target)
     image <cpu> | calib ... | count <kernel> <set> <n> | stack <kernel> <bytes> | error ...
+    case <kernel> <scenario> <law> <joints> <virtual points>   (step image: what it measures)
     stack_used <bytes> <size> | done <status>
 Standard library only.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class StepCase:
+    """A `case` line of the step image: the scenario a step kernel runs."""
+    kernel: str
+    scenario: str
+    law: str
+    joints: int
+    virtual_points: int
 
 
 @dataclass
@@ -24,6 +36,8 @@ class BenchReport:
     wrap_nops: dict[int, int] = field(default_factory=dict)  # the same across a counter wrap
     overhead_ticks: int | None = None
     errors: list[str] = field(default_factory=list)
+    # step image: kernel -> its scenario, in the order printed
+    cases: dict[str, StepCase] = field(default_factory=dict)
     stack_used: int | None = None
     stack_size: int | None = None
     done_status: int | None = None
@@ -57,6 +71,8 @@ def parse(text: str) -> BenchReport:
             r.wrap_nops[int(f[2])] = int(f[3])
         elif tag == "calib" and len(f) == 4 and f[1] == "overhead":
             r.overhead_ticks = int(f[2])
+        elif tag == "case" and len(f) == 6:
+            r.cases[f[1]] = StepCase(f[1], f[2], f[3], int(f[4]), int(f[5]))
         elif tag == "error":
             r.errors.append(line)
         elif tag == "stack_used" and len(f) == 3:

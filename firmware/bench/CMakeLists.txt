@@ -19,3 +19,53 @@ if(NOT CMAKE_CROSSCOMPILING)
   target_link_libraries(mpic_kernel_bench_host PRIVATE mpic_bench_report mpic_bench_kernels)
   mpic_target_warnings(mpic_kernel_bench_host)
 endif()
+
+# The controller's control step as benchmark kernels (mpic/bench/step.hpp, docs/target_step.md):
+#   mpic_step_cases_header  tools/gen_step_cases.py writes the scenarios' configurations and
+#                           probe states (from the float64 reference) into the build tree,
+#                           ${CMAKE_BINARY_DIR}/generated/mpic/bench/step_cases.hpp, at build
+#                           time with the venv's Python; never committed
+#   mpic_step_kernels       OBJECT library, step_kernels.cpp alone: the static controllers and
+#                           their step() (the target's soft-float check roots its call graph at
+#                           its objects)
+#   mpic_step_cases         OBJECT library: the step kernels' table (configure, probe states,
+#                           outputs, checks)
+#   mpic_step_bench_host    host executable printing the `out` lines (host builds only); the
+#                           target image is firmware/board/<board>/ (mpic_step_bench)
+if(NOT Python3_EXECUTABLE)
+  message(FATAL_ERROR
+    "Python3_EXECUTABLE is not set: the step benchmark's cases are generated with the project's "
+    "venv.\nConfigure with ./tools/mpic build (it runs setup and passes it), or add\n"
+    "  -DPython3_EXECUTABLE=${PROJECT_SOURCE_DIR}/.venv/bin/python")
+endif()
+set(MPIC_GENERATED_INCLUDE_DIR "${CMAKE_BINARY_DIR}/generated")
+set(MPIC_STEP_CASES_HEADER "${MPIC_GENERATED_INCLUDE_DIR}/mpic/bench/step_cases.hpp")
+set(MPIC_STEP_CASES_SCRIPT "${PROJECT_SOURCE_DIR}/tools/gen_step_cases.py")
+set(mpic_ref "${PROJECT_SOURCE_DIR}/tools/mpic_ref")
+add_custom_command(
+  OUTPUT "${MPIC_STEP_CASES_HEADER}"
+  COMMAND ${CMAKE_COMMAND} -E env "PYTHONPATH=${PROJECT_SOURCE_DIR}/tools"
+          "${Python3_EXECUTABLE}" "${MPIC_STEP_CASES_SCRIPT}" --out "${MPIC_STEP_CASES_HEADER}"
+  DEPENDS "${MPIC_STEP_CASES_SCRIPT}" "${mpic_ref}/__init__.py" "${mpic_ref}/arm.py"
+          "${mpic_ref}/controller.py" "${mpic_ref}/firmware.py" "${mpic_ref}/laws.py"
+          "${mpic_ref}/scenarios.py" "${mpic_ref}/sim.py" "${mpic_ref}/tasks.py"
+  COMMENT "Generating the step benchmark's cases (step_cases.hpp) from the float64 reference"
+  VERBATIM)
+add_custom_target(mpic_step_cases_header DEPENDS "${MPIC_STEP_CASES_HEADER}")
+
+add_library(mpic_step_kernels OBJECT step_kernels.cpp "${MPIC_STEP_CASES_HEADER}")
+add_library(mpic_step_cases OBJECT step_cases.cpp "${MPIC_STEP_CASES_HEADER}")
+foreach(lib IN ITEMS mpic_step_kernels mpic_step_cases)
+  target_include_directories(${lib} PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include"
+                                           "${MPIC_GENERATED_INCLUDE_DIR}")
+  target_link_libraries(${lib} PUBLIC mpic::model)
+  add_dependencies(${lib} mpic_step_cases_header)
+  mpic_target_warnings(${lib})
+endforeach()
+
+if(NOT CMAKE_CROSSCOMPILING)
+  add_executable(mpic_step_bench_host step_host_main.cpp)
+  target_link_libraries(mpic_step_bench_host PRIVATE mpic_bench_report mpic_step_cases
+                        mpic_step_kernels)
+  mpic_target_warnings(mpic_step_bench_host)
+endif()

@@ -82,10 +82,10 @@ void print_outputs(Sink sink, const Kernel& kernel, std::uint32_t input_set) {
   if (out.count != 0) line.end_line();
 }
 
-bool report_all_outputs(Sink sink) {
+bool report_all_outputs(Sink sink, KernelTable table) {
   bool ok = true;
-  for (const Kernel& kernel : kernel_table()) {
-    for (std::uint32_t set = 0; set < kInputSets; ++set) {
+  for (const Kernel& kernel : table) {
+    for (std::uint32_t set = 0; set < table.input_sets; ++set) {
       kernel.prepare(set);
       kernel.run();
       print_outputs(sink, kernel, set);

@@ -82,3 +82,63 @@ def test_host_presets_build_the_cross_presets_first():
     assert not mpic.is_cross_preset("host")
     assert mpic.presets_to_build("host") == ["cortex-m4", "cortex-m3", "host"]
     assert mpic.presets_to_build("cortex-m3") == ["cortex-m3"]
+
+
+STEP_SAMPLE = """\
+image cortex-m3
+case step_fig7 fig7 second 6 1
+case step_fig11 fig11 conventional 3 1
+out step_fig7 0 0 00000000 00000000 00000003 00000003 00166c44 0002478d
+count step_fig7 0 87928
+count step_fig7 1 87928
+count step_fig11 0 44146
+count step_fig11 1 44150
+stack step_fig7 2676
+stack_used 5184 16384
+done 0
+"""
+
+
+def test_parse_reads_the_step_images_case_lines():
+    r = bench_report.parse(STEP_SAMPLE)
+    assert list(r.cases) == ["step_fig7", "step_fig11"]
+    assert r.cases["step_fig7"] == bench_report.StepCase("step_fig7", "fig7", "second", 6, 1)
+    assert r.cases["step_fig11"].joints == 3 and r.cases["step_fig11"].law == "conventional"
+    assert r.kernels() == ["step_fig7", "step_fig11"] and r.unknown == []
+
+
+def test_count_cells_mark_data_dependent_counts():
+    mpic = load_mpic()
+    reports = {"cortex-m3": bench_report.parse(STEP_SAMPLE)}
+    cells, worst, dependent = mpic.count_cells(reports, ["step_fig7", "step_fig11"])
+    assert cells["step_fig7", "cortex-m3"] == "87,928"
+    assert cells["step_fig11", "cortex-m3"] == "44,146/44,150 (!)"
+    assert worst["step_fig11", "cortex-m3"] == 44150 and dependent
+    # The issue's bar and goal: 168 MHz at 4 kHz and at 10 kHz.
+    assert mpic.STEP_CLOCK_HZ // mpic.STEP_BAR_RATE_HZ == 42_000
+    assert mpic.STEP_CLOCK_HZ // mpic.STEP_GOAL_RATE_HZ == 16_800
+
+
+def test_step_cases_write_the_host_tools_configuration_exactly():
+    import re
+
+    import gen_step_cases
+    from mpic_ref import firmware, scenarios
+
+    sc = scenarios.get("fig12")
+    cfg = firmware.make_config(sc, gen_step_cases.RATE_HZ)
+    lines = list(gen_step_cases.config_assignments(cfg, "", len(sc.virtual_points)))
+    assert "c.law = control::Law::kSecond;" in lines
+    assert "c.end_effector.coords = control::Coords::kPolar;" in lines
+    assert "c.end_effector.trajectory = control::TrajectoryKind::kPolarQuintic;" in lines
+    assert not any(line.startswith("c.virtual_points[1]") for line in lines)  # NV = 1
+    # Every double is a hexadecimal literal that reads back as the ctypes field, bit for bit.
+    values = {}
+    for line in lines:
+        m = re.fullmatch(r"c\.(\S+) = (-?0x[0-9a-f.]+p[-+]\d+) /\* .* \*/;", line)
+        if m:
+            values[m.group(1)] = float.fromhex(m.group(2))
+    assert values["end_effector.center_m[0]"] == sc.end_effector.point.center_m[0]
+    assert values["end_effector.quintic_tf_s"] == 2.0
+    assert values["rate_hz"] == 1000.0
+    assert len(values) > 20

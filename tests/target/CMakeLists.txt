@@ -1,14 +1,22 @@
-# Tests of the cross-built images, run by the HOST build's CTest: each cortex-m* preset's image
-# under qemu-system-arm (tools/qemu_run.py) against the host build of the same kernels
-# (mpic_kernel_bench_host). The cross presets are built first by ./tools/mpic build/test; each
-# cross build writes build/<preset>/mpic_target.json (firmware/board/mps2/CMakeLists.txt), the
-# manifest these tests read. A missing manifest is a failure that says what to build.
+# Tests of the cross-built images, run by the HOST build's CTest: each cortex-m* preset's images
+# under qemu-system-arm (tools/qemu_run.py) against the host build of the same code (the kernel
+# image against mpic_kernel_bench_host, the control-step image against mpic_step_bench_host).
+# The cross presets are built first by ./tools/mpic build/test; each cross build writes
+# build/<preset>/mpic_target.json (firmware/board/mps2/CMakeLists.txt), the manifest these tests
+# read. A missing manifest is a failure that says what to build.
 #
+# The kernel image (mpic_kernel_bench.elf, docs/target.md):
 #   target.<preset>.bit_exact       `out` lines of QEMU == those of the host build
 #   target.<preset>.deterministic   two QEMU runs print the same; counts equal across input sets
 #   target.<preset>.symbols         no heap / exception / guard symbols in the ELF; no soft-float
 #                                   helper or FP instruction reachable from the kernels
 #   target.<preset>.calibration     125 ticks for 5 x 1000 instructions; M nops count M
+# The control-step image (mpic_step_bench.elf, docs/target_step.md):
+#   target.<preset>.step.bit_exact      torques, status, ranks and samples == the host build's
+#   target.<preset>.step.deterministic  two runs print the same; one step()'s count is the same
+#                                       for every probe state of a scenario
+#   target.<preset>.step.symbols        as symbols, rooted at the controllers' step()
+#                                       (configure() may use soft double)
 set(MPIC_TARGET_PRESETS cortex-m4 cortex-m3 CACHE STRING
     "Cross presets whose images the host tests run under QEMU")
 set(MPIC_TARGET_BUILD_ROOT "${PROJECT_SOURCE_DIR}/build" CACHE PATH
@@ -29,5 +37,15 @@ foreach(preset IN LISTS MPIC_TARGET_PRESETS)
                      --timeout ${MPIC_QEMU_TIMEOUT_S})
     set_tests_properties(${name} PROPERTIES TIMEOUT ${MPIC_TARGET_TEST_TIMEOUT_S}
                                             LABELS target)
+  endforeach()
+  foreach(check IN ITEMS bit_exact deterministic symbols)
+    set(name "target.${preset}.step.${check}")
+    add_test(NAME ${name}
+             COMMAND "${Python3_EXECUTABLE}" "${MPIC_TARGET_CHECKS}" ${check}
+                     --manifest "${manifest}" --preset ${preset} --image step
+                     --host-bench "$<TARGET_FILE:mpic_step_bench_host>"
+                     --timeout ${MPIC_QEMU_TIMEOUT_S})
+    set_tests_properties(${name} PROPERTIES TIMEOUT ${MPIC_TARGET_TEST_TIMEOUT_S}
+                                            LABELS "target;step")
   endforeach()
 endforeach()

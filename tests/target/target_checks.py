@@ -1,18 +1,25 @@
 #!/usr/bin/env python3
-"""Checks of a cross-built benchmark image under QEMU; one CTest test per check and preset
-(tests/target/CMakeLists.txt). Standard library only.
+"""Checks of a cross-built benchmark image under QEMU; one CTest test per check, image and
+preset (tests/target/CMakeLists.txt). Standard library only.
 
-    target_checks.py CHECK --manifest build/cortex-m4/mpic_target.json [--host-bench EXE]
+    target_checks.py CHECK --manifest build/cortex-m4/mpic_target.json [--image kernel|step]
+                     [--host-bench EXE]
+
+Images (--image; the manifest names both): `kernel`, the linear-algebra kernels
+(mpic_kernel_bench.elf, its objects `kernel_objects`, host twin mpic_kernel_bench_host), and
+`step`, the controller's control step per scenario (mpic_step_bench.elf, `step_elf`, its
+objects `step_objects`, host twin mpic_step_bench_host; docs/target_step.md).
 
 CHECK:
-  bit_exact      the image's `out` lines equal the host build's (mpic_kernel_bench_host)
+  bit_exact      the image's `out` lines equal the host build's (the image's host twin)
   deterministic  two QEMU runs print exactly the same; every kernel's count is the same for
                  every input set (data-independent timing)
   symbols        the ELF has no heap, operator new/delete, __cxa_*, unwinder or RTTI symbol;
                  no soft-float helper, FP instruction or indirect call is reachable from the
-                 functions of the kernel objects
+                 functions of the image's measured objects (step: from the controllers' step();
+                 their configure() may use double and is not a root)
   calibration    5 instructions x 1000 iterations read 125 SysTick ticks; count_instructions
-                 of M nops reads M (also across a forced counter wrap)
+                 of M nops reads M (also across a forced counter wrap); kernel image only
 """
 from __future__ import annotations
 
@@ -42,6 +49,16 @@ MIN_CALIBRATION_POINTS = 10       # nops sizes the image reports (it has 15)
 # well-conditioned ones and one that drives the kernel into its degenerate branch.
 MIN_INPUT_SETS = 3
 HOST_BENCH_TIMEOUT_S = 60
+
+# The images a manifest describes: the ELF's key and the key of the objects whose functions are
+# the roots of the symbol check (firmware/board/mps2/CMakeLists.txt writes the manifest).
+IMAGES = {
+    "kernel": {"elf": "elf", "objects": "kernel_objects", "what": "kernels"},
+    "step": {"elf": "step_elf", "objects": "step_objects", "what": "control step"},
+}
+# The step image's roots must reach the controller's step (a mangled-name test: the member
+# functions step/compute of mpic::control::Controller<...>).
+CONTROLLER_STEP = re.compile(r"^_ZN4mpic7control10ControllerI.*E(4step|7compute)E")
 
 # ---- symbols the image must not contain ----------------------------------------------------
 FORBIDDEN_SYMBOLS = [
@@ -83,6 +100,17 @@ class CheckFailed(Exception):
 
 def say(msg: str) -> None:
     print(msg, flush=True)
+
+
+def image_manifest(manifest: dict, image: str) -> dict:
+    """The manifest with `elf` and `objects` of the chosen image."""
+    keys = IMAGES[image]
+    missing = [keys[k] for k in ("elf", "objects") if keys[k] not in manifest]
+    if missing:
+        raise CheckFailed(f"the manifest has no {', '.join(missing)}: rebuild the cross preset "
+                          f"(`./tools/mpic build --preset {manifest.get('cpu', 'cortex-m4')}`)")
+    return dict(manifest, elf=manifest[keys["elf"]], objects=manifest[keys["objects"]],
+                image=image)
 
 
 def run_image(manifest: dict, timeout_s: float) -> tuple[str, bench_report.BenchReport]:
@@ -161,6 +189,9 @@ def check_deterministic(manifest: dict, args: argparse.Namespace) -> None:
             say(f"{kernel}: {next(iter(per_set.values()))} instructions for every one of "
                 f"{len(per_set)} input sets; stack {report.stacks[kernel]} bytes")
     if bad:
+        if manifest["image"] == "step":
+            bad.append("(the branches that did it: docs/target_step.md, 'Data independence'; "
+                       "tools/step_profile.py and a trace diff find new ones)")
         raise CheckFailed("\n".join(bad))
     say(f"deterministic: two runs print the same {len(first.splitlines())} lines")
 
@@ -210,16 +241,18 @@ def check_symbols(manifest: dict, args: argparse.Namespace) -> None:
     say(f"image: {len(elf_symbols)} symbols, none of heap / new / delete / __cxa_* / "
         f"unwinder / RTTI")
 
-    # 2. The kernels: call graph from every function defined in the kernel objects.
+    # 2. The measured code: call graph from every function defined in the image's objects
+    # (kernel: the kernel objects; step: step_kernels.cpp, the controllers' step()).
+    what = IMAGES[manifest["image"]]["what"]
     roots = set()
-    for obj in manifest["kernel_objects"]:
+    for obj in manifest["objects"]:
         for kind, name in nm_symbols(nm, tool({"o": obj}, "o"), "--defined-only"):
             if kind in FUNCTION_TYPES:
                 roots.add(name)
     code = disassembly(objdump, elf)
     roots &= set(code)
     if not roots:
-        raise CheckFailed("none of the kernel objects' functions is in the image")
+        raise CheckFailed(f"none of the functions of the {what} objects is in the image")
     reachable, todo, problems = set(), sorted(roots), []
     while todo:
         fn = todo.pop()
@@ -227,7 +260,7 @@ def check_symbols(manifest: dict, args: argparse.Namespace) -> None:
             continue
         reachable.add(fn)
         if SOFT_FLOAT.search(fn):
-            problems.append(f"soft-float helper {fn} is reachable from the kernels")
+            problems.append(f"soft-float helper {fn} is reachable from the {what}")
         for mnemonic, operands in code.get(fn, []):
             if mnemonic.startswith("v"):
                 problems.append(f"{fn}: FP/SIMD instruction `{mnemonic} {operands}`")
@@ -240,12 +273,22 @@ def check_symbols(manifest: dict, args: argparse.Namespace) -> None:
                 # 0x4000): follow functions only (and flag any soft-float name).
                 if m and m.group(1) != fn and (m.group(1) in code or SOFT_FLOAT.search(m.group(1))):
                     todo.append(m.group(1))
+    steps = sorted(fn for fn in reachable if CONTROLLER_STEP.search(fn))
+    if manifest["image"] == "step" and not steps:
+        problems.append("no Controller<...>::step/compute function is reachable from the roots")
     if problems:
-        raise CheckFailed("kernels:\n  " + "\n  ".join(sorted(set(problems))))
+        raise CheckFailed(f"{what}:\n  " + "\n  ".join(sorted(set(problems))))
     outside = sorted(reachable - roots)
-    say(f"kernels: {len(roots)} functions of the kernel objects, {len(reachable)} reachable; "
+    say(f"{what}: {len(roots)} functions of its objects, {len(reachable)} reachable; "
         f"no soft-float helper, FP instruction or indirect call "
         f"(outside callees: {', '.join(outside) or 'none'})")
+    if steps:
+        say(f"{what}: the controllers' step functions among them: {', '.join(steps)}")
+    if manifest["image"] == "step":
+        # configure() converts doubles: the helpers are in the image, just not reachable above.
+        helpers = sorted({name for _, name in elf_symbols if SOFT_FLOAT.search(name)})
+        say(f"{what}: soft-float helpers in the image (configure() only): {len(helpers)}"
+            + (f" ({', '.join(helpers[:6])}, ...)" if helpers else ""))
 
 
 def check_calibration(manifest: dict, args: argparse.Namespace) -> None:
@@ -282,15 +325,20 @@ def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("check", choices=sorted(CHECKS))
     parser.add_argument("--manifest", type=Path, required=True)
+    parser.add_argument("--image", choices=sorted(IMAGES), default="kernel",
+                        help="which image of the manifest (default: kernel)")
     parser.add_argument("--preset", help="the cross preset (for messages)")
-    parser.add_argument("--host-bench", type=Path, help="mpic_kernel_bench_host (bit_exact)")
+    parser.add_argument("--host-bench", type=Path,
+                        help="the image's host twin, mpic_kernel_bench_host or "
+                             "mpic_step_bench_host (bit_exact)")
     parser.add_argument("--timeout", type=float, default=qemu_run.DEFAULT_TIMEOUT_S)
     args = parser.parse_args(argv)
     try:
-        manifest = qemu_run.load_manifest(args.manifest)
+        manifest = image_manifest(qemu_run.load_manifest(args.manifest), args.image)
         CHECKS[args.check](manifest, args)
     except (CheckFailed, FileNotFoundError) as exc:
-        print(f"FAILED {args.check} ({args.preset or args.manifest}): {exc}", file=sys.stderr)
+        print(f"FAILED {args.check} ({args.preset or args.manifest}, {args.image} image): {exc}",
+              file=sys.stderr)
         return 1
     return 0
 

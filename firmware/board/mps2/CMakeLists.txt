@@ -2,7 +2,12 @@
 # models it (qemu-system-arm -M mps2-an385 / mps2-an386). Cross builds only (cortex-m* presets).
 #   mpic_board_mps2    OBJECT library: vector table and start-up, semihosting, SysTick and
 #                      instruction counting; link it with mpic_board_mps2_link_options()
+#   mpic_board_mps2_bench  OBJECT library: what the benchmark images share (bench_image.cpp:
+#                      calibration, the count/stack loop, the closing lines)
 #   mpic_kernel_bench  the benchmark image (kernel_bench.cpp): mpic_kernel_bench.elf
+#   mpic_step_bench    the control-step image (step_bench.cpp): mpic_step_bench.elf
+#   mpic_step_profile  one step per scenario between markers (step_profile.cpp), for
+#                      tools/step_profile.py
 # and ${CMAKE_BINARY_DIR}/mpic_target.json, the manifest through which the host build's tests
 # (tests/target/) and `./tools/mpic target` find the image, the tools and the QEMU machine.
 
@@ -30,12 +35,33 @@ function(mpic_board_mps2_link_options target)
   set_target_properties(${target} PROPERTIES SUFFIX ".elf")
 endfunction()
 
+add_library(mpic_board_mps2_bench OBJECT bench_image.cpp)
+target_link_libraries(mpic_board_mps2_bench PUBLIC mpic_board_mps2 mpic_bench_report)
+mpic_target_warnings(mpic_board_mps2_bench)
+
 add_executable(mpic_kernel_bench kernel_bench.cpp)
-target_link_libraries(mpic_kernel_bench PRIVATE mpic_board_mps2 mpic_bench_kernels
-                      mpic_bench_report)
+target_link_libraries(mpic_kernel_bench PRIVATE mpic_board_mps2 mpic_board_mps2_bench
+                      mpic_bench_kernels mpic_bench_report)
 target_compile_definitions(mpic_kernel_bench PRIVATE "MPIC_TARGET_CPU=\"${MPIC_CPU}\"")
 mpic_target_warnings(mpic_kernel_bench)
 mpic_board_mps2_link_options(mpic_kernel_bench)
+
+# The control step (firmware/bench/step_*.cpp, docs/target_step.md). configure() converts the
+# double configuration (soft-double helpers, allowed there); the step must not reach them.
+add_executable(mpic_step_bench step_bench.cpp)
+target_link_libraries(mpic_step_bench PRIVATE mpic_board_mps2 mpic_board_mps2_bench
+                      mpic_step_cases mpic_step_kernels mpic_bench_report)
+target_compile_definitions(mpic_step_bench PRIVATE "MPIC_TARGET_CPU=\"${MPIC_CPU}\"")
+mpic_target_warnings(mpic_step_bench)
+mpic_board_mps2_link_options(mpic_step_bench)
+# One step per scenario between two marker calls, for the instruction-trace profile of
+# tools/step_profile.py (not run by the tests).
+add_executable(mpic_step_profile step_profile.cpp)
+target_link_libraries(mpic_step_profile PRIVATE mpic_board_mps2 mpic_board_mps2_bench
+                      mpic_step_cases mpic_step_kernels mpic_bench_report)
+target_compile_definitions(mpic_step_profile PRIVATE "MPIC_TARGET_CPU=\"${MPIC_CPU}\"")
+mpic_target_warnings(mpic_step_profile)
+mpic_board_mps2_link_options(mpic_step_profile)
 
 # The manifest (generated at generate time, in the build tree).
 file(GENERATE OUTPUT "${CMAKE_BINARY_DIR}/mpic_target.json" CONTENT "{
@@ -45,8 +71,12 @@ file(GENERATE OUTPUT "${CMAKE_BINARY_DIR}/mpic_target.json" CONTENT "{
   \"qemu_cpu\": \"${MPIC_CPU}\",
   \"elf\": \"$<TARGET_FILE:mpic_kernel_bench>\",
   \"kernel_objects\": [\"$<JOIN:$<TARGET_OBJECTS:mpic_bench_kernels>,\", \">\"],
+  \"step_elf\": \"$<TARGET_FILE:mpic_step_bench>\",
+  \"step_objects\": [\"$<JOIN:$<TARGET_OBJECTS:mpic_step_kernels>,\", \">\"],
+  \"step_profile_elf\": \"$<TARGET_FILE:mpic_step_profile>\",
   \"nm\": \"${CMAKE_NM}\",
   \"objdump\": \"${CMAKE_OBJDUMP}\",
+  \"addr2line\": \"${CMAKE_ADDR2LINE}\",
   \"size\": \"${CMAKE_SIZE}\"
 }
 ")

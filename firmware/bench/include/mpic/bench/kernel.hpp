@@ -57,6 +57,9 @@ struct Kernel {
 struct KernelTable {
   const Kernel* first;
   std::size_t size;
+  /// Input sets of every kernel of the table (kInputSets for kernel_table(); the control step's
+  /// table, firmware/bench/step_cases.cpp, has its own).
+  std::uint32_t input_sets = kInputSets;
   const Kernel* begin() const { return first; }
   const Kernel* end() const { return first + size; }
 };

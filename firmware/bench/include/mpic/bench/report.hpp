@@ -50,10 +50,12 @@ class LineWriter {
 /// Prints the `out` lines of one kernel's current outputs.
 void print_outputs(Sink sink, const Kernel& kernel, std::uint32_t input_set);
 
-/// For every kernel and input set: prepare, run once, print_outputs, then the kernel's check
-/// (an `error <kernel> <set> <text>` line if it fails). The host and the target both call this,
-/// so their `out` lines are comparable line for line. False if a check failed.
-bool report_all_outputs(Sink sink);
+/// For every kernel of table and input set: prepare, run once, print_outputs, then the
+/// kernel's check (an `error <kernel> <set> <text>` line if it fails). The host and the target
+/// both call this, so their `out` lines are comparable line for line. False if a check failed.
+bool report_all_outputs(Sink sink, KernelTable table);
+/// The same for the kernels of kernel_table() (firmware/bench/kernels.cpp).
+inline bool report_all_outputs(Sink sink) { return report_all_outputs(sink, kernel_table()); }
 
 /// FNV-1a hash of a kernel's output bytes (to check that run() is idempotent).
 std::uint32_t output_hash(const Output& output);
