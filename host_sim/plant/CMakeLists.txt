@@ -1,0 +1,1 @@
+# The plant simulator process (issue 5, section 2): to be written.
