@@ -87,3 +87,8 @@ mpic_host_test(test_linalg PREFIX "linalg." SOURCES test_linalg.cpp
 # The controller (mpic/control/): configuration, limits, flags, and 100,000 closed-loop steps
 # with the heap interposed.
 mpic_host_test(test_controller PREFIX "controller." SOURCES test_controller.cpp)
+
+# The control loop (mpic/loop/): bad samples rejected and counted, timeout into safe mode,
+# re-arm, rejected configurations, deadlines on a simulated clock, the polar wrench
+# conversion, zero heap in the tick.
+mpic_host_test(test_control_loop PREFIX "loop." SOURCES test_control_loop.cpp)

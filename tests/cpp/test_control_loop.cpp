@@ -1,0 +1,731 @@
+// The control loop (mpic/loop/control_loop.hpp): validation of each kind of bad sample
+// (rejected, counted, never used), the state timeout into safe mode (flags, bounded
+// torque), re-arm, safe-mode requests, rejected configurations (the running one kept, the
+// error code answered), the trajectory time, deadlines and overruns on a simulated clock,
+// the polar wrench conversion by power equivalence, and zero heap use in the tick.
+// Everything runs on a simulated microsecond clock: deterministic.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <memory>
+#include <new>
+
+#include "mpic/fixed/fixed_host.hpp"
+#include "mpic/loop/control_loop.hpp"
+#include "mpic/loop/wire.hpp"
+#include "mpic/model/polar_task.hpp"
+
+// ------------------------------------------------------------------ heap interposition
+namespace {
+std::atomic<long> g_allocations{0};
+}  // namespace
+
+void* operator new(std::size_t n) {
+  g_allocations.fetch_add(1);
+  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) {
+  g_allocations.fetch_add(1);
+  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+#if !defined(__SANITIZE_ADDRESS__)
+// malloc and friends themselves (glibc's underneath); ASan interposes these itself, so the
+// sanitizer build counts operator new/delete only.
+extern "C" void* __libc_malloc(std::size_t);
+extern "C" void* __libc_calloc(std::size_t, std::size_t);
+extern "C" void* __libc_realloc(void*, std::size_t);
+extern "C" void __libc_free(void*);
+extern "C" void* malloc(std::size_t n) {
+  g_allocations.fetch_add(1);
+  return __libc_malloc(n);
+}
+extern "C" void* calloc(std::size_t n, std::size_t m) {
+  g_allocations.fetch_add(1);
+  return __libc_calloc(n, m);
+}
+extern "C" void* realloc(void* p, std::size_t n) {
+  g_allocations.fetch_add(1);
+  return __libc_realloc(p, n);
+}
+extern "C" void free(void* p) { __libc_free(p); }
+#endif
+
+namespace {
+
+using namespace mpic;
+using loop::Outcome;
+using loop::Reject;
+
+constexpr int kN = 3;
+constexpr int kNV = 1;
+constexpr double kRateHz = 1000.0;
+constexpr std::int64_t kPeriodUs = 1000;
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kLinkM = 0.4;
+constexpr double kCenterX = 0.35, kCenterY = 0.45;  // the circle of Fig. 10 [m]
+constexpr double kSafeDamping = 2.0;                 // [N m s/rad]
+constexpr double kSafeTauMax = 5.0;                  // [N m]
+
+/// The circle's start posture (tools/mpic_ref/scenarios.py, circle_start_posture).
+void circle_q0(double (&q)[kN]) {
+  const double jx = kCenterX + 0.25 - kLinkM, jy = kCenterY;
+  const double d2 = jx * jx + jy * jy;
+  const double q2 = -std::acos((d2 - 2 * kLinkM * kLinkM) / (2 * kLinkM * kLinkM));
+  const double q1 = std::atan2(jy, jx) - std::atan2(kLinkM * std::sin(q2), kLinkM + kLinkM * std::cos(q2));
+  q[0] = q1;
+  q[1] = q2;
+  q[2] = -q1 - q2;
+}
+
+/// fig12: Table I three-joint arm, second approach, polar end-effector on the circle,
+/// joint 3 held in y (x free); loop settings: 3 periods, 2 N m s/rad, 5 N m.
+loop::ConfigRequest circle_request(std::int64_t seq) {
+  loop::ConfigRequest r{};
+  r.seq = seq;
+  r.version = loop::kConfigVersion;
+  control::Config& c = r.config;
+  c.num_joints = kN;
+  for (int k = 0; k < kN; ++k) {
+    c.length_m[k] = kLinkM;
+    c.com_m[k] = 0.2;
+    c.mass_kg[k] = 3.0;
+    c.inertia_kgm2[k] = 0.32;
+  }
+  c.law = control::Law::kSecond;
+  c.rate_hz = kRateHz;
+  c.d_Nms = 10.0;
+  c.num_virtual = kNV;
+  control::PointConfig& e = c.end_effector;
+  e.link = 3;
+  e.s_m = kLinkM;
+  e.dim = 2;
+  e.coords = control::Coords::kPolar;
+  e.center_m[0] = kCenterX;
+  e.center_m[1] = kCenterY;
+  e.M[0][0] = 13.5e-3;
+  e.M[1][1] = 0.2;
+  e.B[0][0] = 1.25;
+  e.B[1][1] = 20.0;
+  e.K[0][0] = 31.25;
+  e.K[1][1] = 500.0;
+  e.trajectory = control::TrajectoryKind::kPolarQuintic;
+  e.quintic_r_m = 0.25;
+  e.quintic_tf_s = 2.0;
+  control::PointConfig& v = c.virtual_points[0];
+  v.link = 2;
+  v.s_m = kLinkM;
+  v.dim = 2;
+  v.coords = control::Coords::kCartesian;
+  v.M[1][1] = 0.2;
+  v.B[1][1] = 20.0;
+  v.K[1][1] = 500.0;
+  v.trajectory = control::TrajectoryKind::kHold;
+  v.hold_X[0] = kCenterX + 0.25 - kLinkM;
+  v.hold_X[1] = kCenterY;
+  r.loop.timeout_periods = 3;
+  for (int k = 0; k < kN; ++k) {
+    r.loop.safe_damping_Nms[k] = kSafeDamping;
+    r.loop.safe_tau_max_Nm[k] = kSafeTauMax;
+  }
+  return r;
+}
+
+/// A valid sample as doubles: the start posture, qd = (0.1, -0.2, 0.3) rad/s, forces on.
+loop::WireSample wire(std::int64_t seq, std::int64_t utime_us) {
+  loop::WireSample w{};
+  w.seq = seq;
+  w.utime_us = utime_us;
+  w.num_joints = kN;
+  w.num_virtual = kNV;
+  double q[kN];
+  circle_q0(q);
+  const double qd[kN] = {0.1, -0.2, 0.3};
+  for (int k = 0; k < kN; ++k) {
+    w.q_rad[k] = q[k];
+    w.qd_radps[k] = qd[k];
+  }
+  w.fe_valid = true;
+  w.fe[0] = 1.0;
+  w.fe[1] = -0.5;
+  w.fe[2] = 0.25;
+  w.fv_valid[0] = true;
+  w.fv[0][0] = -2.0;
+  w.fv[0][1] = 2.0;
+  w.fv[0][2] = 2.0;
+  return w;
+}
+
+template <typename S>
+loop::RawSample<S> raw(const loop::WireSample& w) {
+  loop::RawSample<S> s{};
+  loop::to_raw_sample(w, s);
+  return s;
+}
+
+template <typename S>
+using Loop = loop::ControlLoop<S, kN, kNV>;
+
+template <typename S>
+std::unique_ptr<Loop<S>> configured_loop(loop::LoopOptions o = {}) {
+  auto l = std::make_unique<Loop<S>>(o);
+  const loop::ConfigAck ack = l->configure(circle_request(1));
+  EXPECT_TRUE(ack.accepted) << ack.error_name;
+  return l;
+}
+
+template <typename S>
+bool same_command(const typename Loop<S>::Command& a, const typename Loop<S>::Command& b) {
+  bool same = a.state_seq == b.state_seq && a.status == b.status && a.faults == b.faults;
+  for (int k = 0; k < kN; ++k) same &= a.tau_Nm(k) == b.tau_Nm(k);
+  return same;
+}
+
+template <typename S>
+class ControlLoopTyped : public ::testing::Test {};
+using Scalars = ::testing::Types<fx::Fixed<25>, float, double>;
+TYPED_TEST_SUITE(ControlLoopTyped, Scalars);
+
+// ------------------------------------------------------------------ configuration, run
+TYPED_TEST(ControlLoopTyped, UnconfiguredAnswersWithZeroTorqueAndSaysSo) {
+  auto l = std::make_unique<Loop<TypeParam>>();
+  typename Loop<TypeParam>::Command out{};
+  const auto s = raw<TypeParam>(wire(1, 0));
+  EXPECT_EQ(l->tick(0, &s, out), Outcome::kCommand);
+  EXPECT_EQ(out.state_seq, 1);
+  EXPECT_TRUE(out.status & control::kStatusNotConfigured);
+  for (int k = 0; k < kN; ++k) EXPECT_EQ(loop::to_double(out.tau_Nm(k)), 0.0);
+  EXPECT_EQ(l->mode(), loop::Mode::kUnconfigured);
+  EXPECT_EQ(l->counters().steps, 0);
+  // No sample, unconfigured: nothing to publish, and no timeout without a configuration.
+  for (int i = 1; i < 10; ++i) EXPECT_EQ(l->tick(i * kPeriodUs, nullptr, out), Outcome::kNone);
+  EXPECT_EQ(l->mode(), loop::Mode::kUnconfigured);
+}
+
+TYPED_TEST(ControlLoopTyped, ConfiguredRunsTheStepAndStartsTrajectoryTimeAtFirstSample) {
+  auto l = configured_loop<TypeParam>();
+  EXPECT_EQ(l->config_seq(), 0);  // accepted, in force from the next tick
+  typename Loop<TypeParam>::Command out{};
+  const std::int64_t t0 = 7000000;  // the sender's clock need not start at 0
+  auto s = raw<TypeParam>(wire(5, t0));
+  EXPECT_EQ(l->tick(t0, &s, out), Outcome::kCommand);
+  EXPECT_EQ(l->config_seq(), 1);
+  EXPECT_EQ(l->mode(), loop::Mode::kRun);
+  EXPECT_EQ(out.state_seq, 5);
+  EXPECT_EQ(out.status & control::kStatusNotConfigured, 0u);
+  EXPECT_EQ(out.faults, 0u);
+  EXPECT_EQ(loop::to_double(l->last_controller_sample().t_s), 0.0);
+  double tau_norm = 0.0;
+  for (int k = 0; k < kN; ++k) tau_norm += std::fabs(loop::to_double(out.tau_Nm(k)));
+  EXPECT_GT(tau_norm, 1e-3);  // forces act: a non-zero command
+  s = raw<TypeParam>(wire(6, t0 + 1500));
+  EXPECT_EQ(l->tick(t0 + 1500, &s, out), Outcome::kCommand);
+  EXPECT_NEAR(loop::to_double(l->last_controller_sample().t_s), 1.5e-3, 1e-6);
+  EXPECT_EQ(l->counters().steps, 2);
+  EXPECT_EQ(l->counters().accepted, 2);
+}
+
+// ------------------------------------------------------------------ bad samples
+struct BadSample {
+  const char* what;
+  void (*mutate)(loop::WireSample&);
+  Reject expected;
+};
+
+const BadSample kBadSamples[] = {
+    {"num_joints 2", [](loop::WireSample& w) { w.num_joints = 2; }, Reject::kSize},
+    {"num_joints 7", [](loop::WireSample& w) { w.num_joints = 7; }, Reject::kSize},
+    {"num_virtual 0", [](loop::WireSample& w) { w.num_virtual = 0; }, Reject::kSize},
+    {"NaN q", [](loop::WireSample& w) { w.q_rad[1] = std::nan(""); }, Reject::kNotFinite},
+    {"Inf qd", [](loop::WireSample& w) { w.qd_radps[2] = -INFINITY; }, Reject::kNotFinite},
+    {"NaN fe", [](loop::WireSample& w) { w.fe[2] = std::nan(""); }, Reject::kNotFinite},
+    {"Inf fv", [](loop::WireSample& w) { w.fv[0][0] = INFINITY; }, Reject::kNotFinite},
+    {"NaN beyond N", [](loop::WireSample& w) { w.q_rad[5] = std::nan(""); }, Reject::kNotFinite},
+    {"q beyond 4 pi", [](loop::WireSample& w) { w.q_rad[0] = 13.0; }, Reject::kRange},
+    {"q beyond the format", [](loop::WireSample& w) { w.q_rad[0] = 1e6; }, Reject::kRange},
+    {"qd beyond 100 rad/s", [](loop::WireSample& w) { w.qd_radps[1] = -101.0; }, Reject::kRange},
+    {"fe beyond 100 N", [](loop::WireSample& w) { w.fe[0] = 100.5; }, Reject::kRange},
+    {"fv beyond 100 N m", [](loop::WireSample& w) { w.fv[0][2] = -120.0; }, Reject::kRange},
+    {"polar F_phi within range", [](loop::WireSample& w) {  // r = 0.25 m: 24.75 N m
+       w.fe[0] = 0.0;
+       w.fe[1] = 99.0;
+     }, Reject::kNone},  // accepted (PolarTaskForceBeyondRangeIsRejected exceeds it)
+    {"seq 0", [](loop::WireSample& w) { w.seq = 0; }, Reject::kOutOfOrder},
+    {"seq negative", [](loop::WireSample& w) { w.seq = -3; }, Reject::kOutOfOrder},
+};
+
+/// Twin loops: A sees good(1), bad, good(2); B sees good(1), good(2). The bad one is rejected
+/// with its reason and counted, gets no command, and changes nothing: A's command for
+/// good(2) is B's bit for bit.
+template <typename S>
+void expect_rejected_and_unused(const loop::WireSample& bad, Reject why, const char* what) {
+  auto a = configured_loop<S>();
+  auto b = configured_loop<S>();
+  typename Loop<S>::Command ca{}, cb{};
+  const auto g1 = raw<S>(wire(1, 0));
+  const auto g2 = raw<S>(wire(2, 2 * kPeriodUs));
+  ASSERT_EQ(a->tick(0, &g1, ca), Outcome::kCommand);
+  ASSERT_EQ(b->tick(0, &g1, cb), Outcome::kCommand);
+  const auto bs = raw<S>(bad);
+  const Outcome o = a->tick(kPeriodUs, &bs, ca);
+  if (why == Reject::kNone) {
+    EXPECT_EQ(o, Outcome::kCommand) << what;
+    return;
+  }
+  EXPECT_EQ(o, Outcome::kNone) << what;
+  EXPECT_EQ(a->counters().rejected[static_cast<int>(why)], 1) << what;
+  EXPECT_EQ(a->counters().accepted, 1) << what;
+  EXPECT_TRUE(a->faults() & loop::kFaultStateRejected) << what;
+  EXPECT_EQ(b->tick(kPeriodUs, nullptr, cb), Outcome::kNone);
+  ASSERT_EQ(a->tick(2 * kPeriodUs, &g2, ca), Outcome::kCommand) << what;
+  ASSERT_EQ(b->tick(2 * kPeriodUs, &g2, cb), Outcome::kCommand) << what;
+  EXPECT_TRUE(same_command<S>(ca, cb)) << what;
+  EXPECT_EQ(a->faults() & loop::kFaultStateRejected, 0u) << what;
+}
+
+TYPED_TEST(ControlLoopTyped, EachBadSampleIsRejectedCountedAndNeverUsed) {
+  for (const BadSample& bc : kBadSamples) {
+    loop::WireSample w = wire(7, kPeriodUs);
+    bc.mutate(w);
+    expect_rejected_and_unused<TypeParam>(w, bc.expected, bc.what);
+  }
+}
+
+TYPED_TEST(ControlLoopTyped, PolarTaskForceBeyondRangeIsRejected) {
+  // The tip is 0.25 m from the centre: F_y = 99 N gives F_phi = 24.75 N m (accepted, above);
+  // at a posture with the tip 1.1 m from the centre F_phi = 109 N m > 100 N m.
+  loop::WireSample w = wire(7, kPeriodUs);
+  w.q_rad[0] = -kPi / 2;  // arm folded down-left: tip far from (0.35, 0.45)
+  w.q_rad[1] = 0.0;
+  w.q_rad[2] = 0.0;
+  w.fe[1] = 0.0;
+  w.fe[0] = 99.0;  // F_x: F_phi = -d_y F_x, d_y = -1.2 - 0.45 = -1.65 m
+  expect_rejected_and_unused<TypeParam>(w, Reject::kRange, "polar F_phi out of range");
+}
+
+TYPED_TEST(ControlLoopTyped, DuplicateOutOfOrderAndStaleSeqAreRejected) {
+  auto l = configured_loop<TypeParam>();
+  typename Loop<TypeParam>::Command out{};
+  auto s = raw<TypeParam>(wire(10, 0));
+  ASSERT_EQ(l->tick(0, &s, out), Outcome::kCommand);
+  s = raw<TypeParam>(wire(10, kPeriodUs));  // duplicate seq
+  EXPECT_EQ(l->tick(kPeriodUs, &s, out), Outcome::kNone);
+  EXPECT_EQ(l->counters().rejected[static_cast<int>(Reject::kDuplicate)], 1);
+  s = raw<TypeParam>(wire(9, kPeriodUs));  // out of order
+  EXPECT_EQ(l->tick(kPeriodUs, &s, out), Outcome::kNone);
+  EXPECT_EQ(l->counters().rejected[static_cast<int>(Reject::kOutOfOrder)], 1);
+  s = raw<TypeParam>(wire(11, -1));  // newer seq, but utime before the last accepted
+  EXPECT_EQ(l->tick(kPeriodUs, &s, out), Outcome::kNone);
+  EXPECT_EQ(l->counters().rejected[static_cast<int>(Reject::kOutOfOrder)], 2);
+  // A gap in seq is fine (lost samples).
+  s = raw<TypeParam>(wire(13, 2 * kPeriodUs));
+  EXPECT_EQ(l->tick(2 * kPeriodUs, &s, out), Outcome::kCommand);
+  EXPECT_EQ(out.state_seq, 13);
+  // Stale by age: sent at 2.5 ms, arriving at 6 ms: 3.5 ms beyond the smallest delay (0) >
+  // the 3-ms timeout.
+  s = raw<TypeParam>(wire(14, 2500));
+  EXPECT_EQ(l->tick(6000, &s, out), Outcome::kSafe);  // and 4 ms without a valid one: safe
+  EXPECT_EQ(l->counters().rejected[static_cast<int>(Reject::kStale)], 1);
+  EXPECT_EQ(out.state_seq, 0);
+}
+
+TEST(ControlLoopAge, DelayIsMeasuredAgainstTheFastestSampleNotTheClockOffset) {
+  // Sender clock 1 s behind the loop's, 200 us transport delay, one sample queued for 2.5
+  // periods (accepted: within the timeout) and one for 3.5 (stale).
+  auto l = configured_loop<double>();
+  Loop<double>::Command out{};
+  const std::int64_t offset = 1000000, delay = 200;
+  std::int64_t seq = 1, t = 0;
+  for (; seq <= 5; ++seq, t += kPeriodUs) {
+    const auto s = raw<double>(wire(seq, t));
+    ASSERT_EQ(l->tick(t + offset + delay, &s, out), Outcome::kCommand);
+  }
+  auto s = raw<double>(wire(seq++, t));
+  EXPECT_EQ(l->tick(t + offset + delay + 2500, &s, out), Outcome::kCommand);
+  t += kPeriodUs;
+  s = raw<double>(wire(seq++, t));
+  EXPECT_EQ(l->tick(t + offset + delay + 3500, &s, out), Outcome::kNone);
+  EXPECT_EQ(l->counters().rejected[static_cast<int>(Reject::kStale)], 1);
+}
+
+// ------------------------------------------------------------------ timeout and safe mode
+template <typename S>
+void expect_safe_torque(const typename Loop<S>::Command& out, const double (&qd)[kN]) {
+  for (int k = 0; k < kN; ++k) {
+    const double want = std::fmax(-kSafeTauMax, std::fmin(kSafeTauMax, -kSafeDamping * qd[k]));
+    EXPECT_NEAR(loop::to_double(out.tau_Nm(k)), want, 1e-4) << "joint " << k;
+    EXPECT_LE(std::fabs(loop::to_double(out.tau_Nm(k))), kSafeTauMax + 1e-9);
+  }
+}
+
+TYPED_TEST(ControlLoopTyped, NoValidStateForThreePeriodsEntersSafeModeWithBoundedTorque) {
+  auto l = configured_loop<TypeParam>();
+  typename Loop<TypeParam>::Command out{};
+  loop::WireSample w = wire(1, 0);
+  const double qd[kN] = {10.0, -1.0, 0.5};  // -2 * 10 = -20 N m: clipped to -5
+  for (int k = 0; k < kN; ++k) w.qd_radps[k] = qd[k];
+  const auto s = raw<TypeParam>(w);
+  ASSERT_EQ(l->tick(0, &s, out), Outcome::kCommand);
+  EXPECT_EQ(l->tick(1 * kPeriodUs, nullptr, out), Outcome::kNone);
+  EXPECT_EQ(l->tick(2 * kPeriodUs, nullptr, out), Outcome::kNone);
+  EXPECT_EQ(l->mode(), loop::Mode::kRun);
+  EXPECT_EQ(l->tick(3 * kPeriodUs, nullptr, out), Outcome::kSafe);
+  EXPECT_EQ(l->mode(), loop::Mode::kSafe);
+  EXPECT_EQ(out.faults & (loop::kFaultSafeMode | loop::kFaultStateTimeout),
+            loop::kFaultSafeMode | loop::kFaultStateTimeout);
+  EXPECT_EQ(out.state_seq, 0);
+  EXPECT_TRUE(out.status & control::kStatusTorqueLimit);
+  expect_safe_torque<TypeParam>(out, qd);
+  EXPECT_EQ(l->counters().timeouts, 1);
+  // Safe mode stays (latched) while valid samples come back; it damps their qd.
+  w = wire(2, 4 * kPeriodUs);
+  const double qd2[kN] = {-0.5, 4.0, 0.0};
+  for (int k = 0; k < kN; ++k) w.qd_radps[k] = qd2[k];
+  const auto s2 = raw<TypeParam>(w);
+  EXPECT_EQ(l->tick(4 * kPeriodUs, &s2, out), Outcome::kSafe);
+  EXPECT_EQ(out.state_seq, 2);
+  EXPECT_TRUE(out.faults & loop::kFaultStateTimeout);
+  expect_safe_torque<TypeParam>(out, qd2);
+  EXPECT_EQ(l->counters().timeouts, 1);
+  EXPECT_EQ(l->counters().steps, 1);  // the controller did not run in safe mode
+}
+
+TYPED_TEST(ControlLoopTyped, RejectedStatesCountTowardTheTimeoutOnSampleTime) {
+  // Lockstep: ticks come with the states; three periods of rejected states -> safe mode.
+  auto l = configured_loop<TypeParam>();
+  typename Loop<TypeParam>::Command out{};
+  auto s = raw<TypeParam>(wire(1, 0));
+  ASSERT_EQ(l->tick(0, &s, out), Outcome::kCommand);
+  for (int i = 1; i <= 2; ++i) {
+    loop::WireSample w = wire(1 + i, i * kPeriodUs);
+    w.qd_radps[0] = std::nan("");
+    s = raw<TypeParam>(w);
+    EXPECT_EQ(l->tick(i * kPeriodUs, &s, out), Outcome::kNone);
+  }
+  loop::WireSample w = wire(4, 3 * kPeriodUs);
+  w.num_joints = 2;
+  s = raw<TypeParam>(w);
+  EXPECT_EQ(l->tick(3 * kPeriodUs, &s, out), Outcome::kSafe);
+  EXPECT_EQ(out.faults, loop::kFaultSafeMode | loop::kFaultStateTimeout | loop::kFaultStateRejected);
+}
+
+TYPED_TEST(ControlLoopTyped, SafeModeIsLeftOnlyByReArmWithAFreshValidSample) {
+  auto l = configured_loop<TypeParam>();
+  typename Loop<TypeParam>::Command out{};
+  std::int64_t seq = 1, t = 0;
+  auto s = raw<TypeParam>(wire(seq++, t));
+  ASSERT_EQ(l->tick(t, &s, out), Outcome::kCommand);
+  for (int i = 0; i < 3; ++i) l->tick(t += kPeriodUs, nullptr, out);
+  ASSERT_EQ(l->mode(), loop::Mode::kSafe);
+  // Valid samples alone do not leave it.
+  for (int i = 0; i < 5; ++i) {
+    s = raw<TypeParam>(wire(seq++, t += kPeriodUs));
+    EXPECT_EQ(l->tick(t, &s, out), Outcome::kSafe);
+  }
+  // A re-arm without a valid sample does not leave it; it expires after the timeout.
+  l->request_mode(loop::ModeRequest{1, loop::kRequestRearm});
+  for (int i = 0; i < 5; ++i) EXPECT_EQ(l->tick(t += kPeriodUs, nullptr, out), Outcome::kSafe);
+  loop::WireSample bad = wire(seq++, t += kPeriodUs);
+  bad.qd_radps[0] = 1e3;
+  s = raw<TypeParam>(bad);
+  EXPECT_EQ(l->tick(t, &s, out), Outcome::kSafe);
+  EXPECT_EQ(l->counters().rearms_refused, 1);
+  EXPECT_EQ(l->counters().rearms, 0);
+  s = raw<TypeParam>(wire(seq++, t += kPeriodUs));
+  EXPECT_EQ(l->tick(t, &s, out), Outcome::kSafe);  // the expired re-arm does not apply
+  // Re-arm followed by a valid sample: back to the control law, faults cleared.
+  l->request_mode(loop::ModeRequest{2, loop::kRequestRearm});
+  s = raw<TypeParam>(wire(seq++, t += kPeriodUs));
+  EXPECT_EQ(l->tick(t, &s, out), Outcome::kCommand);
+  EXPECT_EQ(l->mode(), loop::Mode::kRun);
+  EXPECT_EQ(out.faults, 0u);
+  EXPECT_EQ(out.state_seq, seq - 1);
+  EXPECT_EQ(l->counters().rearms, 1);
+}
+
+TYPED_TEST(ControlLoopTyped, ReArmForgetsTheSeqBaselineOfARestartedSender) {
+  auto l = configured_loop<TypeParam>();
+  typename Loop<TypeParam>::Command out{};
+  auto s = raw<TypeParam>(wire(500, 0));
+  ASSERT_EQ(l->tick(0, &s, out), Outcome::kCommand);
+  s = raw<TypeParam>(wire(1, kPeriodUs));  // the sender restarted: seq 1 again
+  EXPECT_EQ(l->tick(kPeriodUs, &s, out), Outcome::kNone);
+  l->request_mode(loop::ModeRequest{1, loop::kRequestSafeMode});
+  s = raw<TypeParam>(wire(2, 2 * kPeriodUs));
+  EXPECT_EQ(l->tick(2 * kPeriodUs, &s, out), Outcome::kSafe);
+  l->request_mode(loop::ModeRequest{2, loop::kRequestRearm});
+  s = raw<TypeParam>(wire(3, 3 * kPeriodUs));
+  EXPECT_EQ(l->tick(3 * kPeriodUs, &s, out), Outcome::kCommand);
+  EXPECT_EQ(out.state_seq, 3);
+}
+
+TYPED_TEST(ControlLoopTyped, SafeModeRequestEntersItAtTheNextTick) {
+  auto l = configured_loop<TypeParam>();
+  typename Loop<TypeParam>::Command out{};
+  auto s = raw<TypeParam>(wire(1, 0));
+  ASSERT_EQ(l->tick(0, &s, out), Outcome::kCommand);
+  l->request_mode(loop::ModeRequest{1, loop::kRequestSafeMode});
+  l->request_mode(loop::ModeRequest{2, 77});  // unknown: ignored, counted
+  s = raw<TypeParam>(wire(2, kPeriodUs));
+  EXPECT_EQ(l->tick(kPeriodUs, &s, out), Outcome::kSafe);
+  EXPECT_EQ(out.faults, loop::kFaultSafeMode);
+  EXPECT_EQ(out.state_seq, 2);
+  const double qd[kN] = {0.1, -0.2, 0.3};
+  expect_safe_torque<TypeParam>(out, qd);
+  EXPECT_EQ(l->counters().safe_requests, 1);
+  EXPECT_EQ(l->counters().mode_requests_unknown, 1);
+}
+
+// ------------------------------------------------------------------ configurations
+struct BadConfig {
+  const char* what;
+  void (*mutate)(loop::ConfigRequest&);
+  std::int32_t expected;
+};
+
+TYPED_TEST(ControlLoopTyped, RejectedConfigKeepsTheRunningOneAndAnswersItsCode) {
+  const BadConfig cases[] = {
+      {"version 2", [](loop::ConfigRequest& r) { r.version = 2; }, loop::kConfigErrorVersion},
+      {"timeout 0", [](loop::ConfigRequest& r) { r.loop.timeout_periods = 0; }, loop::kConfigErrorLoopSettings},
+      {"negative safe damping", [](loop::ConfigRequest& r) { r.loop.safe_damping_Nms[1] = -1.0; },
+       loop::kConfigErrorLoopSettings},
+      {"zero safe torque bound", [](loop::ConfigRequest& r) { r.loop.safe_tau_max_Nm[2] = 0.0; },
+       loop::kConfigErrorLoopSettings},
+      {"NaN safe torque bound", [](loop::ConfigRequest& r) { r.loop.safe_tau_max_Nm[0] = std::nan(""); },
+       loop::kConfigErrorLoopSettings},
+      {"rate 1 MHz", [](loop::ConfigRequest& r) { r.config.rate_hz = 1e6; }, loop::kConfigErrorLoopSettings},
+      {"non-symmetric K", [](loop::ConfigRequest& r) { r.config.end_effector.K[0][1] = 1.0; },
+       static_cast<std::int32_t>(control::ConfigError::kNotSymmetric)},
+      {"num_joints 4", [](loop::ConfigRequest& r) { r.config.num_joints = 4; },
+       static_cast<std::int32_t>(control::ConfigError::kSize)},
+      {"stiffness beyond the Q format", [](loop::ConfigRequest& r) { r.config.end_effector.K[1][1] = 1e9; },
+       std::is_floating_point_v<TypeParam> ? 0 : static_cast<std::int32_t>(control::ConfigError::kRange)},
+  };
+  auto a = configured_loop<TypeParam>();
+  auto b = configured_loop<TypeParam>();
+  typename Loop<TypeParam>::Command ca{}, cb{};
+  std::int64_t seq = 1, t = 0;
+  auto s = raw<TypeParam>(wire(seq++, t));
+  ASSERT_EQ(a->tick(t, &s, ca), Outcome::kCommand);
+  ASSERT_EQ(b->tick(t, &s, cb), Outcome::kCommand);
+  std::int64_t config_seq = 10;
+  for (const BadConfig& bc : cases) {
+    if (bc.expected == 0) continue;  // floating point holds the value: not a rejection there
+    loop::ConfigRequest r = circle_request(config_seq++);
+    bc.mutate(r);
+    const loop::ConfigAck ack = a->configure(r);
+    EXPECT_FALSE(ack.accepted) << bc.what;
+    EXPECT_EQ(ack.error, bc.expected) << bc.what;
+    EXPECT_EQ(ack.config_seq, r.seq) << bc.what;
+    EXPECT_STREQ(ack.error_name, loop::config_ack_error_name(bc.expected)) << bc.what;
+    s = raw<TypeParam>(wire(seq++, t += kPeriodUs));
+    ASSERT_EQ(a->tick(t, &s, ca), Outcome::kCommand) << bc.what;
+    ASSERT_EQ(b->tick(t, &s, cb), Outcome::kCommand) << bc.what;
+    EXPECT_TRUE(ca.status & control::kStatusConfigRejected) << bc.what;
+    EXPECT_EQ(cb.status & control::kStatusConfigRejected, 0u);
+    ca.status &= ~std::uint32_t{control::kStatusConfigRejected};
+    EXPECT_TRUE(same_command<TypeParam>(ca, cb)) << bc.what;  // the running one, untouched
+    EXPECT_EQ(a->config_seq(), 1) << bc.what;
+  }
+  EXPECT_STREQ(loop::config_ack_error_name(6), "not_symmetric");
+  // An accepted one clears the flag and takes effect at the next tick (seq in force).
+  const loop::ConfigAck ok = a->configure(circle_request(99));
+  EXPECT_TRUE(ok.accepted);
+  EXPECT_EQ(ok.error, 0);
+  s = raw<TypeParam>(wire(seq++, t += kPeriodUs));
+  a->tick(t, &s, ca);
+  EXPECT_EQ(ca.status & control::kStatusConfigRejected, 0u);
+  EXPECT_EQ(a->config_seq(), 99);
+  EXPECT_GE(a->counters().configs_rejected, 8);
+  EXPECT_EQ(a->counters().configs_accepted, 2);
+  // Trajectory time restarted with the new configuration.
+  EXPECT_EQ(loop::to_double(a->last_controller_sample().t_s), 0.0);
+}
+
+// ------------------------------------------------------------------ deadlines, statistics
+TEST(ControlLoopDeadline, ATickStartingAfterItsSlotIsAnOverrunAndTheScheduleReAnchors) {
+  auto l = configured_loop<fx::Fixed<25>>(loop::LoopOptions{true});
+  Loop<fx::Fixed<25>>::Command out{};
+  // Releases 0, 1000, 2000, 3000 (tick at 3900: late but within its slot), 4000 (tick at
+  // 5100 > 4000 + 1000: overrun; re-anchored: next release 6100), 6100 (tick at 6150).
+  const std::int64_t ticks[] = {0, 1000, 2000, 3900, 5100, 6150};
+  const bool overrun[] = {false, false, false, false, true, false};
+  std::int64_t seq = 1;
+  for (int i = 0; i < 6; ++i) {
+    const auto s = raw<fx::Fixed<25>>(wire(seq++, ticks[i]));
+    ASSERT_NE(l->tick(ticks[i], &s, out), Outcome::kNone) << i;
+    EXPECT_EQ((out.faults & loop::kFaultOverrun) != 0, overrun[i]) << i;
+  }
+  EXPECT_EQ(l->counters().overruns, 1);
+  const loop::WindowStats w = l->take_window();
+  EXPECT_EQ(w.ticks, 5);
+  EXPECT_EQ(w.period_sum_us, 6150);
+  EXPECT_EQ(w.period_min_us, 1000);
+  EXPECT_EQ(w.period_max_us, 1900);
+  EXPECT_EQ(w.period_sq_sum_us2, 1000 * 1000 * 2 + 1900 * 1900 + 1200 * 1200 + 1050 * 1050);
+  EXPECT_EQ(w.steps, 6);
+  EXPECT_EQ(l->take_window().ticks, 0);  // a new window
+  // Event-driven (lockstep): no deadline logic.
+  auto e = configured_loop<fx::Fixed<25>>(loop::LoopOptions{false});
+  seq = 1;
+  for (int i = 0; i < 6; ++i) {
+    const auto s = raw<fx::Fixed<25>>(wire(seq++, ticks[i]));
+    e->tick(ticks[i], &s, out);
+  }
+  EXPECT_EQ(e->counters().overruns, 0);
+}
+
+TEST(ControlLoopStats, ComputeTimesAndStatusFlagsAreCounted) {
+  loop::ConfigRequest r = circle_request(1);
+  for (int k = 0; k < kN; ++k) r.config.tau_max_Nm[k] = 1e-3;  // every step torque-limited
+  auto l = std::make_unique<Loop<fx::Fixed<25>>>();
+  ASSERT_TRUE(l->configure(r).accepted);
+  Loop<fx::Fixed<25>>::Command out{};
+  for (int i = 0; i < 4; ++i) {
+    const auto s = raw<fx::Fixed<25>>(wire(i + 1, i * kPeriodUs));
+    ASSERT_EQ(l->tick(i * kPeriodUs, &s, out), Outcome::kCommand);
+    l->note_compute_ns(1000 * (i + 1));
+  }
+  EXPECT_EQ(l->counters().torque_limit_steps, 4);
+  EXPECT_EQ(l->counters().saturated_steps, 0);
+  const loop::WindowStats w = l->take_window();
+  EXPECT_EQ(w.compute_count, 4);
+  EXPECT_EQ(w.compute_sum_ns, 10000);
+  EXPECT_EQ(w.compute_max_ns, 4000);
+}
+
+TEST(ControlLoopTime, FixedTrajectoryTimeIsTheRoundedMicrosecondCount) {
+  using T = fx::Fixed<20>;
+  const std::int64_t cases[] = {0, 1, 999, 1000, 123456, 1999999, 2000000, 499999999,
+                                loop::kTrajectoryTimeMaxUs};
+  for (std::int64_t us : cases) {
+    const T t = loop::detail::trajectory_time<T>(us);
+    const long double want = std::floor(static_cast<long double>(us) * 1048576.0L / 1e6L + 0.5L);
+    EXPECT_EQ(static_cast<long double>(t.raw()), want) << us;
+  }
+  EXPECT_EQ(loop::detail::trajectory_time<T>(-5).raw(), 0);  // before the start: 0
+  EXPECT_EQ(loop::detail::trajectory_time<T>(loop::kTrajectoryTimeMaxUs + 10).raw(),
+            loop::detail::trajectory_time<T>(loop::kTrajectoryTimeMaxUs).raw());
+}
+
+// ------------------------------------------------------------------ wrench conversion
+/// J_polar^T F_polar (the controller's task axes) against J_xy^T F_xy (the world force at
+/// the same point) over postures: the conversion preserves the power.
+template <typename S>
+void check_power_equivalence(double tol_Nm) {
+  auto l = configured_loop<S>();
+  typename Loop<S>::Command out{};
+  model::ArmParams<double, kN> arm{};
+  for (int k = 0; k < kN; ++k) arm.length_m[k] = kLinkM;
+  std::int64_t seq = 1;
+  std::uint32_t rng = 12345;
+  const auto uniform = [&rng](double lo, double hi) {
+    rng = rng * 1664525u + 1013904223u;
+    return lo + (hi - lo) * static_cast<double>(rng >> 8) / 16777216.0;
+  };
+  double max_err = 0.0;
+  for (int trial = 0; trial < 50; ++trial) {
+    loop::WireSample w = wire(seq, static_cast<std::int64_t>(seq) * kPeriodUs);
+    for (int k = 0; k < kN; ++k) w.q_rad[k] = uniform(-kPi, kPi);
+    for (int r = 0; r < 3; ++r) {
+      w.fe[r] = uniform(-20.0, 20.0);
+      w.fv[0][r] = uniform(-20.0, 20.0);
+    }
+    const auto s = raw<S>(w);
+    const Outcome o = l->tick(static_cast<std::int64_t>(seq) * kPeriodUs, &s, out);
+    ++seq;
+    if (o == Outcome::kNone) continue;  // a posture whose F_phi leaves the range
+    ASSERT_EQ(o, Outcome::kCommand);
+    linalg::Vec<double, kN> q{};
+    for (int k = 0; k < kN; ++k) q(k) = w.q_rad[k];
+    const auto pk = model::point_kinematics(arm, q, linalg::Vec<double, kN>::zero(),
+                                            model::LinkPoint<double>{3, kLinkM});
+    const auto pol = model::polar_kinematics(pk, linalg::Vec<double, kN>::zero(), kCenterX,
+                                             kCenterY, 1e-3);
+    const auto& cs = l->last_controller_sample();
+    const auto vk = model::point_jacobian(arm, q, model::LinkPoint<double>{2, kLinkM});
+    for (int k = 0; k < kN; ++k) {
+      const double polar = pol.jacobian(model::kPolarPhi, k) * loop::to_double(cs.f_e(0)) +
+                           pol.jacobian(model::kPolarR, k) * loop::to_double(cs.f_e(1));
+      const double cart = pk.jacobian(0, k) * w.fe[0] + pk.jacobian(1, k) * w.fe[1];
+      max_err = std::fmax(max_err, std::fabs(polar - cart));
+      // The Cartesian dim-2 virtual point: x and y only.
+      const double v_task = vk(0, k) * loop::to_double(cs.f_v[0](0)) + vk(1, k) * loop::to_double(cs.f_v[0](1));
+      const double v_world = vk(0, k) * w.fv[0][0] + vk(1, k) * w.fv[0][1];
+      EXPECT_NEAR(v_task, v_world, tol_Nm);
+    }
+    EXPECT_EQ(loop::to_double(cs.f_e(2)), 0.0);     // polar: no third axis
+    EXPECT_EQ(loop::to_double(cs.f_v[0](2)), 0.0);  // dim 2: the moment dropped
+  }
+  EXPECT_LT(max_err, tol_Nm);
+  EXPECT_GT(l->counters().steps, 30);
+}
+
+TEST(ControlLoopWrench, PolarConversionPreservesPowerDouble) { check_power_equivalence<double>(1e-12); }
+TEST(ControlLoopWrench, PolarConversionPreservesPowerFloat) { check_power_equivalence<float>(2e-4); }
+TEST(ControlLoopWrench, PolarConversionPreservesPowerFixed) { check_power_equivalence<fx::Fixed<25>>(2e-5); }
+
+TEST(ControlLoopWrench, PolarFormulaAtAKnownPoint) {
+  // Tip at (0.60, 0.45): d = (0.25, 0), r = 0.25 m. F = (3, 4) N: F_phi = 0.25 * 4 = 1 N m,
+  // F_r = 3 N.
+  auto l = configured_loop<double>();
+  Loop<double>::Command out{};
+  loop::WireSample w = wire(1, 0);
+  w.fe[0] = 3.0;
+  w.fe[1] = 4.0;
+  const auto s = raw<double>(w);
+  ASSERT_EQ(l->tick(0, &s, out), Outcome::kCommand);
+  EXPECT_NEAR(l->last_controller_sample().f_e(model::kPolarPhi), 1.0, 1e-12);
+  EXPECT_NEAR(l->last_controller_sample().f_e(model::kPolarR), 3.0, 1e-12);
+  // An invalid wrench is zero.
+  w = wire(2, kPeriodUs);
+  w.fe_valid = false;
+  w.fe[0] = std::nan("");  // not looked at
+  const auto s2 = raw<double>(w);
+  ASSERT_EQ(l->tick(kPeriodUs, &s2, out), Outcome::kCommand);
+  EXPECT_EQ(l->last_controller_sample().f_e(0), 0.0);
+  EXPECT_EQ(l->last_controller_sample().f_e(1), 0.0);
+}
+
+// ------------------------------------------------------------------ heap
+TEST(ControlLoopHeap, TicksAllocateNothing) {
+  static Loop<fx::Fixed<25>> l;  // static storage, as on the target
+  ASSERT_TRUE(l.configure(circle_request(1)).accepted);
+  // Samples prepared before the counted section (the conversion is the adapter's anyway).
+  constexpr int kTicks = 4000;
+  static loop::RawSample<fx::Fixed<25>> samples[kTicks];
+  for (int i = 0; i < kTicks; ++i) {
+    loop::WireSample w = wire(i + 1, i * kPeriodUs);
+    if (i % 7 == 3) w.qd_radps[0] = std::nan("");  // rejections
+    if (i % 11 == 5) w.seq = i;                    // duplicates
+    loop::to_raw_sample(w, samples[i]);
+  }
+  {  // the interposition is live
+    const long c0 = g_allocations.load();
+    int* volatile a = new int(1);
+    delete a;
+    ASSERT_GE(g_allocations.load() - c0, 1);
+  }
+  const long before = g_allocations.load();
+  Loop<fx::Fixed<25>>::Command out{};
+  int published = 0;
+  for (int i = 0; i < kTicks; ++i) {
+    const bool gap = i >= 1000 && i < 1010;  // a timeout into safe mode
+    if (i == 1500) l.request_mode(loop::ModeRequest{1, loop::kRequestRearm});
+    published += l.tick(i * kPeriodUs, gap ? nullptr : &samples[i], out) != Outcome::kNone;
+  }
+  EXPECT_EQ(g_allocations.load() - before, 0) << "allocations in the tick";
+  EXPECT_EQ(l.counters().timeouts, 1);
+  EXPECT_EQ(l.counters().rearms, 1);
+  EXPECT_GT(published, kTicks / 2);
+}
+
+}  // namespace
