@@ -1,0 +1,136 @@
+// The firmware's host process (issue 5, section 3): the control loop of the target
+// (mpic/loop/control_loop.hpp) linked with an LCM transport adapter. The loop knows nothing
+// of LCM; this class decodes the messages (lcm-gen's C++ types), feeds the loop and
+// publishes its answers. docs/hil.md describes the loop, its rules and this command line.
+//
+// Channels (lcmtypes/README.md): subscribes MPIC_STATE (joint_state_t), MPIC_CONFIG
+// (controller_config_t), MPIC_MODE (mode_command_t); publishes MPIC_COMMAND
+// (torque_command_t), MPIC_CONFIG_ACK (config_ack_t), MPIC_TELEMETRY (telemetry_t).
+//
+// Modes:
+//   lockstep  the tick runs inside the MPIC_STATE handler, on sample time (now = the state's
+//             utime): one command per accepted state; a rejected state gets none (it is
+//             counted, and counts toward the timeout; in safe mode every state is answered by
+//             a safe-mode command). All work happens in LCM handlers: no thread, no blocking,
+//             so the plant may share the lcm::LCM (memq://) in the same thread.
+//   realtime  run_realtime(): a periodic loop at rate_hz on an absolute CLOCK_MONOTONIC
+//             schedule (clock_nanosleep TIMER_ABSTIME), LCM drained without blocking between
+//             ticks; each tick uses the latest unconsumed state (older unconsumed ones are
+//             counted as superseded), a tick without one counts toward the timeout, late
+//             ticks are overruns.
+#pragma once
+
+#include <csignal>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+namespace lcm {
+class LCM;
+class ReceiveBuffer;
+class Subscription;
+}  // namespace lcm
+
+namespace mpic::hil {
+
+class LoopPort;
+
+/// Channel names (lcmtypes/README.md).
+inline constexpr const char* kChannelState = "MPIC_STATE";
+inline constexpr const char* kChannelCommand = "MPIC_COMMAND";
+inline constexpr const char* kChannelConfig = "MPIC_CONFIG";
+inline constexpr const char* kChannelConfigAck = "MPIC_CONFIG_ACK";
+inline constexpr const char* kChannelMode = "MPIC_MODE";
+inline constexpr const char* kChannelTelemetry = "MPIC_TELEMETRY";
+
+enum class NodeScalar { kFixed, kFloat, kDouble };
+enum class NodeMode { kLockstep, kRealtime };
+
+struct FirmwareNodeOptions {
+  int joints = 6;                      ///< N, 2..6 (must match the configuration and states)
+  int virtual_points = 1;              ///< NV, 0..2
+  NodeScalar scalar = NodeScalar::kFixed;  ///< fixed: all shapes; float/double: (3, 1), (6, 1)
+  NodeMode mode = NodeMode::kLockstep;
+  double rate_hz = 1000.0;             ///< realtime: the loop's rate [Hz]
+  double telemetry_period_s = 0.1;     ///< telemetry every this much loop time [s]
+};
+
+/// Counters of the adapter itself (the loop's are in telemetry_t).
+struct NodeCounters {
+  std::int64_t states_received;
+  std::int64_t states_superseded;   ///< realtime: a newer state arrived before the tick
+  std::int64_t commands_published;
+  std::int64_t configs_received;
+  std::int64_t config_decode_failures;
+  std::int64_t modes_received;
+  std::int64_t mode_decode_failures;
+  std::int64_t telemetry_published;
+};
+
+class FirmwareNode {
+ public:
+  /// Subscribes to MPIC_STATE, MPIC_CONFIG and MPIC_MODE on `lcm` (which must outlive the
+  /// node). Throws std::invalid_argument if (scalar, joints, virtual_points) is not built or
+  /// the rate is not in 1 Hz .. 100 kHz.
+  FirmwareNode(lcm::LCM& lcm, const FirmwareNodeOptions& options);
+  ~FirmwareNode();
+  FirmwareNode(const FirmwareNode&) = delete;
+  FirmwareNode& operator=(const FirmwareNode&) = delete;
+
+  /// Real-time mode: ticks at rate_hz until *stop becomes non-zero, max_idle_s [s] pass
+  /// without any message (0: no limit), or max_ticks ticks ran (0: no limit); then publishes
+  /// a final telemetry_t. Returns the number of ticks run.
+  std::int64_t run_realtime(const volatile std::sig_atomic_t* stop, double max_idle_s,
+                            std::int64_t max_ticks = 0);
+
+  /// Lockstep mode as a process: handles LCM messages (waiting at most 100 ms at a time) until
+  /// *stop or max_idle_s without any message; then publishes a final telemetry_t.
+  void run_lockstep(const volatile std::sig_atomic_t* stop, double max_idle_s);
+
+  /// Publish a telemetry_t now (the window since the last one) at loop time now_us [us].
+  void publish_telemetry(std::int64_t now_us);
+  /// Publish a telemetry_t at the time of the last tick (for the end of a run).
+  void publish_final_telemetry();
+
+  const NodeCounters& counters() const { return counters_; }
+  const FirmwareNodeOptions& options() const { return options_; }
+  /// Seconds of steady clock since the last message of any of the three channels.
+  double idle_seconds() const;
+
+ private:
+  void on_state(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
+  void on_config(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
+  void on_mode(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
+  void tick_and_publish(std::int64_t now_us, const void* fresh_wire_sample);
+  void maybe_telemetry(std::int64_t now_us);
+  void note_message();
+  void drain();
+
+  lcm::LCM& lcm_;
+  lcm::Subscription* subscriptions_[3] = {nullptr, nullptr, nullptr};
+  FirmwareNodeOptions options_;
+  std::unique_ptr<LoopPort> port_;
+  struct Pending;                   // the latest unconsumed state (realtime)
+  std::unique_ptr<Pending> pending_;
+  NodeCounters counters_{};
+  std::int64_t command_seq_ = 0;
+  std::int64_t telemetry_seq_ = 0;
+  std::int64_t last_tick_us_ = 0;
+  bool have_telemetry_time_ = false;
+  std::int64_t next_telemetry_us_ = 0;
+  std::int64_t last_message_ns_ = 0;  ///< steady clock [ns]
+};
+
+/// Command line of mpic_firmware_node (main.cpp): parses argv into options, the LCM URL and
+/// the idle limit; on error returns false with a message in *error.
+struct NodeCommandLine {
+  FirmwareNodeOptions options;
+  std::string lcm_url;
+  double max_idle_s = 0.0;
+  bool help = false;
+};
+bool parse_command_line(int argc, const char* const* argv, NodeCommandLine& out, std::string& error);
+/// The usage text.
+const char* usage_text();
+
+}  // namespace mpic::hil
