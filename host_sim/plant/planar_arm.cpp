@@ -1,0 +1,140 @@
+// Planar arm dynamics by recursive Newton-Euler (see planar_arm.hpp).
+#include "planar_arm.hpp"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace mpic::plant {
+namespace {
+
+// z component of the planar cross product a x b.
+double cross(const Vec2& a, const Vec2& b) { return a.x() * b.y() - a.y() * b.x(); }
+
+void require(bool ok, const std::string& what) {
+  if (!ok) throw std::invalid_argument(what);
+}
+
+std::string at(const char* name, int k) { return std::string("arm.") + name + "[" + std::to_string(k) + "]"; }
+
+}  // namespace
+
+void validate(const ArmParams& a) {
+  require(a.n >= kMinJoints && a.n <= kMaxJoints,
+          "arm: the number of joints must be " + std::to_string(kMinJoints) + ".." +
+              std::to_string(kMaxJoints) + ", got " + std::to_string(a.n));
+  for (int i = 0; i < a.n; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    require(std::isfinite(a.length_m[k]) && a.length_m[k] > 0.0, at("length_m", i) + " must be finite and > 0");
+    require(std::isfinite(a.mass_kg[k]) && a.mass_kg[k] > 0.0, at("mass_kg", i) + " must be finite and > 0");
+    require(std::isfinite(a.com_m[k]) && a.com_m[k] >= 0.0 && a.com_m[k] <= a.length_m[k],
+            at("com_m", i) + " must lie on the link (0..length_m)");
+    require(std::isfinite(a.inertia_kgm2[k]) && a.inertia_kgm2[k] >= 0.0,
+            at("inertia_kgm2", i) + " must be finite and >= 0");
+    require(std::isfinite(a.friction_Nms[k]) && a.friction_Nms[k] >= 0.0,
+            at("friction_Nms", i) + " must be finite and >= 0");
+  }
+  require(std::isfinite(a.gravity_mps2) && a.gravity_mps2 >= 0.0,
+          "arm.gravity_mps2 must be finite and >= 0");
+}
+
+PlanarArm::PlanarArm(const ArmParams& params) : p_(params) { validate(p_); }
+
+void PlanarArm::frames(const VecN& q, std::array<Vec2, kMaxJoints + 1>& p,
+                       std::array<double, kMaxJoints>& phi) const {
+  double angle = 0.0;
+  p[0] = Vec2::Zero();
+  for (int i = 0; i < p_.n; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    angle += q(i);
+    phi[k] = angle;
+    p[k + 1] = p[k] + p_.length_m[k] * Vec2(std::cos(angle), std::sin(angle));
+  }
+}
+
+VecN PlanarArm::inverse_dynamics(const VecN& q, const VecN& qd, const VecN& qdd,
+                                 bool with_gravity, bool with_friction) const {
+  const int n = p_.n;
+  std::array<Vec2, kMaxJoints> a_com{};  // absolute acceleration of each centre of mass [m/s^2]
+  std::array<double, kMaxJoints> alpha{};  // absolute angular acceleration [rad/s^2]
+  std::array<Vec2, kMaxJoints> u{};        // link direction (cos phi, sin phi)
+  // Forward pass. Gravity as an upward acceleration g of the base (equivalent to -g y on
+  // every link).
+  Vec2 a_joint(0.0, with_gravity ? p_.gravity_mps2 : 0.0);
+  double phi = 0.0, omega = 0.0, acc = 0.0;
+  for (int i = 0; i < n; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    phi += q(i);
+    omega += qd(i);
+    acc += qdd(i);
+    u[k] = Vec2(std::cos(phi), std::sin(phi));
+    const Vec2 nrm(-u[k].y(), u[k].x());
+    const Vec2 rel = acc * nrm - omega * omega * u[k];  // acceleration per metre along the link
+    a_com[k] = a_joint + p_.com_m[k] * rel;
+    a_joint += p_.length_m[k] * rel;
+    alpha[k] = acc;
+  }
+  // Backward pass: f = force of link k-1 on link k at joint k [N], mu = moment about joint k
+  // [N m].
+  VecN tau(n);
+  Vec2 f = Vec2::Zero();
+  double mu = 0.0;
+  for (int i = n - 1; i >= 0; --i) {
+    const auto k = static_cast<std::size_t>(i);
+    const Vec2 ma = p_.mass_kg[k] * a_com[k];
+    mu = p_.inertia_kgm2[k] * alpha[k] + mu + cross(p_.com_m[k] * u[k], ma) +
+         cross(p_.length_m[k] * u[k], f);
+    f = ma + f;
+    tau(i) = mu + (with_friction ? p_.friction_Nms[k] * qd(i) : 0.0);
+  }
+  return tau;
+}
+
+MatN PlanarArm::mass_matrix(const VecN& q) const {
+  const int n = p_.n;
+  MatN M(n, n);
+  const VecN zero = VecN::Zero(n);
+  for (int j = 0; j < n; ++j) {
+    VecN e = VecN::Zero(n);
+    e(j) = 1.0;
+    M.col(j) = inverse_dynamics(q, zero, e, false, false);
+  }
+  return 0.5 * (M + M.transpose());  // symmetric to rounding
+}
+
+VecN PlanarArm::bias(const VecN& q, const VecN& qd) const {
+  return inverse_dynamics(q, qd, VecN::Zero(p_.n), true, true);
+}
+
+VecN PlanarArm::forward_dynamics(const VecN& q, const VecN& qd, const VecN& tau) const {
+  const MatN M = mass_matrix(q);
+  const Eigen::LLT<MatN> llt(M);
+  if (llt.info() != Eigen::Success) throw std::runtime_error("plant: M(q) is not positive definite");
+  return llt.solve(tau - bias(q, qd));
+}
+
+Vec2 PlanarArm::point_position(const VecN& q, int link, double s_m) const {
+  std::array<Vec2, kMaxJoints + 1> p{};
+  std::array<double, kMaxJoints> phi{};
+  frames(q, p, phi);
+  const auto k = static_cast<std::size_t>(link - 1);
+  return p[k] + s_m * Vec2(std::cos(phi[k]), std::sin(phi[k]));
+}
+
+Mat3N PlanarArm::point_jacobian(const VecN& q, int link, double s_m) const {
+  std::array<Vec2, kMaxJoints + 1> p{};
+  std::array<double, kMaxJoints> phi{};
+  frames(q, p, phi);
+  const auto k = static_cast<std::size_t>(link - 1);
+  const Vec2 pt = p[k] + s_m * Vec2(std::cos(phi[k]), std::sin(phi[k]));
+  Mat3N J = Mat3N::Zero(3, p_.n);
+  for (int j = 0; j < link; ++j) {
+    const Vec2 r = pt - p[static_cast<std::size_t>(j)];
+    J(0, j) = -r.y();
+    J(1, j) = r.x();
+    J(2, j) = 1.0;
+  }
+  return J;
+}
+
+}  // namespace mpic::plant

@@ -1,0 +1,340 @@
+// PlantNode: the plant simulator on LCM (see plant_node.hpp).
+#include "plant_node.hpp"
+
+#include "mpic/controller_config_t.hpp"
+#include "mpic/joint_state_t.hpp"
+
+#include <poll.h>
+#include <time.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cinttypes>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iterator>
+
+namespace mpic::plant {
+namespace {
+
+constexpr int64_t kNsPerS = 1000000000;
+constexpr double kUsPerS = 1e6;
+
+int64_t steady_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+int64_t mono_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * kNsPerS + ts.tv_nsec;
+}
+
+timespec to_timespec(int64_t ns) {
+  timespec ts{};
+  ts.tv_sec = static_cast<time_t>(ns / kNsPerS);
+  ts.tv_nsec = static_cast<long>(ns % kNsPerS);
+  return ts;
+}
+
+int64_t s_to_ns(double s) { return static_cast<int64_t>(std::llround(s * 1e9)); }
+
+// Milliseconds for handleTimeout: at least 1, rounded up.
+int ms_ceil(int64_t ns) { return static_cast<int>(std::max<int64_t>(1, (ns + 999999) / 1000000)); }
+
+int64_t percentile(const std::vector<int64_t>& sorted, double p) {
+  if (sorted.empty()) return -1;
+  const auto n = static_cast<double>(sorted.size());
+  auto idx = static_cast<std::size_t>(std::ceil(p * n));
+  idx = idx == 0 ? 0 : idx - 1;
+  return sorted[std::min(idx, sorted.size() - 1)];
+}
+
+}  // namespace
+
+PlantNode::PlantNode(lcm::LCM& lcm, const RunSpec& spec) : lcm_(lcm), spec_(spec), sim_(spec) {
+  if (!spec_.config_path.empty()) {
+    std::ifstream in(spec_.config_path, std::ios::binary);
+    if (!in) throw SpecError("spec.config_path: cannot read " + spec_.config_path);
+    config_bytes_.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    mpic::controller_config_t cfg{};
+    if (config_bytes_.empty() ||
+        cfg.decode(config_bytes_.data(), 0, static_cast<int>(config_bytes_.size())) < 0)
+      throw SpecError("spec.config_path: " + spec_.config_path +
+                      " is not an LCM-encoded mpic.controller_config_t");
+    if (cfg.num_joints != spec_.arm.n)
+      throw SpecError("spec.config_path: the configuration has num_joints = " +
+                      std::to_string(cfg.num_joints) + ", the arm " + std::to_string(spec_.arm.n));
+    if (!(std::fabs(cfg.rate_hz - spec_.rate_hz) <= 1e-9 * spec_.rate_hz))
+      throw SpecError("spec.config_path: the configuration's rate_hz = " + std::to_string(cfg.rate_hz) +
+                      " differs from spec.rate_hz = " + std::to_string(spec_.rate_hz));
+    if (static_cast<std::size_t>(cfg.num_virtual) + 1 != spec_.points.size())
+      throw SpecError("spec.points: " + std::to_string(spec_.points.size()) +
+                      " points, but the configuration has the end-effector and " +
+                      std::to_string(cfg.num_virtual) + " virtual end-points");
+    config_seq_ = cfg.seq;
+  }
+  if (!spec_.log_path.empty()) {
+    log_ = std::make_unique<lcm::LogFile>(spec_.log_path, "w");
+    if (!log_->good()) throw std::runtime_error("cannot open the LCM log " + spec_.log_path + " for writing");
+    subs_.push_back(lcm_.subscribe(".*", &PlantNode::on_any, this));
+  }
+  subs_.push_back(lcm_.subscribe(kChannelCommand, &PlantNode::on_command, this));
+  subs_.push_back(lcm_.subscribe(kChannelConfigAck, &PlantNode::on_ack, this));
+}
+
+PlantNode::~PlantNode() {
+  for (auto* s : subs_) lcm_.unsubscribe(s);
+}
+
+int PlantNode::fail(int code, const std::string& msg) {
+  error_ = msg;
+  std::fprintf(stderr, "mpic_plant: %s\n", msg.c_str());
+  return code;
+}
+
+void PlantNode::on_any(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
+  lcm::LogEvent ev{};
+  ev.eventnum = stats_.logged_events;
+  ev.timestamp = rbuf->recv_utime;
+  ev.channel = channel;
+  ev.datalen = static_cast<int32_t>(rbuf->data_size);
+  ev.data = rbuf->data;
+  if (log_->writeEvent(&ev) == 0) ++stats_.logged_events;
+}
+
+bool PlantNode::command_ok(const mpic::torque_command_t& c) {
+  if (c.num_joints != spec_.arm.n) return false;
+  for (int i = 0; i < spec_.arm.n; ++i)
+    if (!std::isfinite(c.tau_Nm[i])) return false;
+  return true;
+}
+
+void PlantNode::on_command(const lcm::ReceiveBuffer*, const std::string&,
+                           const mpic::torque_command_t* msg) {
+  const int64_t now = steady_ns();
+  ++stats_.commands;
+  if (!command_ok(*msg)) {
+    ++stats_.commands_bad;
+    return;
+  }
+  const bool answers = awaited_seq_ != 0 && msg->state_seq == awaited_seq_ && !have_fresh_;
+  if (answers) {
+    have_fresh_ = true;
+    fresh_latency_ns_ = now - publish_ns_;
+  } else {
+    ++stats_.commands_other;
+  }
+  // Lockstep holds only the command answering the state; realtime the latest one.
+  if (answers || spec_.mode == Mode::kRealtime) {
+    latest_ = *msg;
+    have_latest_ = true;
+  }
+}
+
+void PlantNode::on_ack(const lcm::ReceiveBuffer*, const std::string&, const mpic::config_ack_t* msg) {
+  if (config_seq_ != 0 && msg->config_seq == config_seq_ && !ack_received_) {
+    ack_ = *msg;
+    ack_received_ = true;
+  }
+}
+
+int PlantNode::configure() {
+  if (config_bytes_.empty()) return kExitOk;
+  const int64_t start = steady_ns();
+  const int64_t deadline = start + s_to_ns(spec_.timeouts.config_ack_s);
+  const int64_t resend = s_to_ns(spec_.timeouts.config_resend_s);
+  const int data_len = static_cast<int>(config_bytes_.size());
+  while (!ack_received_) {
+    // Resent until answered: a firmware process started at the same time may not have
+    // subscribed yet (udpm://).
+    if (lcm_.publish(kChannelConfig, config_bytes_.data(), static_cast<unsigned>(data_len)) != 0)
+      return fail(kExitError, "publishing the configuration on MPIC_CONFIG failed");
+    const int64_t next = std::min(deadline, steady_ns() + resend);
+    while (!ack_received_) {
+      const int64_t now = steady_ns();
+      if (now >= next) break;
+      if (lcm_.handleTimeout(ms_ceil(next - now)) < 0) return fail(kExitError, "LCM receive failed");
+    }
+    if (!ack_received_ && steady_ns() >= deadline)
+      return fail(kExitError, "no config_ack_t for configuration seq " + std::to_string(config_seq_) +
+                                  " on MPIC_CONFIG_ACK within " + std::to_string(spec_.timeouts.config_ack_s) +
+                                  " s (is the firmware node running on the same LCM URL?)");
+  }
+  if (!ack_.accepted) {
+    stats_.config_error = ack_.error;
+    stats_.config_error_name = ack_.error_name;
+    return fail(kExitConfigRejected, "the firmware rejected configuration seq " + std::to_string(config_seq_) +
+                                         ": error " + std::to_string(ack_.error) + " (" + ack_.error_name + ")");
+  }
+  return kExitOk;
+}
+
+void PlantNode::publish_state(const Sample& s, int64_t seq, int64_t utime_us) {
+  mpic::joint_state_t m{};
+  m.utime = utime_us;
+  m.seq = seq;
+  const int n = spec_.arm.n;
+  m.num_joints = static_cast<int8_t>(n);
+  for (int i = 0; i < n; ++i) {
+    m.q_rad[i] = s.q_rad(i);
+    m.qd_radps[i] = s.qd_radps(i);
+  }
+  m.fe_valid = s.wrench_valid;
+  for (int a = 0; a < 3; ++a) m.fe[a] = s.wrench[0](a);
+  const int nv = static_cast<int>(spec_.points.size()) - 1;
+  m.num_virtual = static_cast<int8_t>(nv);
+  for (int j = 0; j < nv; ++j) {
+    m.fv_valid[j] = s.wrench_valid;
+    for (int a = 0; a < 3; ++a) m.fv[j][a] = s.wrench[static_cast<std::size_t>(j + 1)](a);
+  }
+  lcm_.publish(kChannelState, &m);
+}
+
+int PlantNode::run() {
+  records_.clear();
+  records_.reserve(static_cast<std::size_t>(std::min<int64_t>(spec_.steps(), 10000000)));
+  int rc = configure();
+  if (rc == kExitOk) rc = spec_.mode == Mode::kLockstep ? run_lockstep() : run_realtime();
+  finish_stats();
+  if (log_) std::fflush(log_->getFilePtr());
+  if (!spec_.csv_path.empty() && !write_csv(spec_.csv_path, spec_.arm.n, records_)) {
+    const int io = fail(kExitError, "cannot write " + spec_.csv_path);
+    return rc == kExitOk ? io : rc;
+  }
+  return rc;
+}
+
+int PlantNode::run_lockstep() {
+  const int64_t steps = spec_.steps();
+  const int n = spec_.arm.n;
+  const int64_t wait_ns = s_to_ns(spec_.timeouts.command_s);
+  const int64_t t_start = steady_ns();
+  for (int64_t k = 0; k < steps; ++k) {
+    const Sample s = sim_.sense();
+    const int64_t seq = k + 1;
+    awaited_seq_ = seq;
+    have_fresh_ = false;
+    fresh_latency_ns_ = -1;
+    const int64_t bad_before = stats_.commands_bad;
+    publish_ns_ = steady_ns();
+    publish_state(s, seq, std::llround(static_cast<double>(k) * kUsPerS / spec_.rate_hz));
+    ++stats_.steps;
+    const int64_t deadline = publish_ns_ + wait_ns;
+    while (!have_fresh_) {
+      const int64_t now = steady_ns();
+      if (now >= deadline) {
+        stats_.wall_s = static_cast<double>(steady_ns() - t_start) * 1e-9;
+        return fail(kExitError, "no torque_command_t answering state seq " + std::to_string(seq) +
+                                    " within " + std::to_string(spec_.timeouts.command_s) +
+                                    " s (lockstep; " + std::to_string(stats_.commands_bad - bad_before) +
+                                    " bad commands in the meantime)");
+      }
+      if (lcm_.handleTimeout(ms_ceil(deadline - now)) < 0) return fail(kExitError, "LCM receive failed");
+    }
+    StepRecord r;
+    r.t_s = sim_.t_s();
+    r.q_rad = sim_.q();
+    r.qd_radps = sim_.qd();
+    r.tau_Nm = Eigen::Map<const Eigen::VectorXd>(latest_.tau_Nm, n);
+    r.status = latest_.status;
+    r.faults = latest_.faults;
+    r.compute_ns = latest_.compute_ns;
+    r.latency_ns = fresh_latency_ns_;
+    r.command_seq = latest_.seq;
+    r.fresh = true;
+    latencies_ns_.push_back(fresh_latency_ns_);
+    records_.push_back(r);
+    if (k + 1 < steps) sim_.advance(r.tau_Nm);
+  }
+  awaited_seq_ = 0;
+  stats_.wall_s = static_cast<double>(steady_ns() - t_start) * 1e-9;
+  return kExitOk;
+}
+
+int PlantNode::run_realtime() {
+  const int64_t steps = spec_.steps();
+  const int n = spec_.arm.n;
+  const double period_ns_d = 1e9 / spec_.rate_hz;
+  const int fd = lcm_.getFileno();
+  const int64_t start = mono_ns();
+  for (int64_t k = 0; k < steps; ++k) {
+    const Sample s = sim_.sense();
+    const int64_t seq = k + 1;
+    awaited_seq_ = seq;
+    have_fresh_ = false;
+    fresh_latency_ns_ = -1;
+    publish_ns_ = steady_ns();
+    publish_state(s, seq, std::llround(static_cast<double>(k) * kUsPerS / spec_.rate_hz));
+    ++stats_.steps;
+    // Receive until the end of the period, then sleep to it on the absolute schedule.
+    const int64_t deadline = start + static_cast<int64_t>(std::llround(static_cast<double>(k + 1) * period_ns_d));
+    for (;;) {
+      const int64_t now = mono_ns();
+      if (now >= deadline) break;
+      if (fd >= 0) {
+        pollfd pfd{fd, POLLIN, 0};
+        const timespec left = to_timespec(deadline - now);
+        const int pr = ppoll(&pfd, 1, &left, nullptr);
+        if (pr < 0 && errno != EINTR) return fail(kExitError, "ppoll on the LCM socket failed");
+        if (pr > 0 && lcm_.handle() < 0) return fail(kExitError, "LCM receive failed");
+      } else if (lcm_.handleTimeout(ms_ceil(deadline - now)) < 0) {
+        return fail(kExitError, "LCM receive failed");
+      }
+    }
+    const timespec until = to_timespec(deadline);
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &until, nullptr) == EINTR) {
+    }
+    StepRecord r;
+    r.t_s = sim_.t_s();
+    r.q_rad = sim_.q();
+    r.qd_radps = sim_.qd();
+    r.tau_Nm = have_latest_ ? VecN(Eigen::Map<const Eigen::VectorXd>(latest_.tau_Nm, n)) : VecN::Zero(n);
+    r.status = have_latest_ ? latest_.status : 0;
+    r.faults = have_latest_ ? latest_.faults : 0;
+    r.compute_ns = have_latest_ ? latest_.compute_ns : 0;
+    r.latency_ns = fresh_latency_ns_;
+    r.command_seq = have_latest_ ? latest_.seq : 0;
+    r.fresh = have_fresh_;
+    if (have_fresh_) latencies_ns_.push_back(fresh_latency_ns_);
+    else ++stats_.periods_without_fresh_command;
+    records_.push_back(r);
+    if (k + 1 < steps) sim_.advance(r.tau_Nm);
+  }
+  awaited_seq_ = 0;
+  stats_.wall_s = static_cast<double>(mono_ns() - start) * 1e-9;
+  return kExitOk;
+}
+
+void PlantNode::finish_stats() {
+  stats_.steps_per_s = stats_.wall_s > 0.0 ? static_cast<double>(stats_.steps) / stats_.wall_s : 0.0;
+  std::vector<int64_t> v = latencies_ns_;
+  std::sort(v.begin(), v.end());
+  stats_.latency_p50_ns = percentile(v, 0.50);
+  stats_.latency_p99_ns = percentile(v, 0.99);
+  stats_.latency_max_ns = v.empty() ? -1 : v.back();
+}
+
+bool PlantNode::write_csv(const std::string& path, int n, const std::vector<StepRecord>& records) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (f == nullptr) return false;
+  std::fputs("t_s", f);
+  for (int i = 1; i <= n; ++i) std::fprintf(f, ",q%d_rad", i);
+  for (int i = 1; i <= n; ++i) std::fprintf(f, ",qd%d_radps", i);
+  for (int i = 1; i <= n; ++i) std::fprintf(f, ",tau%d_Nm", i);
+  std::fputs(",status,faults,compute_ns,latency_ns,command_seq,fresh\n", f);
+  for (const auto& r : records) {
+    std::fprintf(f, "%.17g", r.t_s);
+    for (int i = 0; i < n; ++i) std::fprintf(f, ",%.17g", r.q_rad(i));
+    for (int i = 0; i < n; ++i) std::fprintf(f, ",%.17g", r.qd_radps(i));
+    for (int i = 0; i < n; ++i) std::fprintf(f, ",%.17g", r.tau_Nm(i));
+    std::fprintf(f, ",%" PRId32 ",%" PRId32 ",%" PRId32 ",%" PRId64 ",%" PRId64 ",%d\n", r.status,
+                 r.faults, r.compute_ns, r.latency_ns, r.command_seq, r.fresh ? 1 : 0);
+  }
+  return std::fclose(f) == 0;
+}
+
+}  // namespace mpic::plant
