@@ -92,3 +92,10 @@ mpic_host_test(test_controller PREFIX "controller." SOURCES test_controller.cpp)
 # re-arm, rejected configurations, deadlines on a simulated clock, the polar wrench
 # conversion, zero heap in the tick.
 mpic_host_test(test_control_loop PREFIX "loop." SOURCES test_control_loop.cpp)
+
+# The plant simulator (host_sim/plant/): PlantNode's handshake and lockstep loop on memq:// with a
+# fake firmware node in the same process, the LCM log, sensor models, force profiles.
+if(TARGET mpic_plant_lib)
+  mpic_host_test(test_plant_node PREFIX "hil.plant." SOURCES test_plant_node.cpp)
+  target_link_libraries(test_plant_node PRIVATE mpic_plant_lib)
+endif()
