@@ -93,6 +93,13 @@ mpic_host_test(test_controller PREFIX "controller." SOURCES test_controller.cpp)
 # conversion, zero heap in the tick.
 mpic_host_test(test_control_loop PREFIX "loop." SOURCES test_control_loop.cpp)
 
+# The firmware host process's LCM adapter (host_sim/firmware_node/) on memq:// in one process:
+# decode failures, configuration acks, commands, telemetry, lockstep timeout and re-arm.
+if(TARGET mpic_firmware_node_lib)
+  mpic_host_test(test_firmware_node PREFIX "hil.node." SOURCES test_firmware_node.cpp)
+  target_link_libraries(test_firmware_node PRIVATE mpic_firmware_node_lib)
+endif()
+
 # The plant simulator (host_sim/plant/): PlantNode's handshake and lockstep loop on memq:// with a
 # fake firmware node in the same process, the LCM log, sensor models, force profiles.
 if(TARGET mpic_plant_lib)

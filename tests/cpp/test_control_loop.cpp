@@ -398,6 +398,30 @@ TYPED_TEST(ControlLoopTyped, NoValidStateForThreePeriodsEntersSafeModeWithBounde
   EXPECT_EQ(l->counters().steps, 1);  // the controller did not run in safe mode
 }
 
+TYPED_TEST(ControlLoopTyped, AValidSampleAfterTheTimeoutGapStillEntersSafeMode) {
+  // Lockstep: lost states make no tick. Two lost (the third period's sample arrives): fine;
+  // three lost: the sample that ends the gap finds the timeout passed.
+  auto l = configured_loop<TypeParam>();
+  typename Loop<TypeParam>::Command out{};
+  auto s = raw<TypeParam>(wire(1, 0));
+  ASSERT_EQ(l->tick(0, &s, out), Outcome::kCommand);
+  s = raw<TypeParam>(wire(2, 3 * kPeriodUs));
+  EXPECT_EQ(l->tick(3 * kPeriodUs, &s, out), Outcome::kCommand);
+  s = raw<TypeParam>(wire(3, 7 * kPeriodUs));
+  EXPECT_EQ(l->tick(7 * kPeriodUs, &s, out), Outcome::kSafe);
+  EXPECT_EQ(out.state_seq, 3);
+  EXPECT_EQ(out.faults, loop::kFaultSafeMode | loop::kFaultStateTimeout);
+  // Realtime: two ticks without a sample, then the third period's sample: no timeout.
+  auto r = configured_loop<TypeParam>();
+  s = raw<TypeParam>(wire(1, 0));
+  ASSERT_EQ(r->tick(0, &s, out), Outcome::kCommand);
+  EXPECT_EQ(r->tick(kPeriodUs, nullptr, out), Outcome::kNone);
+  EXPECT_EQ(r->tick(2 * kPeriodUs, nullptr, out), Outcome::kNone);
+  s = raw<TypeParam>(wire(2, 3 * kPeriodUs));
+  EXPECT_EQ(r->tick(3 * kPeriodUs, &s, out), Outcome::kCommand);
+  EXPECT_EQ(r->counters().timeouts, 0);
+}
+
 TYPED_TEST(ControlLoopTyped, RejectedStatesCountTowardTheTimeoutOnSampleTime) {
   // Lockstep: ticks come with the states; three periods of rejected states -> safe mode.
   auto l = configured_loop<TypeParam>();

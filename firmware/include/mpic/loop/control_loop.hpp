@@ -400,6 +400,7 @@ class ControlLoop {
     }
 
     // 3. Read and validate the sample.
+    const std::int64_t since_valid_us = now_us - last_valid_us_;  // before this tick's sample
     bool valid = false;
     if (fresh != nullptr) {
       const Reject why = validate(*fresh, now_us);
@@ -423,10 +424,14 @@ class ControlLoop {
       }
     }
 
-    // 4. Timeout: armed by the first valid sample of a configured loop; no valid sample for
-    //    timeout_periods periods (half a period of tolerance for jitter) -> safe mode.
+    // 4. Timeout: armed by the first valid sample of a configured loop. timeout_periods
+    //    sample instants in a row without a valid sample -> safe mode: counted up to now if
+    //    this tick has none, up to the period before if it has one (a valid sample arriving
+    //    after a longer gap, as in lockstep where lost states make no tick, still trips it);
+    //    half a period of tolerance for jitter.
+    const std::int64_t missed_us = since_valid_us - (valid ? active_.period_us : 0);
     if (armed_ && !safe_ &&
-        now_us - last_valid_us_ >= active_.timeout_periods * active_.period_us - active_.period_us / 2) {
+        missed_us >= active_.timeout_periods * active_.period_us - active_.period_us / 2) {
       safe_ = true;
       latched_ |= kFaultSafeMode | kFaultStateTimeout;
       ++counters_.timeouts;

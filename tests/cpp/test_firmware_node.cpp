@@ -1,0 +1,372 @@
+// The firmware host process's LCM adapter (host_sim/firmware_node/firmware_node.hpp) on
+// memq:// in one process: garbage bytes counted as decode failures with no command,
+// configurations acknowledged (accepted, or the error code with the running configuration
+// unchanged), a command per accepted state answering its seq, telemetry counters and
+// windows, the lockstep timeout into safe mode and the re-arm over MPIC_MODE. Lockstep runs
+// on sample time: deterministic.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <lcm/lcm-cpp.hpp>
+
+#include "firmware_node.hpp"
+#include "mpic/config_ack_t.hpp"
+#include "mpic/controller_config_t.hpp"
+#include "mpic/joint_state_t.hpp"
+#include "mpic/mode_command_t.hpp"
+#include "mpic/telemetry_t.hpp"
+#include "mpic/torque_command_t.hpp"
+
+namespace {
+
+using mpic::hil::FirmwareNode;
+using mpic::hil::FirmwareNodeOptions;
+
+constexpr int kN = 3;
+constexpr std::int64_t kPeriodUs = 1000;
+constexpr double kLinkM = 0.4;
+constexpr double kCenterX = 0.35, kCenterY = 0.45;
+
+/// Records what the node publishes.
+struct Recorder {
+  std::vector<mpic::torque_command_t> commands;
+  std::vector<mpic::config_ack_t> acks;
+  std::vector<mpic::telemetry_t> telemetry;
+  void on_command(const lcm::ReceiveBuffer*, const std::string&, const mpic::torque_command_t* m) {
+    commands.push_back(*m);
+  }
+  void on_ack(const lcm::ReceiveBuffer*, const std::string&, const mpic::config_ack_t* m) { acks.push_back(*m); }
+  void on_telemetry(const lcm::ReceiveBuffer*, const std::string&, const mpic::telemetry_t* m) {
+    telemetry.push_back(*m);
+  }
+};
+
+/// fig12's configuration as a message (the same as test_control_loop.cpp's circle_request).
+mpic::controller_config_t circle_config(std::int64_t seq) {
+  mpic::controller_config_t c{};
+  c.seq = seq;
+  c.version = mpic::controller_config_t::VERSION;
+  c.num_joints = kN;
+  for (int k = 0; k < kN; ++k) {
+    c.length_m[k] = kLinkM;
+    c.com_m[k] = 0.2;
+    c.mass_kg[k] = 3.0;
+    c.inertia_kgm2[k] = 0.32;
+    c.safe_damping_Nms[k] = 2.0;
+    c.safe_tau_max_Nm[k] = 5.0;
+  }
+  c.law = mpic::controller_config_t::LAW_SECOND;
+  c.rate_hz = 1000.0;
+  c.d_Nms = 10.0;
+  c.num_virtual = 1;
+  mpic::point_config_t& e = c.end_effector;
+  e.link = 3;
+  e.s_m = kLinkM;
+  e.dim = 2;
+  e.coords = mpic::point_config_t::COORDS_POLAR;
+  e.center_m[0] = kCenterX;
+  e.center_m[1] = kCenterY;
+  e.M[0][0] = 13.5e-3;
+  e.M[1][1] = 0.2;
+  e.B[0][0] = 1.25;
+  e.B[1][1] = 20.0;
+  e.K[0][0] = 31.25;
+  e.K[1][1] = 500.0;
+  e.trajectory = mpic::point_config_t::TRAJECTORY_POLAR_QUINTIC;
+  e.quintic_r_m = 0.25;
+  e.quintic_tf_s = 2.0;
+  mpic::point_config_t& v = c.virtual_points[0];
+  v.link = 2;
+  v.s_m = kLinkM;
+  v.dim = 2;
+  v.coords = mpic::point_config_t::COORDS_CARTESIAN;
+  v.M[1][1] = 0.2;
+  v.B[1][1] = 20.0;
+  v.K[1][1] = 500.0;
+  v.trajectory = mpic::point_config_t::TRAJECTORY_HOLD;
+  v.hold_X[0] = kCenterX + 0.25 - kLinkM;
+  v.hold_X[1] = kCenterY;
+  c.timeout_periods = 3;
+  return c;
+}
+
+/// A valid state at the circle's start posture with a 1 N end-effector force.
+mpic::joint_state_t state(std::int64_t seq, std::int64_t utime_us) {
+  mpic::joint_state_t s{};
+  s.seq = seq;
+  s.utime = utime_us;
+  s.num_joints = kN;
+  const double jx = kCenterX + 0.25 - kLinkM, jy = kCenterY;
+  const double d2 = jx * jx + jy * jy;
+  const double q2 = -std::acos((d2 - 2 * kLinkM * kLinkM) / (2 * kLinkM * kLinkM));
+  const double q1 = std::atan2(jy, jx) - std::atan2(kLinkM * std::sin(q2), kLinkM + kLinkM * std::cos(q2));
+  s.q_rad[0] = q1;
+  s.q_rad[1] = q2;
+  s.q_rad[2] = -q1 - q2;
+  s.qd_radps[0] = 0.5;
+  s.fe_valid = 1;
+  s.fe[0] = 1.0;
+  s.num_virtual = 1;
+  return s;
+}
+
+class FirmwareNodeTest : public ::testing::Test {
+ protected:
+  FirmwareNodeTest() : lcm_("memq://") {
+    lcm_.subscribe(mpic::hil::kChannelCommand, &Recorder::on_command, &rec_);
+    lcm_.subscribe(mpic::hil::kChannelConfigAck, &Recorder::on_ack, &rec_);
+    lcm_.subscribe(mpic::hil::kChannelTelemetry, &Recorder::on_telemetry, &rec_);
+  }
+  FirmwareNodeOptions options() const {
+    FirmwareNodeOptions o{};
+    o.joints = kN;
+    o.virtual_points = 1;
+    return o;
+  }
+  /// Handle everything queued (handlers may publish more; bounded).
+  void drain() {
+    for (int i = 0; i < 100000 && lcm_.handleTimeout(0) > 0; ++i) {
+    }
+  }
+  template <typename Msg>
+  void send(const char* channel, const Msg& m) {
+    lcm_.publish(channel, &m);
+    drain();
+  }
+  lcm::LCM lcm_;
+  Recorder rec_;
+};
+
+TEST_F(FirmwareNodeTest, GarbageBytesOnStateAreCountedAsDecodeFailuresWithNoCommand) {
+  ASSERT_TRUE(lcm_.good());
+  FirmwareNode node(lcm_, options());
+  send(mpic::hil::kChannelConfig, circle_config(1));
+  const std::vector<std::uint8_t> garbage(64, 0xAB);
+  lcm_.publish(mpic::hil::kChannelState, garbage.data(), static_cast<unsigned>(garbage.size()));
+  drain();
+  // A valid encoding cut short, and one with a trailing byte.
+  const mpic::joint_state_t s = state(1, 0);
+  std::vector<std::uint8_t> buf(static_cast<std::size_t>(s.getEncodedSize()) + 1);
+  ASSERT_EQ(s.encode(buf.data(), 0, s.getEncodedSize()), s.getEncodedSize());
+  lcm_.publish(mpic::hil::kChannelState, buf.data(), static_cast<unsigned>(buf.size() - 10));
+  lcm_.publish(mpic::hil::kChannelState, buf.data(), static_cast<unsigned>(buf.size()));
+  drain();
+  EXPECT_TRUE(rec_.commands.empty());
+  // The same bytes, exact: decoded and answered.
+  lcm_.publish(mpic::hil::kChannelState, buf.data(), static_cast<unsigned>(buf.size() - 1));
+  drain();
+  ASSERT_EQ(rec_.commands.size(), 1u);
+  EXPECT_EQ(rec_.commands[0].state_seq, 1);
+  node.publish_final_telemetry();
+  drain();
+  ASSERT_EQ(rec_.telemetry.size(), 1u);
+  EXPECT_EQ(rec_.telemetry[0].rejected_decode, 3);
+  EXPECT_EQ(node.counters().states_received, 4);
+}
+
+TEST_F(FirmwareNodeTest, ValidConfigIsAcceptedAndEachStateGetsACommandWithItsSeq) {
+  FirmwareNode node(lcm_, options());
+  send(mpic::hil::kChannelConfig, circle_config(7));
+  ASSERT_EQ(rec_.acks.size(), 1u);
+  EXPECT_TRUE(rec_.acks[0].accepted);
+  EXPECT_EQ(rec_.acks[0].error, +mpic::config_ack_t::ERROR_OK);
+  EXPECT_EQ(rec_.acks[0].config_seq, 7);
+  EXPECT_EQ(rec_.acks[0].error_name, "ok");
+  for (int i = 1; i <= 3; ++i) send(mpic::hil::kChannelState, state(i, (i - 1) * kPeriodUs));
+  ASSERT_EQ(rec_.commands.size(), 3u);
+  for (int i = 0; i < 3; ++i) {
+    const mpic::torque_command_t& c = rec_.commands[static_cast<std::size_t>(i)];
+    EXPECT_EQ(c.seq, i + 1);
+    EXPECT_EQ(c.state_seq, i + 1);
+    EXPECT_EQ(c.utime, i * kPeriodUs);  // lockstep: sample time
+    EXPECT_EQ(c.num_joints, kN);
+    EXPECT_EQ(c.status & +mpic::torque_command_t::STATUS_NOT_CONFIGURED, 0);
+    EXPECT_EQ(c.faults, 0);
+    EXPECT_GE(c.compute_ns, 0);
+    for (int k = kN; k < +mpic::torque_command_t::MAX_JOINTS; ++k) EXPECT_EQ(c.tau_Nm[k], 0.0);
+  }
+  double norm = 0.0;
+  for (int k = 0; k < kN; ++k) norm += std::fabs(rec_.commands[0].tau_Nm[k]);
+  EXPECT_GT(norm, 1e-3);
+}
+
+TEST_F(FirmwareNodeTest, UnconfiguredStateIsAnsweredWithZeroTorque) {
+  FirmwareNode node(lcm_, options());
+  send(mpic::hil::kChannelState, state(1, 0));
+  ASSERT_EQ(rec_.commands.size(), 1u);
+  EXPECT_TRUE(rec_.commands[0].status & +mpic::torque_command_t::STATUS_NOT_CONFIGURED);
+  for (double t : rec_.commands[0].tau_Nm) EXPECT_EQ(t, 0.0);
+}
+
+TEST_F(FirmwareNodeTest, InvalidConfigIsAnsweredWithItsErrorAndTheRunningOneStays) {
+  FirmwareNode node(lcm_, options());
+  // A twin on its own memq:// that only ever sees the good configuration.
+  lcm::LCM lcm2("memq://");
+  Recorder rec2;
+  lcm2.subscribe(mpic::hil::kChannelCommand, &Recorder::on_command, &rec2);
+  FirmwareNode twin(lcm2, options());
+  const auto send2 = [&lcm2](const char* ch, const auto& m) {
+    lcm2.publish(ch, &m);
+    for (int i = 0; i < 1000 && lcm2.handleTimeout(0) > 0; ++i) {
+    }
+  };
+  send(mpic::hil::kChannelConfig, circle_config(1));
+  send2(mpic::hil::kChannelConfig, circle_config(1));
+  send(mpic::hil::kChannelState, state(1, 0));
+  send2(mpic::hil::kChannelState, state(1, 0));
+
+  auto version = circle_config(2);
+  version.version = 2;
+  auto symmetric = circle_config(3);
+  symmetric.end_effector.K[0][1] = 1.0;
+  auto timeout = circle_config(4);
+  timeout.timeout_periods = 0;
+  send(mpic::hil::kChannelConfig, version);
+  send(mpic::hil::kChannelConfig, symmetric);
+  send(mpic::hil::kChannelConfig, timeout);
+  const std::uint8_t junk[5] = {1, 2, 3, 4, 5};
+  lcm_.publish(mpic::hil::kChannelConfig, junk, sizeof junk);
+  drain();
+  ASSERT_EQ(rec_.acks.size(), 5u);
+  const std::int32_t want[5] = {0, mpic::config_ack_t::ERROR_VERSION, 6 /* not_symmetric */,
+                                mpic::config_ack_t::ERROR_LOOP_SETTINGS, mpic::config_ack_t::ERROR_DECODE};
+  const char* names[5] = {"ok", "version", "not_symmetric", "loop_settings", "decode"};
+  for (std::size_t i = 0; i < 5; ++i) {
+    EXPECT_EQ(rec_.acks[i].accepted != 0, i == 0) << i;
+    EXPECT_EQ(rec_.acks[i].error, want[i]) << i;
+    EXPECT_EQ(rec_.acks[i].error_name, names[i]) << i;
+  }
+  EXPECT_EQ(rec_.acks[2].config_seq, 3);
+  send(mpic::hil::kChannelState, state(2, kPeriodUs));
+  send2(mpic::hil::kChannelState, state(2, kPeriodUs));
+  ASSERT_EQ(rec_.commands.size(), 2u);
+  ASSERT_EQ(rec2.commands.size(), 2u);
+  EXPECT_TRUE(rec_.commands[1].status & +mpic::torque_command_t::STATUS_CONFIG_REJECTED);
+  for (int k = 0; k < kN; ++k) EXPECT_EQ(rec_.commands[1].tau_Nm[k], rec2.commands[1].tau_Nm[k]) << k;
+  node.publish_final_telemetry();
+  drain();
+  ASSERT_EQ(rec_.telemetry.size(), 1u);
+  EXPECT_EQ(rec_.telemetry[0].config_seq, 1);
+  EXPECT_EQ(rec_.telemetry[0].configs_accepted, 1);
+  EXPECT_EQ(rec_.telemetry[0].configs_rejected, 4);
+}
+
+TEST_F(FirmwareNodeTest, RejectedStatesGetNoCommandAndAreCountedByReason) {
+  FirmwareNode node(lcm_, options());
+  send(mpic::hil::kChannelConfig, circle_config(1));
+  send(mpic::hil::kChannelState, state(1, 0));
+  auto nan = state(2, kPeriodUs);
+  nan.qd_radps[1] = std::nan("");
+  auto size = state(3, kPeriodUs);
+  size.num_joints = 4;
+  auto range = state(4, kPeriodUs);
+  range.fe[1] = 500.0;
+  send(mpic::hil::kChannelState, nan);
+  send(mpic::hil::kChannelState, size);
+  send(mpic::hil::kChannelState, range);
+  send(mpic::hil::kChannelState, state(1, kPeriodUs));  // duplicate seq
+  EXPECT_EQ(rec_.commands.size(), 1u);
+  send(mpic::hil::kChannelState, state(5, 2 * kPeriodUs));
+  ASSERT_EQ(rec_.commands.size(), 2u);
+  EXPECT_EQ(rec_.commands[1].state_seq, 5);
+  node.publish_final_telemetry();
+  drain();
+  ASSERT_EQ(rec_.telemetry.size(), 1u);
+  const mpic::telemetry_t& t = rec_.telemetry[0];
+  EXPECT_EQ(t.rejected_not_finite, 1);
+  EXPECT_EQ(t.rejected_size, 1);
+  EXPECT_EQ(t.rejected_range, 1);
+  EXPECT_EQ(t.rejected_seq, 1);
+  EXPECT_EQ(t.rejected_decode, 0);
+  EXPECT_EQ(t.steps, 2);
+  EXPECT_EQ(t.mode, +mpic::telemetry_t::MODE_RUN);
+}
+
+TEST_F(FirmwareNodeTest, TelemetryEveryHundredMillisecondsOfSampleTime) {
+  FirmwareNode node(lcm_, options());
+  send(mpic::hil::kChannelConfig, circle_config(1));
+  for (int i = 0; i < 250; ++i) send(mpic::hil::kChannelState, state(i + 1, i * kPeriodUs));
+  ASSERT_EQ(rec_.commands.size(), 250u);
+  ASSERT_EQ(rec_.telemetry.size(), 2u);  // at 100 ms and 200 ms of sample time
+  const mpic::telemetry_t& t = rec_.telemetry[0];
+  EXPECT_EQ(t.utime, 100 * kPeriodUs);
+  EXPECT_EQ(t.seq, 1);
+  EXPECT_EQ(t.window_steps, 101);  // states 0 .. 100 ms
+  EXPECT_EQ(t.steps, 101);
+  EXPECT_DOUBLE_EQ(t.period_mean_us, 1000.0);
+  EXPECT_DOUBLE_EQ(t.period_min_us, 1000.0);
+  EXPECT_DOUBLE_EQ(t.period_max_us, 1000.0);
+  EXPECT_DOUBLE_EQ(t.period_std_us, 0.0);
+  EXPECT_GT(t.compute_mean_ns, 0.0);
+  EXPECT_GE(t.compute_max_ns, t.compute_mean_ns);
+  EXPECT_EQ(t.config_seq, 1);
+  EXPECT_EQ(t.overruns, 0);  // lockstep: no deadline logic
+  EXPECT_EQ(rec_.telemetry[1].window_steps, 100);
+  EXPECT_EQ(rec_.telemetry[1].steps, 201);
+}
+
+TEST_F(FirmwareNodeTest, LockstepTimeoutOnSampleTimeAndReArmOverMode) {
+  FirmwareNode node(lcm_, options());
+  send(mpic::hil::kChannelConfig, circle_config(1));
+  send(mpic::hil::kChannelState, state(1, 0));
+  // The next valid state comes 5 periods later: the states between were lost.
+  send(mpic::hil::kChannelState, state(2, 5 * kPeriodUs));
+  ASSERT_EQ(rec_.commands.size(), 2u);
+  const mpic::torque_command_t& safe = rec_.commands[1];
+  EXPECT_EQ(safe.faults, +mpic::torque_command_t::FAULT_SAFE_MODE | +mpic::torque_command_t::FAULT_STATE_TIMEOUT);
+  EXPECT_EQ(safe.state_seq, 2);
+  EXPECT_NEAR(safe.tau_Nm[0], -2.0 * 0.5, 1e-4);  // -d qd
+  EXPECT_EQ(safe.tau_Nm[1], 0.0);
+  mpic::mode_command_t rearm{};
+  rearm.seq = 1;
+  rearm.request = mpic::mode_command_t::REQUEST_REARM;
+  send(mpic::hil::kChannelMode, rearm);
+  send(mpic::hil::kChannelState, state(3, 6 * kPeriodUs));
+  ASSERT_EQ(rec_.commands.size(), 3u);
+  EXPECT_EQ(rec_.commands[2].faults, 0);
+  EXPECT_EQ(rec_.commands[2].state_seq, 3);
+  node.publish_final_telemetry();
+  drain();
+  EXPECT_EQ(rec_.telemetry.back().timeouts, 1);
+  EXPECT_EQ(rec_.telemetry.back().mode, +mpic::telemetry_t::MODE_RUN);
+}
+
+TEST_F(FirmwareNodeTest, RealtimeRunsItsTicksAndPublishesFinalTelemetry) {
+  FirmwareNodeOptions o = options();
+  o.mode = mpic::hil::NodeMode::kRealtime;
+  o.rate_hz = 2000.0;
+  FirmwareNode node(lcm_, o);
+  EXPECT_EQ(node.run_realtime(nullptr, 0.0, 20), 20);
+  drain();
+  EXPECT_TRUE(rec_.commands.empty());  // unconfigured, no state: nothing to answer
+  ASSERT_FALSE(rec_.telemetry.empty());
+  EXPECT_EQ(rec_.telemetry.back().mode, +mpic::telemetry_t::MODE_UNCONFIGURED);
+}
+
+TEST(FirmwareNodeCommandLine, ParsesAndRejectsWithClearErrors) {
+  mpic::hil::NodeCommandLine cl;
+  std::string err;
+  const char* ok[] = {"node", "--joints", "6", "--virtual", "1", "--lcm-url", "memq://",
+                      "--mode", "realtime", "--rate", "500", "--scalar", "double", "--max-idle-s", "2"};
+  ASSERT_TRUE(mpic::hil::parse_command_line(15, ok, cl, err)) << err;
+  EXPECT_EQ(cl.options.joints, 6);
+  EXPECT_EQ(cl.options.mode, mpic::hil::NodeMode::kRealtime);
+  EXPECT_EQ(cl.options.scalar, mpic::hil::NodeScalar::kDouble);
+  EXPECT_DOUBLE_EQ(cl.options.rate_hz, 500.0);
+  EXPECT_DOUBLE_EQ(cl.max_idle_s, 2.0);
+  const char* missing[] = {"node", "--joints", "6", "--virtual", "1"};
+  EXPECT_FALSE(mpic::hil::parse_command_line(5, missing, cl, err));
+  EXPECT_EQ(err, "missing --lcm-url");
+  const char* bad[] = {"node", "--joints", "1", "--virtual", "1", "--lcm-url", "memq://"};
+  EXPECT_FALSE(mpic::hil::parse_command_line(7, bad, cl, err));
+  EXPECT_NE(err.find("--joints"), std::string::npos);
+  const char* mode[] = {"node", "--joints", "3", "--virtual", "1", "--lcm-url", "memq://", "--mode", "fast"};
+  EXPECT_FALSE(mpic::hil::parse_command_line(9, mode, cl, err));
+  EXPECT_NE(err.find("lockstep or realtime"), std::string::npos);
+}
+
+}  // namespace
