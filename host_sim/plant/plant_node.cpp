@@ -80,10 +80,25 @@ PlantNode::PlantNode(lcm::LCM& lcm, const RunSpec& spec) : lcm_(lcm), spec_(spec
   if (!spec_.log_path.empty()) {
     log_ = std::make_unique<lcm::LogFile>(spec_.log_path, "w");
     if (!log_->good()) throw std::runtime_error("cannot open the LCM log " + spec_.log_path + " for writing");
-    subs_.push_back(lcm_.subscribe(".*", &PlantNode::on_any, this));
+    subs_.push_back(lcm_.subscribeFunction(".*", &PlantNode::any_cb, this));
   }
-  subs_.push_back(lcm_.subscribe(kChannelCommand, &PlantNode::on_command, this));
-  subs_.push_back(lcm_.subscribe(kChannelConfigAck, &PlantNode::on_ack, this));
+  subs_.push_back(lcm_.subscribeFunction(kChannelCommand, &PlantNode::command_cb, this));
+  subs_.push_back(lcm_.subscribeFunction(kChannelConfigAck, &PlantNode::ack_cb, this));
+}
+
+// Plain-function trampolines (subscribeFunction), not lcm-cpp's member-pointer subscriptions:
+// GCC 12's -fsanitize=vptr miscompiles their pointer-to-member call (segfault / false report
+// in the host-debug-sanitize build).
+void PlantNode::any_cb(const lcm::ReceiveBuffer* rbuf, const std::string& channel, PlantNode* self) {
+  self->on_any(rbuf, channel);
+}
+void PlantNode::command_cb(const lcm::ReceiveBuffer* rbuf, const std::string& channel,
+                           const mpic::torque_command_t* msg, PlantNode* self) {
+  self->on_command(rbuf, channel, msg);
+}
+void PlantNode::ack_cb(const lcm::ReceiveBuffer* rbuf, const std::string& channel,
+                       const mpic::config_ack_t* msg, PlantNode* self) {
+  self->on_ack(rbuf, channel, msg);
 }
 
 PlantNode::~PlantNode() {

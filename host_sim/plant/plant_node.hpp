@@ -104,6 +104,11 @@ class PlantNode {
   void on_ack(const lcm::ReceiveBuffer* rbuf, const std::string& channel,
               const mpic::config_ack_t* msg);
   void on_any(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
+  static void any_cb(const lcm::ReceiveBuffer* rbuf, const std::string& channel, PlantNode* self);
+  static void command_cb(const lcm::ReceiveBuffer* rbuf, const std::string& channel,
+                         const mpic::torque_command_t* msg, PlantNode* self);
+  static void ack_cb(const lcm::ReceiveBuffer* rbuf, const std::string& channel,
+                     const mpic::config_ack_t* msg, PlantNode* self);
 
   lcm::LCM& lcm_;
   RunSpec spec_;

@@ -67,8 +67,18 @@ void write_config(const std::string& path, int64_t seq, int n, int num_virtual) 
 class FakeFirmware {
  public:
   FakeFirmware(lcm::LCM& lcm, bool accept, bool answer = true) : lcm_(lcm), accept_(accept), answer_(answer) {
-    subs_.push_back(lcm_.subscribe(kChannelState, &FakeFirmware::on_state, this));
-    subs_.push_back(lcm_.subscribe(kChannelConfig, &FakeFirmware::on_config, this));
+    // subscribeFunction: see PlantNode's constructor (GCC's -fsanitize=vptr and lcm-cpp's
+    // member-pointer subscriptions).
+    subs_.push_back(lcm_.subscribeFunction(kChannelState, &FakeFirmware::state_cb, this));
+    subs_.push_back(lcm_.subscribeFunction(kChannelConfig, &FakeFirmware::config_cb, this));
+  }
+  static void state_cb(const lcm::ReceiveBuffer* rb, const std::string& ch, const mpic::joint_state_t* m,
+                       FakeFirmware* self) {
+    self->on_state(rb, ch, m);
+  }
+  static void config_cb(const lcm::ReceiveBuffer* rb, const std::string& ch,
+                        const mpic::controller_config_t* m, FakeFirmware* self) {
+    self->on_config(rb, ch, m);
   }
   ~FakeFirmware() {
     for (auto* s : subs_) lcm_.unsubscribe(s);
