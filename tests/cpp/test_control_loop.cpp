@@ -338,8 +338,9 @@ TYPED_TEST(ControlLoopTyped, DuplicateOutOfOrderAndStaleSeqAreRejected) {
 }
 
 TEST(ControlLoopAge, DelayIsMeasuredAgainstTheFastestSampleNotTheClockOffset) {
-  // Sender clock 1 s behind the loop's, 200 us transport delay, one sample queued for 2.5
-  // periods (accepted: within the timeout) and one for 3.5 (stale).
+  // Sender clock 1 s behind the loop's, 200 us transport delay; then one sample queued 2
+  // periods longer (accepted: within the 3-period timeout) and the next 3.1 periods longer
+  // (stale), neither leaving 3 periods without a valid sample.
   auto l = configured_loop<double>();
   Loop<double>::Command out{};
   const std::int64_t offset = 1000000, delay = 200;
@@ -349,11 +350,12 @@ TEST(ControlLoopAge, DelayIsMeasuredAgainstTheFastestSampleNotTheClockOffset) {
     ASSERT_EQ(l->tick(t + offset + delay, &s, out), Outcome::kCommand);
   }
   auto s = raw<double>(wire(seq++, t));
-  EXPECT_EQ(l->tick(t + offset + delay + 2500, &s, out), Outcome::kCommand);
+  EXPECT_EQ(l->tick(t + offset + delay + 2000, &s, out), Outcome::kCommand);
   t += kPeriodUs;
   s = raw<double>(wire(seq++, t));
-  EXPECT_EQ(l->tick(t + offset + delay + 3500, &s, out), Outcome::kNone);
+  EXPECT_EQ(l->tick(t + offset + delay + 3100, &s, out), Outcome::kNone);
   EXPECT_EQ(l->counters().rejected[static_cast<int>(Reject::kStale)], 1);
+  EXPECT_EQ(l->counters().timeouts, 0);
 }
 
 // ------------------------------------------------------------------ timeout and safe mode
@@ -401,7 +403,7 @@ TYPED_TEST(ControlLoopTyped, NoValidStateForThreePeriodsEntersSafeModeWithBounde
 TYPED_TEST(ControlLoopTyped, AValidSampleAfterTheTimeoutGapStillEntersSafeMode) {
   // Lockstep: lost states make no tick. Two lost (the third period's sample arrives): fine;
   // three lost: the sample that ends the gap finds the timeout passed.
-  auto l = configured_loop<TypeParam>();
+  auto l = configured_loop<TypeParam>(loop::LoopOptions{false});
   typename Loop<TypeParam>::Command out{};
   auto s = raw<TypeParam>(wire(1, 0));
   ASSERT_EQ(l->tick(0, &s, out), Outcome::kCommand);

@@ -401,6 +401,7 @@ class ControlLoop {
 
     // 3. Read and validate the sample.
     const std::int64_t since_valid_us = now_us - last_valid_us_;  // before this tick's sample
+    const bool was_armed = armed_;
     bool valid = false;
     if (fresh != nullptr) {
       const Reject why = validate(*fresh, now_us);
@@ -430,7 +431,7 @@ class ControlLoop {
     //    after a longer gap, as in lockstep where lost states make no tick, still trips it);
     //    half a period of tolerance for jitter.
     const std::int64_t missed_us = since_valid_us - (valid ? active_.period_us : 0);
-    if (armed_ && !safe_ &&
+    if (was_armed && !safe_ &&
         missed_us >= active_.timeout_periods * active_.period_us - active_.period_us / 2) {
       safe_ = true;
       latched_ |= kFaultSafeMode | kFaultStateTimeout;
