@@ -11,3 +11,7 @@ if(CMAKE_CROSSCOMPILING)
   set(MPIC_BOARD mps2 CACHE STRING "Board port of cross builds: firmware/board/<MPIC_BOARD>")
   add_subdirectory(board/${MPIC_BOARD})
 endif()
+# The control loop's fixed-point tick compiled for the target and checked integer-only.
+if(CMAKE_CROSSCOMPILING)
+  add_subdirectory(loop)
+endif()

@@ -1,0 +1,15 @@
+# The control loop (mpic/loop/, header-only) in cross builds: the fixed-point tick compiled for
+# the target CPU, and a check that it references no soft-float helper (integer-only).
+add_library(mpic_loop_tick_check OBJECT loop_tick_check.cpp)
+target_link_libraries(mpic_loop_tick_check PRIVATE mpic::model)
+mpic_target_warnings(mpic_loop_tick_check)
+set(_stamp "${CMAKE_CURRENT_BINARY_DIR}/loop_tick_no_soft_float.stamp")
+add_custom_command(
+  OUTPUT "${_stamp}"
+  COMMAND ${CMAKE_COMMAND} "-DNM=${CMAKE_NM}" "-DOBJECTS=$<TARGET_OBJECTS:mpic_loop_tick_check>"
+          "-DSTAMP=${_stamp}" -P "${CMAKE_CURRENT_SOURCE_DIR}/check_soft_float.cmake"
+  DEPENDS $<TARGET_OBJECTS:mpic_loop_tick_check> "${CMAKE_CURRENT_SOURCE_DIR}/check_soft_float.cmake"
+  COMMENT "Checking the control loop's fixed-point tick for soft-float helpers"
+  COMMAND_EXPAND_LISTS
+  VERBATIM)
+add_custom_target(mpic_loop_tick_no_soft_float ALL DEPENDS "${_stamp}")
