@@ -40,36 +40,40 @@ void validate(const ArmParams& a) {
 
 PlanarArm::PlanarArm(const ArmParams& params) : p_(params) { validate(p_); }
 
-void PlanarArm::frames(const VecN& q, std::array<Vec2, kMaxJoints + 1>& p,
-                       std::array<double, kMaxJoints>& phi) const {
+Frames PlanarArm::frames(const VecN& q) const {
+  Frames f;
   double angle = 0.0;
-  p[0] = Vec2::Zero();
+  f.p[0] = Vec2::Zero();
   for (int i = 0; i < p_.n; ++i) {
     const auto k = static_cast<std::size_t>(i);
     angle += q(i);
-    phi[k] = angle;
-    p[k + 1] = p[k] + p_.length_m[k] * Vec2(std::cos(angle), std::sin(angle));
+    f.u[k] = Vec2(std::cos(angle), std::sin(angle));
+    f.p[k + 1] = f.p[k] + p_.length_m[k] * f.u[k];
   }
+  return f;
 }
 
 VecN PlanarArm::inverse_dynamics(const VecN& q, const VecN& qd, const VecN& qdd,
                                  bool with_gravity, bool with_friction) const {
+  return inverse_dynamics(frames(q), qd, qdd, with_gravity, with_friction);
+}
+
+VecN PlanarArm::inverse_dynamics(const Frames& fr, const VecN& qd, const VecN& qdd,
+                                 bool with_gravity, bool with_friction) const {
   const int n = p_.n;
-  std::array<Vec2, kMaxJoints> a_com{};  // absolute acceleration of each centre of mass [m/s^2]
+  std::array<Vec2, kMaxJoints> a_com{};    // absolute acceleration of each centre of mass [m/s^2]
   std::array<double, kMaxJoints> alpha{};  // absolute angular acceleration [rad/s^2]
-  std::array<Vec2, kMaxJoints> u{};        // link direction (cos phi, sin phi)
   // Forward pass. Gravity as an upward acceleration g of the base (equivalent to -g y on
   // every link).
   Vec2 a_joint(0.0, with_gravity ? p_.gravity_mps2 : 0.0);
-  double phi = 0.0, omega = 0.0, acc = 0.0;
+  double omega = 0.0, acc = 0.0;
   for (int i = 0; i < n; ++i) {
     const auto k = static_cast<std::size_t>(i);
-    phi += q(i);
     omega += qd(i);
     acc += qdd(i);
-    u[k] = Vec2(std::cos(phi), std::sin(phi));
-    const Vec2 nrm(-u[k].y(), u[k].x());
-    const Vec2 rel = acc * nrm - omega * omega * u[k];  // acceleration per metre along the link
+    const Vec2& u = fr.u[k];
+    const Vec2 nrm(-u.y(), u.x());
+    const Vec2 rel = acc * nrm - omega * omega * u;  // acceleration per metre along the link
     a_com[k] = a_joint + p_.com_m[k] * rel;
     a_joint += p_.length_m[k] * rel;
     alpha[k] = acc;
@@ -82,22 +86,24 @@ VecN PlanarArm::inverse_dynamics(const VecN& q, const VecN& qd, const VecN& qdd,
   for (int i = n - 1; i >= 0; --i) {
     const auto k = static_cast<std::size_t>(i);
     const Vec2 ma = p_.mass_kg[k] * a_com[k];
-    mu = p_.inertia_kgm2[k] * alpha[k] + mu + cross(p_.com_m[k] * u[k], ma) +
-         cross(p_.length_m[k] * u[k], f);
+    mu = p_.inertia_kgm2[k] * alpha[k] + mu + cross(p_.com_m[k] * fr.u[k], ma) +
+         cross(p_.length_m[k] * fr.u[k], f);
     f = ma + f;
     tau(i) = mu + (with_friction ? p_.friction_Nms[k] * qd(i) : 0.0);
   }
   return tau;
 }
 
-MatN PlanarArm::mass_matrix(const VecN& q) const {
+MatN PlanarArm::mass_matrix(const VecN& q) const { return mass_matrix(frames(q)); }
+
+MatN PlanarArm::mass_matrix(const Frames& fr) const {
   const int n = p_.n;
   MatN M(n, n);
   const VecN zero = VecN::Zero(n);
   for (int j = 0; j < n; ++j) {
     VecN e = VecN::Zero(n);
     e(j) = 1.0;
-    M.col(j) = inverse_dynamics(q, zero, e, false, false);
+    M.col(j) = inverse_dynamics(fr, zero, e, false, false);
   }
   return 0.5 * (M + M.transpose());  // symmetric to rounding
 }
@@ -107,29 +113,32 @@ VecN PlanarArm::bias(const VecN& q, const VecN& qd) const {
 }
 
 VecN PlanarArm::forward_dynamics(const VecN& q, const VecN& qd, const VecN& tau) const {
-  const MatN M = mass_matrix(q);
+  return forward_dynamics(frames(q), qd, tau);
+}
+
+VecN PlanarArm::forward_dynamics(const Frames& fr, const VecN& qd, const VecN& tau) const {
+  const MatN M = mass_matrix(fr);
   const Eigen::LLT<MatN> llt(M);
   if (llt.info() != Eigen::Success) throw std::runtime_error("plant: M(q) is not positive definite");
-  return llt.solve(tau - bias(q, qd));
+  return llt.solve(tau - inverse_dynamics(fr, qd, VecN::Zero(p_.n), true, true));
 }
 
 Vec2 PlanarArm::point_position(const VecN& q, int link, double s_m) const {
-  std::array<Vec2, kMaxJoints + 1> p{};
-  std::array<double, kMaxJoints> phi{};
-  frames(q, p, phi);
+  const Frames fr = frames(q);
   const auto k = static_cast<std::size_t>(link - 1);
-  return p[k] + s_m * Vec2(std::cos(phi[k]), std::sin(phi[k]));
+  return fr.p[k] + s_m * fr.u[k];
 }
 
 Mat3N PlanarArm::point_jacobian(const VecN& q, int link, double s_m) const {
-  std::array<Vec2, kMaxJoints + 1> p{};
-  std::array<double, kMaxJoints> phi{};
-  frames(q, p, phi);
+  return point_jacobian(frames(q), link, s_m);
+}
+
+Mat3N PlanarArm::point_jacobian(const Frames& fr, int link, double s_m) const {
   const auto k = static_cast<std::size_t>(link - 1);
-  const Vec2 pt = p[k] + s_m * Vec2(std::cos(phi[k]), std::sin(phi[k]));
+  const Vec2 pt = fr.p[k] + s_m * fr.u[k];
   Mat3N J = Mat3N::Zero(3, p_.n);
   for (int j = 0; j < link; ++j) {
-    const Vec2 r = pt - p[static_cast<std::size_t>(j)];
+    const Vec2 r = pt - fr.p[static_cast<std::size_t>(j)];
     J(0, j) = -r.y();
     J(1, j) = r.x();
     J(2, j) = 1.0;

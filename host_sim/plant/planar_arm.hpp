@@ -44,6 +44,12 @@ struct ArmParams {
 // Throws std::invalid_argument naming the bad parameter (e.g. "arm.mass_kg[2] must be > 0").
 void validate(const ArmParams& arm);
 
+// Forward kinematics of one configuration, shared by the dynamics and the Jacobians.
+struct Frames {
+  std::array<Vec2, kMaxJoints + 1> p{};   // joint positions p_1 = 0 .. p_N, and the tip [m]
+  std::array<Vec2, kMaxJoints> u{};       // link directions (cos phi_k, sin phi_k)
+};
+
 class PlanarArm {
  public:
   explicit PlanarArm(const ArmParams& params);  // validates
@@ -55,21 +61,24 @@ class PlanarArm {
   // with_friction select the gravity and viscous-friction terms.
   VecN inverse_dynamics(const VecN& q, const VecN& qd, const VecN& qdd, bool with_gravity,
                         bool with_friction) const;
+  VecN inverse_dynamics(const Frames& f, const VecN& qd, const VecN& qdd, bool with_gravity,
+                        bool with_friction) const;
   MatN mass_matrix(const VecN& q) const;                 // M(q) [kg m^2]
+  MatN mass_matrix(const Frames& f) const;
   VecN bias(const VecN& q, const VecN& qd) const;        // h(q, qd) [N m]
   // qdd [rad/s^2] = M^-1 (tau - h), tau including the external torques.
   VecN forward_dynamics(const VecN& q, const VecN& qd, const VecN& tau) const;
+  VecN forward_dynamics(const Frames& f, const VecN& qd, const VecN& tau) const;
 
+  Frames frames(const VecN& q) const;
   // World position [m] of the point at s_m on link `link` (1..N).
   Vec2 point_position(const VecN& q, int link, double s_m) const;
   // (3, N) Jacobian of (x, y, phi_link) of that point: column j <= link is
   // (-(p - p_j)_y, (p - p_j)_x, 1), p_j the position of joint j; 0 beyond.
   Mat3N point_jacobian(const VecN& q, int link, double s_m) const;
+  Mat3N point_jacobian(const Frames& f, int link, double s_m) const;
 
  private:
-  // Joint positions p_1 = 0 .. p_N+1 (the tip) and absolute link angles.
-  void frames(const VecN& q, std::array<Vec2, kMaxJoints + 1>& p,
-              std::array<double, kMaxJoints>& phi) const;
 
   ArmParams p_;
 };

@@ -22,17 +22,22 @@ Vec3 PlantSim::point_wrench(std::size_t i, double t_s) const {
 }
 
 VecN PlantSim::external_torque(const VecN& q, double t_s) const {
+  return external_torque(arm_.frames(q), t_s);
+}
+
+VecN PlantSim::external_torque(const Frames& fr, double t_s) const {
   VecN tau = VecN::Zero(arm_.n());
   for (const auto& f : spec_.forces) {
     const Vec3 w = f.at(t_s);
     if (w.isZero(0.0)) continue;
-    tau += arm_.point_jacobian(q, f.where.link, f.where.s_m).transpose() * w;  // (5): J^T F
+    tau += arm_.point_jacobian(fr, f.where.link, f.where.s_m).transpose() * w;  // (5): J^T F
   }
   return tau;
 }
 
 VecN PlantSim::qdd(const VecN& q, const VecN& qd, const VecN& tau, double t_s) const {
-  return arm_.forward_dynamics(q, qd, tau + external_torque(q, t_s));
+  const Frames fr = arm_.frames(q);  // one forward kinematics for the dynamics and the forces
+  return arm_.forward_dynamics(fr, qd, tau + external_torque(fr, t_s));
 }
 
 void PlantSim::advance(const VecN& tau) {

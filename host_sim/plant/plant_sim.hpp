@@ -33,6 +33,7 @@ class PlantSim {
 
   // The true applied external joint torque sum_i J_i(q)^T W_i(t) [N m].
   VecN external_torque(const VecN& q, double t_s) const;
+  VecN external_torque(const Frames& f, double t_s) const;
   // True wrench applied at points[i] at time t_s (the sum of the forces attached to it).
   Vec3 point_wrench(std::size_t i, double t_s) const;
 
