@@ -195,9 +195,18 @@ FirmwareNode::FirmwareNode(lcm::LCM& lcm, const FirmwareNodeOptions& options)
         "with 1 virtual end-point)");
   }
   last_message_ns_ = steady_ns();
-  subscriptions_[0] = lcm_.subscribe(kChannelState, &FirmwareNode::on_state, this);
-  subscriptions_[1] = lcm_.subscribe(kChannelConfig, &FirmwareNode::on_config, this);
-  subscriptions_[2] = lcm_.subscribe(kChannelMode, &FirmwareNode::on_mode, this);
+  // Raw-buffer handlers (decoded here, so that garbage is caught), through plain-function
+  // trampolines rather than lcm-cpp's member-pointer subscriptions: GCC 12's -fsanitize=vptr
+  // miscompiles their pointer-to-member call (as host_sim/plant/plant_node.cpp notes).
+  subscriptions_[0] = lcm_.subscribeFunction(
+      kChannelState, +[](const lcm::ReceiveBuffer* b, const std::string& c, FirmwareNode* n) { n->on_state(b, c); },
+      this);
+  subscriptions_[1] = lcm_.subscribeFunction(
+      kChannelConfig, +[](const lcm::ReceiveBuffer* b, const std::string& c, FirmwareNode* n) { n->on_config(b, c); },
+      this);
+  subscriptions_[2] = lcm_.subscribeFunction(
+      kChannelMode, +[](const lcm::ReceiveBuffer* b, const std::string& c, FirmwareNode* n) { n->on_mode(b, c); },
+      this);
 }
 
 FirmwareNode::~FirmwareNode() {

@@ -36,12 +36,21 @@ struct Recorder {
   std::vector<mpic::torque_command_t> commands;
   std::vector<mpic::config_ack_t> acks;
   std::vector<mpic::telemetry_t> telemetry;
-  void on_command(const lcm::ReceiveBuffer*, const std::string&, const mpic::torque_command_t* m) {
-    commands.push_back(*m);
-  }
-  void on_ack(const lcm::ReceiveBuffer*, const std::string&, const mpic::config_ack_t* m) { acks.push_back(*m); }
-  void on_telemetry(const lcm::ReceiveBuffer*, const std::string&, const mpic::telemetry_t* m) {
-    telemetry.push_back(*m);
+  /// Plain-function subscriptions (lcm-cpp's member-pointer ones break under GCC 12's
+  /// -fsanitize=vptr, see firmware_node.cpp).
+  void subscribe(lcm::LCM& lcm) {
+    lcm.subscribeFunction(mpic::hil::kChannelCommand,
+                          +[](const lcm::ReceiveBuffer*, const std::string&, const mpic::torque_command_t* m,
+                              Recorder* r) { r->commands.push_back(*m); },
+                          this);
+    lcm.subscribeFunction(mpic::hil::kChannelConfigAck,
+                          +[](const lcm::ReceiveBuffer*, const std::string&, const mpic::config_ack_t* m,
+                              Recorder* r) { r->acks.push_back(*m); },
+                          this);
+    lcm.subscribeFunction(mpic::hil::kChannelTelemetry,
+                          +[](const lcm::ReceiveBuffer*, const std::string&, const mpic::telemetry_t* m,
+                              Recorder* r) { r->telemetry.push_back(*m); },
+                          this);
   }
 };
 
@@ -116,11 +125,7 @@ mpic::joint_state_t state(std::int64_t seq, std::int64_t utime_us) {
 
 class FirmwareNodeTest : public ::testing::Test {
  protected:
-  FirmwareNodeTest() : lcm_("memq://") {
-    lcm_.subscribe(mpic::hil::kChannelCommand, &Recorder::on_command, &rec_);
-    lcm_.subscribe(mpic::hil::kChannelConfigAck, &Recorder::on_ack, &rec_);
-    lcm_.subscribe(mpic::hil::kChannelTelemetry, &Recorder::on_telemetry, &rec_);
-  }
+  FirmwareNodeTest() : lcm_("memq://") { rec_.subscribe(lcm_); }
   FirmwareNodeOptions options() const {
     FirmwareNodeOptions o{};
     o.joints = kN;
@@ -207,7 +212,7 @@ TEST_F(FirmwareNodeTest, InvalidConfigIsAnsweredWithItsErrorAndTheRunningOneStay
   // A twin on its own memq:// that only ever sees the good configuration.
   lcm::LCM lcm2("memq://");
   Recorder rec2;
-  lcm2.subscribe(mpic::hil::kChannelCommand, &Recorder::on_command, &rec2);
+  rec2.subscribe(lcm2);
   FirmwareNode twin(lcm2, options());
   const auto send2 = [&lcm2](const char* ch, const auto& m) {
     lcm2.publish(ch, &m);
