@@ -99,11 +99,28 @@ MatN PlanarArm::mass_matrix(const VecN& q) const { return mass_matrix(frames(q))
 MatN PlanarArm::mass_matrix(const Frames& fr) const {
   const int n = p_.n;
   MatN M(n, n);
-  const VecN zero = VecN::Zero(n);
+  // Column j = RNEA(q, qd = 0, qdd = e_j) without gravity and friction: links before j do not
+  // move, links from j on turn with unit angular acceleration about joint j.
   for (int j = 0; j < n; ++j) {
-    VecN e = VecN::Zero(n);
-    e(j) = 1.0;
-    M.col(j) = inverse_dynamics(fr, zero, e, false, false);
+    std::array<Vec2, kMaxJoints> a_com;
+    a_com.fill(Vec2::Zero());  // (Eigen's default constructor leaves a vector uninitialised)
+    Vec2 a_joint = Vec2::Zero();
+    for (int i = j; i < n; ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      const Vec2 nrm(-fr.u[k].y(), fr.u[k].x());
+      a_com[k] = a_joint + p_.com_m[k] * nrm;
+      a_joint += p_.length_m[k] * nrm;
+    }
+    Vec2 f = Vec2::Zero();
+    double mu = 0.0;
+    for (int i = n - 1; i >= 0; --i) {
+      const auto k = static_cast<std::size_t>(i);
+      const Vec2 ma = p_.mass_kg[k] * a_com[k];
+      mu = (i >= j ? p_.inertia_kgm2[k] : 0.0) + mu + cross(p_.com_m[k] * fr.u[k], ma) +
+           cross(p_.length_m[k] * fr.u[k], f);
+      f = ma + f;
+      M(i, j) = mu;
+    }
   }
   return 0.5 * (M + M.transpose());  // symmetric to rounding
 }
@@ -117,10 +134,35 @@ VecN PlanarArm::forward_dynamics(const VecN& q, const VecN& qd, const VecN& tau)
 }
 
 VecN PlanarArm::forward_dynamics(const Frames& fr, const VecN& qd, const VecN& tau) const {
+  const int n = p_.n;
   const MatN M = mass_matrix(fr);
-  const Eigen::LLT<MatN> llt(M);
-  if (llt.info() != Eigen::Success) throw std::runtime_error("plant: M(q) is not positive definite");
-  return llt.solve(tau - inverse_dynamics(fr, qd, VecN::Zero(p_.n), true, true));
+  const VecN b = tau - inverse_dynamics(fr, qd, VecN::Zero(n), true, true);
+  // Cholesky M = L L^T (M is symmetric positive definite), then two triangular solves.
+  double L[kMaxJoints][kMaxJoints] = {};
+  for (int j = 0; j < n; ++j) {
+    double d = M(j, j);
+    for (int k = 0; k < j; ++k) d -= L[j][k] * L[j][k];
+    if (!(d > 0.0)) throw std::runtime_error("plant: M(q) is not positive definite");
+    L[j][j] = std::sqrt(d);
+    for (int i = j + 1; i < n; ++i) {
+      double v = M(i, j);
+      for (int k = 0; k < j; ++k) v -= L[i][k] * L[j][k];
+      L[i][j] = v / L[j][j];
+    }
+  }
+  double y[kMaxJoints] = {};
+  for (int i = 0; i < n; ++i) {
+    double v = b(i);
+    for (int k = 0; k < i; ++k) v -= L[i][k] * y[k];
+    y[i] = v / L[i][i];
+  }
+  VecN x(n);
+  for (int i = n - 1; i >= 0; --i) {
+    double v = y[i];
+    for (int k = i + 1; k < n; ++k) v -= L[k][i] * x(k);
+    x(i) = v / L[i][i];
+  }
+  return x;
 }
 
 Vec2 PlanarArm::point_position(const VecN& q, int link, double s_m) const {
