@@ -1,3 +1,5 @@
-# Host-in-the-loop processes (issue 5): the plant simulator and the firmware's host process.
+# Host-in-the-loop processes (issue 5): the plant simulator, the firmware's host process, and
+# both in one process over memq:// (hil/).
 add_subdirectory(plant)
 add_subdirectory(firmware_node)
+add_subdirectory(hil)

@@ -618,23 +618,21 @@ def test_trajectory_agreement_definition():
     assert not c.passed
 
 
-def test_sim_hil_still_refused(tmp_path):
-    r = _cli("sim", "--scenario", "fig7", "--engine", "hil", "--out", str(tmp_path / "x"))
-    assert r.returncode == 2 and "not built yet" in r.stderr
-    assert not (tmp_path / "x").exists()
+def test_sim_firmware_without_library_is_refused(tmp_path):
     r = _cli("sim", "--scenario", "fig7", "--engine", "firmware", "--out", str(tmp_path / "x"),
              env={firmware.LIB_ENV: str(tmp_path / "missing.so")})
     assert r.returncode == 2 and "./tools/mpic build" in r.stderr and not (tmp_path / "x").exists()
 
 
-def test_tools_mpic_builds_only_for_the_firmware_engine():
+def test_tools_mpic_builds_only_for_the_built_engines():
     from test_target_tools import load_mpic
 
     mpic = load_mpic()
     assert {"probe", "accuracy", "sim", "demo"} <= set(mpic.PASS_THROUGH)
-    yes = [("accuracy", []), ("probe", ["--engine", "firmware"]), ("sim", ["--engine=firmware", "--out", "x"])]
+    yes = [("accuracy", []), ("probe", ["--engine", "firmware"]), ("sim", ["--engine=firmware", "--out", "x"]),
+           ("sim", ["--engine", "hil", "--out", "x"]), ("demo", []), ("demo", ["--engine=hil"])]
     no = [("accuracy", ["--help"]), ("probe", ["--engine", "reference"]), ("sim", ["--out", "firmware"]),
-          ("demo", []), ("sim", ["--engine", "firmware", "-h"])]
+          ("demo", ["--engine", "reference"]), ("sim", ["--engine", "firmware", "-h"]), ("demo", ["-h"])]
     assert all(mpic.needs_firmware(c, a) for c, a in yes)
     assert not any(mpic.needs_firmware(c, a) for c, a in no)
 

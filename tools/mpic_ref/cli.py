@@ -25,11 +25,12 @@ from pathlib import Path
 
 import numpy as np
 
-from . import accuracy, firmware, metrics, runio, scenarios, sim
+from . import accuracy, firmware, hil, metrics, runio, scenarios, sim
 from .controller import Controller
 
-ENGINES = ("reference", "firmware")
-LATER_ENGINES = {"hil": "host-in-the-loop over LCM (issue 5)"}
+ENGINES = ("reference", "firmware", "hil")
+PROBE_ENGINES = ("reference", "firmware")
+LATER_ENGINES: dict[str, str] = {}
 SCALARS = ("fixed", "float", "double")  # builds of the firmware controller (mpic_ctl.h)
 DEFAULT_SCALAR = "fixed"
 REPO = Path(__file__).resolve().parents[2]
@@ -102,10 +103,14 @@ def cmd_sim(a) -> int:
     if a.engine in LATER_ENGINES:
         return _error(f"engine {a.engine!r} ({LATER_ENGINES[a.engine]}) is not built yet; "
                       "use --engine reference or firmware")
-    if a.scalar is not None and a.engine != "firmware":
-        return _error("--scalar applies to --engine firmware only")
+    if a.scalar is not None and a.engine not in ("firmware", "hil"):
+        return _error("--scalar applies to --engine firmware and hil only")
+    if (a.mode is not None or a.transport is not None) and a.engine != "hil":
+        return _error("--mode and --transport apply to --engine hil only")
     if a.engine == "firmware":
         return cmd_sim_firmware(a)
+    if a.engine == "hil":
+        return cmd_sim_hil(a)
     sc = scenarios.get(a.scenario)
     duration = a.duration if a.duration is not None else sc.duration_s
     names = [a.scenario] + ([BASELINES[a.scenario]] if a.scenario in BASELINES else [])
@@ -161,6 +166,97 @@ def cmd_sim_firmware(a) -> int:
     print(f"firmware status over {len(statuses)} steps: {flagged or 'no bit set'}")
     print(f"wrote {a.out}/trajectory.csv, target.csv, summary.json{'' if a.no_plots else ', plots'} "
           f"({run_full.t.size} rows, {wall:.1f} s)")
+    return 0 if summ["passed"] else 1
+
+
+# ---------------------------------------------------------------------------------- hil
+def _firmware_run(args):
+    """The firmware-engine run a HIL run is compared with: (name, run)."""
+    name, rate_hz, duration_s, substeps, scalar = args
+    return name, _run((name, rate_hz, duration_s, substeps, "firmware", scalar))[1]
+
+
+def hil_runs(names, rate_hz, duration_s, substeps, out_dirs, mode, transport, scalar, jobs):
+    """HIL runs of the scenarios (one after the other: each is two busy processes), and the
+    firmware-engine runs of the criteria window they are compared with (in parallel processes,
+    started first). Returns {name: (run, wall s, info)}, {name: firmware run}."""
+    window = min(duration_s, scenarios.CRITERIA_WINDOW_S)
+    refs_tasks = [(n, rate_hz, window, substeps, scalar) for n in names]
+    with ProcessPoolExecutor(max_workers=max(1, min(jobs, len(names)))) as ex:
+        futs = ex.map(_firmware_run, refs_tasks)
+        res = {}
+        for n in names:
+            t0 = time.perf_counter()
+            run, info = hil.run_hil(scenarios.get(n), rate_hz, duration_s, substeps, out_dirs[n],
+                                    mode=mode, transport=transport, scalar=scalar)
+            res[n] = (run, time.perf_counter() - t0, info)
+        refs = dict(futs)
+    return res, refs
+
+
+def _hil_extra(info, window, wall):
+    tel = info.get("telemetry") or {}
+    keep = ("mode", "faults", "steps", "overruns", "rejected_decode", "rejected_size",
+            "rejected_not_finite", "rejected_range", "rejected_seq", "timeouts", "saturated_steps",
+            "torque_limit_steps", "slew_limit_steps", "near_singular_steps", "configs_accepted",
+            "configs_rejected", "compute_mean_ns", "compute_max_ns", "channels")
+    return {"criteria_window_s": window, "wall_time_s": wall, "transport": info["transport"],
+            "lcm_url": info["lcm_url"], "hil_mode": info["mode"], "scalar": info["scalar"],
+            "plant": info["plant"], "firmware_telemetry": {k: tel[k] for k in keep if k in tel},
+            "command_status_or": info["status_or"], "command_faults_or": info["faults_or"],
+            "lcm_log": info["files"]["log"]}
+
+
+def judge_hil(name, res, refs, window):
+    """Criteria of a HIL run: the reference's (baseline runs via HIL too), boundedness, and the
+    agreement with the firmware-engine run."""
+    runs_w = {n: runio.window(r, window) for n, (r, _, _) in res.items()}
+    run_full = res[name][0]
+    run, errs, crits = judge(name, run_full, runs_w)
+    rows, agree = metrics.trajectory_agreement(run_full, refs[name], window,
+                                               what="the firmware-engine run")
+    crits.append(agree)
+    return run, errs, crits, rows
+
+
+def cmd_sim_hil(a) -> int:
+    """sim through host-in-the-loop: the plant process and the firmware process over LCM."""
+    scalar = a.scalar or DEFAULT_SCALAR
+    mode = a.mode or "lockstep"
+    transport = a.transport or "auto"
+    sc = scenarios.get(a.scenario)
+    duration = a.duration if a.duration is not None else sc.duration_s
+    window = min(duration, scenarios.CRITERIA_WINDOW_S)
+    names = [a.scenario] + ([BASELINES[a.scenario]] if a.scenario in BASELINES else [])
+    out = Path(a.out)
+    dirs = {n: out if n == a.scenario else out / "hil" / f"baseline_{n}" for n in names}
+    try:
+        res, refs = hil_runs(names, a.rate, duration, a.substeps, dirs, mode, transport, scalar, a.jobs)
+    except (hil.HilError, ValueError, firmware.FirmwareLibraryError) as exc:
+        return _error(str(exc))
+    run_full, wall, info = res[a.scenario]
+    _, errs, crits, rows = judge_hil(a.scenario, res, refs, window)
+    if mode == "realtime":
+        # A real-time run is judged on the criteria, not on agreement: missed periods change it.
+        crits = [c for c in crits if not c.name.startswith("agreement")]
+    extra = _hil_extra(info, window, wall)
+    extra["firmware_engine_agreement"] = rows
+    summ = runio.write_run(run_full, out, "hil", crits, plots=not a.no_plots, extra=extra)
+    p = info["plant"]
+    print(f"{sc.name}: {sc.title} (HIL, {mode}, {info['transport']} on {info['lcm_url']}, {scalar})")
+    for c in crits:
+        print(f"  {'PASS' if c.passed else 'FAIL'}  {c.name}: {c.text}")
+    lat = p.get("latency_ns", {})
+    print(f"plant: {p.get('steps', 0)} states, {p.get('steps_per_s', 0):.0f} steps/s, command "
+          f"round trip p50 {lat.get('p50', -1) / 1e3:.1f} us, p99 {lat.get('p99', -1) / 1e3:.1f} us, "
+          f"max {lat.get('max', -1) / 1e3:.1f} us")
+    tel = extra["firmware_telemetry"]
+    rejected = sum(int(tel.get(k, 0)) for k in ("rejected_decode", "rejected_size",
+                                                 "rejected_not_finite", "rejected_range", "rejected_seq"))
+    print(f"firmware: {tel.get('steps', '?')} steps, {rejected} states rejected, "
+          f"{tel.get('timeouts', '?')} timeouts, faults 0x{int(tel.get('faults', 0)):x}")
+    print(f"wrote {out}/trajectory.csv, target.csv, summary.json, run.lcmlog"
+          f"{'' if a.no_plots else ', plots'} ({run_full.t.size} rows, {wall:.1f} s)")
     return 0 if summ["passed"] else 1
 
 
@@ -451,25 +547,45 @@ Exit status: 0 all bars pass, 1 a bar fails, 2 bad arguments or no firmware libr
 
 
 def cmd_demo(a) -> int:
+    """Every scenario (10 s for boundedness, criteria on the first 2 s), a table, results/.
+    --engine hil (default): through host-in-the-loop in lockstep, each run also compared with
+    the firmware-engine run; --engine reference: the float64 engine alone."""
     out = Path(a.out)
     names = list(scenarios.SCENARIOS)
-    print(f"reference engine: {len(names)} scenarios x {a.duration:g} s at {a.rate:g} Hz "
-          f"(criteria on the first {scenarios.CRITERIA_WINDOW_S:g} s), {a.jobs} processes ...", flush=True)
+    window = min(a.duration, scenarios.CRITERIA_WINDOW_S)
     t0 = time.perf_counter()
-    res = run_all(names, a.rate, a.duration, a.substeps, a.jobs)
-    runs_w = {n: runio.window(r, scenarios.CRITERIA_WINDOW_S) for n, (r, _) in res.items()}
-    rows, crit_rows, all_ok = [], [], True
+    if a.engine == "hil":
+        print(f"HIL, lockstep: {len(names)} scenarios x {a.duration:g} s at {a.rate:g} Hz (criteria "
+              f"on the first {window:g} s), each also against its firmware-engine run ...", flush=True)
+        try:
+            res, refs = hil_runs(names, a.rate, a.duration, a.substeps, {n: out / n for n in names},
+                                 "lockstep", a.transport, DEFAULT_SCALAR, a.jobs)
+        except (hil.HilError, ValueError, firmware.FirmwareLibraryError) as exc:
+            return _error(str(exc))
+    else:
+        print(f"reference engine: {len(names)} scenarios x {a.duration:g} s at {a.rate:g} Hz "
+              f"(criteria on the first {window:g} s), {a.jobs} processes ...", flush=True)
+        res = {n: (r, wall, None) for n, (r, wall) in
+               run_all(names, a.rate, a.duration, a.substeps, a.jobs).items()}
+    runs_w = {n: runio.window(r, window) for n, (r, _, _) in res.items()}
+    rows, crit_rows, all_ok, transports = [], [], True, set()
     for n in names:
-        run_full, wall = res[n]
-        run, errs, crits = judge(n, run_full, runs_w)
-        summ = runio.write_run(run, out / n, "reference", crits, plots=not a.no_plots,
-                               extra={"criteria_window_s": scenarios.CRITERIA_WINDOW_S,
-                                      "bounded_run_s": float(run_full.t[-1]), "wall_time_s": wall})
+        run_full, wall, info = res[n]
+        extra = {"criteria_window_s": window, "bounded_run_s": float(run_full.t[-1]), "wall_time_s": wall}
+        if info is None:
+            run, errs, crits = judge(n, run_full, runs_w)
+            rate = run_full.t.size / wall
+        else:
+            run, errs, crits, agree_rows = judge_hil(n, res, refs, window)
+            extra.update(_hil_extra(info, window, wall), firmware_engine_agreement=agree_rows)
+            rate = info["plant"].get("steps_per_s", float("nan"))
+            transports.add(f"{info['transport']} ({info['lcm_url']})")
+        summ = runio.write_run(run, out / n, a.engine, crits, plots=not a.no_plots, extra=extra)
         ok = summ["passed"]
         all_ok &= ok
         sc = scenarios.get(n)
         rows.append([n, sc.law, _err_cell(errs, "xe"), _err_cell(errs, "xv1"), "PASS" if ok else "FAIL",
-                     f"{run_full.t.size / wall:.0f}"])
+                     f"{rate:.0f}"])
         crit_rows += [[n, c.name, c.text, "PASS" if c.passed else "FAIL"] for c in crits]
     header = ["scenario", "law", "end-effector max error / peak", "virtual end-point max error / peak",
               "result", "steps/s"]
@@ -477,16 +593,27 @@ def cmd_demo(a) -> int:
     t2 = _table(crit_rows, ["scenario", "criterion", "measured", "result"])
     print(t1 + "\n\n" + t2)
     note = ("Errors are max |deviation - analytic target| / peak |target| per axis over the first "
-            f"{scenarios.CRITERIA_WINDOW_S:g} s; where the target deviation is zero (the circle) "
+            f"{window:g} s; where the target deviation is zero (the circle) "
             "or the axis is free, the max |deviation| is shown instead.")
-    report = [f"# MPIC demo report (reference engine)", "",
-              f"Command: `./tools/mpic demo` — {len(names)} scenarios, {a.duration:g} s each at {a.rate:g} Hz, "
-              f"RK4 with {a.substeps} sub-step(s) per control period.", "", note, "", "```", t1, "```", "",
-              "```", t2, "```", ""]
+    if a.engine == "hil":
+        how = (f"host-in-the-loop in lockstep: the plant process (host_sim/plant, RK4 with "
+               f"{a.substeps} sub-step(s) per period) and the firmware process (fixed-point "
+               f"controller) over LCM, {', '.join(sorted(transports))}; steps/s is the plant's "
+               "lockstep throughput (control steps per second of wall time). Each run's LCM log is "
+               "`<scenario>/run.lcmlog` (replay: docs/hil.md)")
+    else:
+        how = f"reference engine, RK4 with {a.substeps} sub-step(s) per control period"
+    report = [f"# MPIC demo report ({a.engine} engine)", "",
+              f"Command: `./tools/mpic demo{'' if a.engine == 'hil' else ' --engine ' + a.engine}` — "
+              f"{len(names)} scenarios, {a.duration:g} s each at {a.rate:g} Hz, {how}.", "", note, "",
+              "```", t1, "```", "", "```", t2, "```", ""]
     for n in names:
         sc = scenarios.get(n)
+        files = f"`{n}/trajectory.csv`, `{n}/target.csv`, `{n}/summary.json`"
+        if a.engine == "hil":
+            files += f", `{n}/run.lcmlog`"
         report += [f"## {n}: {sc.title}", "", f"![stick]({n}/stick.png)", f"![displacements]({n}/displacements.png)",
-                   "", f"Files: `{n}/trajectory.csv`, `{n}/target.csv`, `{n}/summary.json`.", ""]
+                   "", f"Files: {files}.", ""]
     out.mkdir(parents=True, exist_ok=True)
     (out / "report.md").write_text("\n".join(report))
     print(f"\n{'all criteria PASS' if all_ok else 'some criteria FAIL'}; "
@@ -521,7 +648,14 @@ def main(argv=None) -> int:
     s.add_argument("--scenario", required=True, choices=list(scenarios.SCENARIOS))
     s.add_argument("--engine", default="reference", choices=list(ENGINES) + list(LATER_ENGINES))
     s.add_argument("--scalar", choices=SCALARS, default=None,
-                   help=f"firmware build (--engine firmware only; default {DEFAULT_SCALAR})")
+                   help=f"firmware build (--engine firmware or hil; default {DEFAULT_SCALAR})")
+    s.add_argument("--mode", choices=hil.MODES, default=None,
+                   help="--engine hil: lockstep (deterministic, as fast as possible; default) or "
+                        "realtime (wall clock, the firmware runs its own periodic loop)")
+    s.add_argument("--transport", choices=hil.TRANSPORTS, default=None,
+                   help="--engine hil: netns (two processes, UDP multicast inside a private "
+                        "network namespace; needs root), inproc (one process over memq://, "
+                        "lockstep only), auto (netns if possible; default)")
     s.add_argument("--out", required=True, metavar="DIR")
     s.add_argument("--duration", type=_positive(float), default=None, metavar="S",
                    help="simulated time [s] (default: the scenario's, 2 s)")
@@ -530,12 +664,17 @@ def main(argv=None) -> int:
                    help="output directory (default: results/ in the repository)")
     d.add_argument("--duration", type=_positive(float), default=scenarios.BOUNDED_DURATION_S, metavar="S",
                    help="simulated time per scenario [s] (default %(default)g; criteria use the first 2 s)")
+    d.add_argument("--engine", choices=("hil", "reference"), default="hil",
+                   help="hil: host-in-the-loop over LCM, lockstep (default); reference: the float64 engine")
+    d.add_argument("--transport", choices=hil.TRANSPORTS, default="auto",
+                   help="hil: netns (two processes in a private network namespace, root), inproc "
+                        "(one process over memq://), auto (default)")
     pr = sub.add_parser(
         "probe", help="the controller's torque at every state of a CSV file",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description=PROBE_HELP)
     pr.add_argument("--scenario", required=True, choices=list(scenarios.SCENARIOS))
-    pr.add_argument("--engine", required=True, choices=list(ENGINES))
+    pr.add_argument("--engine", required=True, choices=list(PROBE_ENGINES))
     pr.add_argument("--states", required=True, metavar="IN.csv", help="the states (see above)")
     pr.add_argument("--out", required=True, metavar="OUT.csv", help="the torques tau1..tauN")
     pr.add_argument("--time", type=_finite, default=0.0, metavar="T",

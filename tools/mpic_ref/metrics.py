@@ -216,7 +216,8 @@ AGREEMENT_PEAK_FLOOR_RAD = 1e-3
 WORLD_AXES = ("x", "y", "phi")
 
 
-def trajectory_agreement(run: Run, ref: Run, window_s: float = CRITERIA_WINDOW_S):
+def trajectory_agreement(run: Run, ref: Run, window_s: float = CRITERIA_WINDOW_S,
+                         what: str = "the reference run"):
     """(rows, criterion): world trajectories of run (e.g. firmware) against ref (the reference).
 
     Per point (xe, xv1, ...) and world axis (x, y, phi): max over the window of |run - ref|,
@@ -245,7 +246,7 @@ def trajectory_agreement(run: Run, ref: Run, window_s: float = CRITERIA_WINDOW_S
                          "peak": peak, "diff_over_peak": diff / peak})
     worst = max(rows, key=lambda r: r["diff_over_peak"])
     v = worst["diff_over_peak"]
-    crit = Criterion("agreement with the reference run", v, AGREEMENT_LIMIT, bool(v < AGREEMENT_LIMIT),
+    crit = Criterion(f"agreement with {what}", v, AGREEMENT_LIMIT, bool(v < AGREEMENT_LIMIT),
                      f"max |run - ref| / peak {v:.2e} < {AGREEMENT_LIMIT:g} (worst "
                      f"{worst['point']}_{worst['axis']}: {worst['max_abs_diff']:.3g} of peak "
                      f"{worst['peak']:.3g})" if same else "runs differ in length (diverged?)")

@@ -1,0 +1,351 @@
+"""Host-in-the-loop over LCM: the messages of a scenario, and the launcher of `sim --engine hil`.
+
+The two processes (host_sim/): `mpic_plant` (the double-precision plant; it also acts as the host
+that sends the configuration) and `mpic_firmware_node` (the firmware's control loop with the
+fixed-point controller). They talk LCM (lcmtypes/). The launcher runs them
+
+  * in a private network namespace (`unshare -n`, loopback up, 224.0.0.0/4 routed on lo) over UDP
+    multicast with ttl=0 -- nothing leaves the namespace (DEVELOPERS.md, rule 3); or, where no
+    namespace can be made (not root),
+  * in one process (`mpic_hil`) over memq://, and says so.
+
+Nothing here computes a torque or integrates the plant: the numbers come from the C++ programs;
+this module builds their inputs (the LCM-encoded controller_config_t, the plant's run spec) and
+reads their outputs back into a sim.Run for the reference's criteria, files and plots.
+"""
+from __future__ import annotations
+
+import importlib
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from . import firmware
+from .scenarios import Scenario
+
+REPO = Path(__file__).resolve().parents[2]
+BUILD_ENV = "MPIC_HOST_BUILD"  # another host build tree than build/host (its programs and types)
+DEFAULT_BUILD = Path(os.environ.get(BUILD_ENV) or REPO / "build" / "host")
+
+# Loop settings sent with every scenario configuration (controller_config_t, docs/hil.md).
+TIMEOUT_PERIODS = 3            # no valid state for 3 control periods -> safe mode
+SAFE_DAMPING_NMS = 2.0         # safe-mode joint damping [N m s/rad]
+SAFE_TAU_MAX_NM = 10.0         # safe-mode torque bound per joint [N m]
+
+
+class HilError(RuntimeError):
+    """A failure of the HIL tooling with a message for the user."""
+
+
+def lcm_python_dir(build_dir: Path = DEFAULT_BUILD) -> Path:
+    return build_dir / "lcmtypes" / "python"
+
+
+def lcmtypes(build_dir: Path = DEFAULT_BUILD):
+    """The lcm-gen Python package `mpic` of the build tree (generated at build time)."""
+    d = lcm_python_dir(build_dir)
+    if not (d / "mpic" / "__init__.py").is_file():
+        raise HilError(f"the generated LCM Python types are missing in {d}; build with "
+                       "`./tools/mpic build` (lcm-gen runs at build time)")
+    if str(d) not in sys.path:
+        sys.path.insert(0, str(d))
+    return importlib.import_module("mpic")
+
+
+def _point_msg(t, src: firmware.MpicCtlPoint):
+    p = t.point_config_t()
+    p.link, p.s_m, p.dim, p.coords = int(src.link), float(src.s_m), int(src.dim), int(src.coords)
+    p.center_m = [float(src.center_m[0]), float(src.center_m[1])]
+    for name in ("M", "B", "K"):
+        a = getattr(src, name)
+        setattr(p, name, [[float(a[i][j]) for j in range(3)] for i in range(3)])
+    p.trajectory = int(src.trajectory)
+    p.hold_X = [float(src.hold_X[i]) for i in range(3)]
+    p.quintic_r_m = float(src.quintic_r_m)
+    p.quintic_tf_s = float(src.quintic_tf_s)
+    p.quintic_phi0_rad = float(src.quintic_phi0_rad)
+    return p
+
+
+def config_message(sc: Scenario, rate_hz: float, seq: int = 1, build_dir: Path = DEFAULT_BUILD,
+                   **limits):
+    """controller_config_t of a scenario: the same configuration as the firmware engine's
+    (firmware.make_config), plus the loop settings."""
+    t = lcmtypes(build_dir)
+    c = firmware.make_config(sc, rate_hz, **limits)
+    m = t.controller_config_t()
+    m.utime, m.seq, m.version = 0, int(seq), t.controller_config_t.VERSION
+    n = int(c.num_joints)
+    m.num_joints = n
+    for name in ("length_m", "com_m", "mass_kg", "inertia_kgm2", "friction_Nms", "tau_max_Nm",
+                 "slew_max_Nm_per_s"):
+        setattr(m, name, [float(x) for x in getattr(c, name)])
+    m.gravity_mps2 = float(c.gravity_mps2)
+    m.law, m.rate_hz, m.d_Nms = int(c.law), float(c.rate_hz), float(c.d_Nms)
+    m.end_effector = _point_msg(t, c.end_effector)
+    m.num_virtual = int(c.num_virtual)
+    m.virtual_points = [_point_msg(t, c.virtual_points[j]) for j in range(firmware.MAX_VIRTUAL)]
+    m.W_diag = [float(x) for x in c.W_diag]
+    m.timeout_periods = TIMEOUT_PERIODS
+    m.safe_damping_Nms = [SAFE_DAMPING_NMS if k < n else 0.0 for k in range(firmware.MAX_JOINTS)]
+    m.safe_tau_max_Nm = [SAFE_TAU_MAX_NM if k < n else 0.0 for k in range(firmware.MAX_JOINTS)]
+    return m
+
+
+def point_list(sc: Scenario) -> list[dict]:
+    """The physical points of the scenario, end-effector first: link and distance [m]."""
+    pts = [sc.end_effector.point] + [vp.point for vp in sc.virtual_points]
+    return [{"link": int(p.link), "s_m": float(p.s_m)} for p in pts]
+
+
+def arm_dict(sc: Scenario) -> dict:
+    arm = sc.arm
+    return {"length_m": [l.length_m for l in arm.links], "com_m": [l.com_m for l in arm.links],
+            "mass_kg": [l.mass_kg for l in arm.links],
+            "inertia_kgm2": [l.inertia_kgm2 for l in arm.links],
+            "friction_Nms": [float(x) for x in np.asarray(arm.friction_Nms, float)],
+            "gravity_mps2": float(arm.gravity_mps2)}
+
+
+# ---------------------------------------------------------------------------------- the run
+MODES = ("lockstep", "realtime")
+TRANSPORTS = ("auto", "netns", "inproc")
+# UDP multicast group of the two-process run: inside the private namespace only, ttl=0.
+NETNS_LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
+# Wall-clock limits of the tooling [s]: one run is seconds; these catch a hung process.
+RUN_TIMEOUT_S = 600.0
+NODE_IDLE_EXIT_S = 5.0   # the firmware node exits after this long without any message
+NODE_STOP_TIMEOUT_S = 5.0
+
+
+def _bins(build_dir: Path) -> dict[str, Path]:
+    b = build_dir / "host_sim"
+    return {"plant": b / "plant" / "mpic_plant", "node": b / "firmware_node" / "mpic_firmware_node",
+            "hil": b / "hil" / "mpic_hil"}
+
+
+def _padded_wrench(values) -> list[float]:
+    v = [float(x) for x in values]
+    if len(v) > 3:
+        raise ValueError(f"a wrench has at most 3 components, got {len(v)}")
+    return v + [0.0] * (3 - len(v))
+
+
+def plant_spec(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, mode: str,
+               work: Path, log_path: Path) -> dict:
+    """The plant's run spec (host_sim/README.md) of a scenario: its arm, start pose, the step
+    forces of the paper's experiments at the measured points, ideal sensors."""
+    pts = point_list(sc)
+    forces = []
+    if any(sc.F_e):
+        forces.append({"profile": "step", "t0_s": 0.0, "point": 0, "wrench": _padded_wrench(sc.F_e)})
+    off = 0
+    for j, vp in enumerate(sc.virtual_points, start=1):
+        d = vp.point.dim
+        f = sc.F_v[off:off + d]
+        off += d
+        if any(f):
+            forces.append({"profile": "step", "t0_s": 0.0, "point": j, "wrench": _padded_wrench(f)})
+    return {
+        "arm": arm_dict(sc), "q0_rad": [float(x) for x in sc.q0], "qd0_radps": [0.0] * sc.arm.n,
+        "rate_hz": float(rate_hz), "duration_s": float(duration_s), "substeps": int(substeps),
+        "points": pts, "forces": forces, "mode": mode,
+        "config_path": str(work / "config.lcmbin"), "csv_path": str(work / "plant.csv"),
+        "log_path": str(log_path),
+    }
+
+
+def can_make_netns() -> bool:
+    """True if `unshare -n` works here (root, or user namespaces allowed)."""
+    import shutil
+    import subprocess
+    if shutil.which("unshare") is None or shutil.which("ip") is None:
+        return False
+    try:
+        r = subprocess.run(["unshare", "-n", "--", "ip", "link", "set", "lo", "up"],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=10)
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+    return r.returncode == 0
+
+
+def _netns_inner(args: dict) -> int:
+    """Inside `unshare -n`: loopback up, multicast routed on lo, the firmware node in the
+    background, the plant in the foreground; then stop the node. Exit code: the plant's, or 1
+    if the node failed."""
+    import signal
+    import subprocess
+    for cmd in (["ip", "link", "set", "lo", "up"], ["ip", "route", "add", "224.0.0.0/4", "dev", "lo"]):
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        if r.returncode != 0:
+            print(f"hil: {' '.join(cmd)} failed: {r.stderr.strip()}", file=sys.stderr)
+            return 1
+    with open(args["node_log"], "w") as node_err:
+        node = subprocess.Popen(args["node_cmd"], stdout=node_err, stderr=subprocess.STDOUT)
+        try:
+            plant = subprocess.run(args["plant_cmd"], timeout=args["timeout_s"])
+            rc = plant.returncode
+        except subprocess.TimeoutExpired:
+            print(f"hil: the plant did not finish within {args['timeout_s']:g} s", file=sys.stderr)
+            rc = 1
+        finally:
+            node.send_signal(signal.SIGTERM)
+            try:
+                node_rc = node.wait(timeout=NODE_STOP_TIMEOUT_S)
+            except subprocess.TimeoutExpired:
+                node.kill()
+                node_rc = node.wait()
+    if node_rc != 0 and rc == 0:
+        print(f"hil: the firmware node exited with {node_rc} (see {args['node_log']})", file=sys.stderr)
+        rc = 1
+    return rc
+
+
+def read_plant_csv(path: Path, n: int) -> dict[str, np.ndarray]:
+    """The plant's trajectory CSV (host_sim/README.md) as columns."""
+    import csv
+    try:
+        with open(path, newline="") as f:
+            rows = list(csv.reader(f))
+    except OSError as exc:
+        raise HilError(f"cannot read the plant's trajectory {path}: {exc}") from None
+    if len(rows) < 2:
+        raise HilError(f"{path}: no rows (the run did not start?)")
+    header = rows[0]
+    want = (["t_s"] + [f"q{i}_rad" for i in range(1, n + 1)] + [f"qd{i}_radps" for i in range(1, n + 1)]
+            + [f"tau{i}_Nm" for i in range(1, n + 1)]
+            + ["status", "faults", "compute_ns", "latency_ns", "command_seq", "fresh"])
+    if header != want:
+        raise HilError(f"{path}: unexpected header {','.join(header)}")
+    data = np.array([[float(x) for x in r] for r in rows[1:] if r], float)
+    return {"t": data[:, 0], "q": data[:, 1:1 + n], "qd": data[:, 1 + n:1 + 2 * n],
+            "tau": data[:, 1 + 2 * n:1 + 3 * n], "status": data[:, 1 + 3 * n].astype(np.int64),
+            "faults": data[:, 2 + 3 * n].astype(np.int64), "compute_ns": data[:, 3 + 3 * n],
+            "latency_ns": data[:, 4 + 3 * n], "fresh": data[:, 6 + 3 * n].astype(bool)}
+
+
+def run_from_plant(sc: Scenario, rate_hz: float, substeps: int, cols: dict) -> "sim.Run":
+    """A sim.Run of the plant's true trajectory (world poses of the points by the reference's
+    forward kinematics, for the criteria and plots)."""
+    from . import sim
+    arm = sc.arm
+    q = cols["q"]
+    XE = np.array([arm.point_pose(qi, sc.end_effector.point.link, sc.end_effector.point.s_m) for qi in q])
+    XV = np.zeros((q.shape[0], len(sc.virtual_points), 3))
+    for j, vp in enumerate(sc.virtual_points):
+        XV[:, j] = [arm.point_pose(qi, vp.point.link, vp.point.s_m) for qi in q]
+    diverged = not (np.all(np.isfinite(cols["tau"])) and np.all(np.abs(cols["qd"]) < sim.DIVERGED_QD_RADPS))
+    return sim.Run(scenario=sc, rate_hz=rate_hz, substeps=substeps, t=cols["t"], q=q, qd=cols["qd"],
+                   tau=cols["tau"], xe_world=XE, xv_world=XV, diverged=diverged)
+
+
+def last_telemetry(log_path: Path, build_dir: Path = DEFAULT_BUILD) -> dict | None:
+    """The last telemetry_t of the LCM log, as a dict (None if there is none)."""
+    import lcm
+    t = lcmtypes(build_dir)
+    last = None
+    try:
+        log = lcm.EventLog(str(log_path), "r")
+    except (OSError, IOError) as exc:
+        raise HilError(f"cannot read the LCM log {log_path}: {exc}") from None
+    channels: dict[str, int] = {}
+    for ev in log:
+        channels[ev.channel] = channels.get(ev.channel, 0) + 1
+        if ev.channel == "MPIC_TELEMETRY":
+            last = ev.data
+    log.close()
+    if last is None:
+        return {"channels": channels}
+    m = t.telemetry_t.decode(last)
+    out = {k: getattr(m, k) for k in m.__slots__}
+    out["channels"] = channels
+    return out
+
+
+def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_dir: Path,
+            mode: str = "lockstep", transport: str = "auto", build_dir: Path = DEFAULT_BUILD,
+            scalar: str = "fixed"):
+    """One HIL run of a scenario. Returns (sim.Run of the plant's true trajectory, info dict:
+    transport, plant summary (steps/s, latency), the firmware's last telemetry, files)."""
+    import json
+    import subprocess
+    if mode not in MODES:
+        raise HilError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+    if transport not in TRANSPORTS:
+        raise HilError(f"transport must be one of {', '.join(TRANSPORTS)}, got {transport!r}")
+    bins = _bins(build_dir)
+    for name, p in bins.items():
+        if not p.is_file():
+            raise HilError(f"{p} is missing: build it with `./tools/mpic build`")
+    netns_ok = can_make_netns()
+    if transport == "auto":
+        transport = "netns" if netns_ok else "inproc"
+        if transport == "inproc":
+            print("hil: no private network namespace can be made here (not root?): running the "
+                  "plant and the firmware node in one process over memq://", file=sys.stderr)
+    if transport == "netns" and not netns_ok:
+        raise HilError("cannot make a private network namespace (`unshare -n` failed: root "
+                       "needed); use --transport inproc (one process over memq://)")
+    if transport == "inproc" and mode != "lockstep":
+        raise HilError("real-time mode needs two processes in a private network namespace "
+                       "(--transport netns, as root); the one-process run is lockstep only")
+    out_dir = Path(out_dir)
+    work = out_dir / "hil"
+    work.mkdir(parents=True, exist_ok=True)
+    log_path = out_dir / "run.lcmlog"  # beside trajectory.csv: replay with lcm-logplayer
+    for stale in ("plant.csv", "plant_summary.json", "firmware_node.log"):
+        (work / stale).unlink(missing_ok=True)
+    log_path.unlink(missing_ok=True)
+    (work / "config.lcmbin").write_bytes(config_message(sc, rate_hz, build_dir=build_dir).encode())
+    spec = plant_spec(sc, rate_hz, duration_s, substeps, mode, work, log_path)
+    spec_path = work / "spec.json"
+    spec_path.write_text(json.dumps(spec, indent=2) + "\n")
+    n, nv = sc.arm.n, len(sc.virtual_points)
+    summary_path = work / "plant_summary.json"
+    if transport == "netns":
+        node_cmd = [str(bins["node"]), "--joints", str(n), "--virtual", str(nv), "--scalar", scalar,
+                    "--lcm-url", NETNS_LCM_URL, "--mode", mode, "--rate", repr(float(rate_hz)),
+                    "--max-idle-s", repr(NODE_IDLE_EXIT_S)]
+        plant_cmd = [str(bins["plant"]), str(spec_path), "--lcm-url", NETNS_LCM_URL,
+                     "--summary", str(summary_path)]
+        inner = {"node_cmd": node_cmd, "plant_cmd": plant_cmd, "timeout_s": RUN_TIMEOUT_S,
+                 "node_log": str(work / "firmware_node.log")}
+        env = dict(os.environ, PYTHONPATH=str(REPO / "tools"))
+        cmd = ["unshare", "-n", "--", sys.executable, "-m", "mpic_ref.hil", "--netns-inner",
+               json.dumps(inner)]
+    else:
+        cmd = [str(bins["hil"]), str(spec_path), "--joints", str(n), "--virtual", str(nv),
+               "--scalar", scalar, "--summary", str(summary_path)]
+        env = None
+    try:
+        r = subprocess.run(cmd, env=env, timeout=RUN_TIMEOUT_S + 30, capture_output=True, text=True)
+    except subprocess.TimeoutExpired:
+        raise HilError(f"the HIL run of {sc.name} did not finish within {RUN_TIMEOUT_S:g} s") from None
+    (work / "launcher.log").write_text(r.stdout + r.stderr)
+    if r.returncode != 0:
+        tail = "\n".join((r.stdout + r.stderr).strip().splitlines()[-8:])
+        node_log = work / "firmware_node.log"
+        if node_log.is_file():
+            tail += "\n" + "\n".join(node_log.read_text().strip().splitlines()[-4:])
+        raise HilError(f"the HIL run of {sc.name} failed (exit {r.returncode}):\n{tail}")
+    cols = read_plant_csv(work / "plant.csv", n)
+    run = run_from_plant(sc, rate_hz, substeps, cols)
+    plant_summary = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
+    info = {"transport": transport, "lcm_url": NETNS_LCM_URL if transport == "netns" else "memq://",
+            "mode": mode, "scalar": scalar, "plant": plant_summary,
+            "telemetry": last_telemetry(log_path, build_dir),
+            "status_or": int(np.bitwise_or.reduce(cols["status"])) if cols["status"].size else 0,
+            "faults_or": int(np.bitwise_or.reduce(cols["faults"])) if cols["faults"].size else 0,
+            "files": {"log": str(log_path), **{k: str(work / f) for k, f in (
+                ("plant_csv", "plant.csv"), ("spec", "spec.json"), ("config", "config.lcmbin"))}}}
+    return run, info
+
+
+if __name__ == "__main__":
+    if len(sys.argv) == 3 and sys.argv[1] == "--netns-inner":
+        import json
+        sys.exit(_netns_inner(json.loads(sys.argv[2])))
+    print("usage: python -m mpic_ref.hil --netns-inner JSON (used by the launcher)", file=sys.stderr)
+    sys.exit(2)
