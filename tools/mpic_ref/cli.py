@@ -260,6 +260,84 @@ def cmd_sim_hil(a) -> int:
     return 0 if summ["passed"] else 1
 
 
+# ---------------------------------------------------------------------------------- bench
+BENCH_SCENARIOS = ("fig7", "fig12")  # 6 joints + 1 VP (the target's bar case); 3 joints, polar
+
+
+def _pct(x, p):
+    return float(np.percentile(x, p)) if len(x) else float("nan")
+
+
+def cmd_bench(a) -> int:
+    """Wall-clock benchmarks of the host (not asserted by any test, DEVELOPERS.md rule 6): HIL
+    lockstep throughput and command round-trip latency, the host controller step's compute
+    time, and with --realtime the firmware loop's period jitter on the wall clock."""
+    transports = ["netns", "inproc"] if hil.can_make_netns() else ["inproc"]
+    rows, results = [], []
+    out = Path(a.out) if a.out else None
+    with tempfile.TemporaryDirectory(prefix="mpic-bench-") as tmp:
+        for name in a.scenario or BENCH_SCENARIOS:
+            sc = scenarios.get(name)
+            for tr in transports:
+                try:
+                    run, info = hil.run_hil(sc, a.rate, a.duration, a.substeps, Path(tmp) / f"{name}-{tr}",
+                                            mode="lockstep", transport=tr)
+                    cols = hil.read_plant_csv(Path(tmp) / f"{name}-{tr}" / "hil" / "plant.csv", sc.arm.n)
+                except hil.HilError as exc:
+                    return _error(str(exc))
+                p = info["plant"]
+                lat = np.asarray(cols["latency_ns"], float)
+                lat = lat[lat >= 0] / 1e3
+                comp = np.asarray(cols["compute_ns"], float) / 1e3
+                r = {"scenario": name, "joints": sc.arm.n, "virtual_points": len(sc.virtual_points),
+                     "mode": "lockstep", "transport": tr, "lcm_url": info["lcm_url"],
+                     "steps": int(p["steps"]), "wall_s": p["wall_s"], "steps_per_s": p["steps_per_s"],
+                     "latency_us": {"p50": _pct(lat, 50), "p99": _pct(lat, 99), "max": float(lat.max())},
+                     "compute_us": {"p50": _pct(comp, 50), "p99": _pct(comp, 99), "max": float(comp.max())}}
+                results.append(r)
+                rows.append([name, f"{sc.arm.n}/{len(sc.virtual_points)}", tr, f"{r['steps']}",
+                             f"{r['steps_per_s']:,.0f}", f"{r['latency_us']['p50']:.1f}",
+                             f"{r['latency_us']['p99']:.1f}", f"{r['latency_us']['max']:.1f}",
+                             f"{r['compute_us']['p50']:.1f}", f"{r['compute_us']['p99']:.1f}"])
+        print(f"HIL lockstep, {a.duration:g} s at {a.rate:g} Hz per run (goal: >= 20,000 steps/s):")
+        print(_table(rows, ["scenario", "N/NV", "transport", "steps", "steps/s", "rtt p50 [us]",
+                            "rtt p99 [us]", "rtt max [us]", "step p50 [us]", "step p99 [us]"]))
+        print("rtt: plant publishes state k -> receives its command (steady clock); step: the "
+              "firmware's validate + control step + limits on this host (fixed point).")
+        if a.realtime:
+            if "netns" not in transports:
+                return _error("--realtime needs a private network namespace (root)")
+            rt_rows = []
+            for name in a.scenario or BENCH_SCENARIOS:
+                sc = scenarios.get(name)
+                try:
+                    run, info = hil.run_hil(sc, a.rate, a.duration, a.substeps, Path(tmp) / f"{name}-rt",
+                                            mode="realtime", transport="netns")
+                except hil.HilError as exc:
+                    return _error(str(exc))
+                tel, p = info["telemetry"] or {}, info["plant"]
+                r = {"scenario": name, "mode": "realtime", "transport": "netns", "steps": p.get("steps"),
+                     "periods_without_fresh_command": p.get("periods_without_fresh_command"),
+                     "firmware_overruns": tel.get("overruns"),
+                     "firmware_period_us_last_window": {k: tel.get(f"period_{k}_us") for k in
+                                                        ("mean", "min", "max", "std")}}
+                results.append(r)
+                w = r["firmware_period_us_last_window"]
+                rt_rows.append([name, f"{p.get('steps')}", f"{p.get('periods_without_fresh_command')}",
+                                f"{tel.get('overruns')}", f"{w['mean']:.1f}", f"{w['std']:.2f}",
+                                f"{w['min']:.1f}", f"{w['max']:.1f}"])
+            print(f"\nReal time, {a.duration:g} s at {a.rate:g} Hz (two processes, wall clock):")
+            print(_table(rt_rows, ["scenario", "states", "without fresh command", "fw overruns",
+                                   "period mean [us]", "std [us]", "min [us]", "max [us]"]))
+            print("period: the firmware loop's tick-to-tick interval over its last telemetry window.")
+    if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps({"rate_hz": a.rate, "duration_s": a.duration, "runs": results},
+                                  indent=2) + "\n")
+        print(f"wrote {out}")
+    return 0
+
+
 # ---------------------------------------------------------------------------------- probe
 class ProbeInputError(Exception):
     """Bad probe input: the message is for the user (exit 2)."""
@@ -694,8 +772,25 @@ def main(argv=None) -> int:
     ac.add_argument("--out", default=None, metavar="FILE.json", help="also write the numbers here")
     ac.add_argument("--jobs", type=_positive(int), default=os.cpu_count() or 1,
                     help="parallel processes, one scenario each (default: the number of CPUs)")
+    b = sub.add_parser("bench", help="host benchmarks: HIL lockstep throughput and latency",
+                       description="Wall-clock benchmarks on this host (never asserted by a test): "
+                                   "HIL lockstep throughput [control steps/s] and command round-trip "
+                                   "latency percentiles, per transport; --realtime adds the firmware "
+                                   "loop's period jitter in real-time mode. Target instruction counts: "
+                                   "`./tools/mpic target count`.")
+    b.add_argument("--scenario", action="append", choices=list(scenarios.SCENARIOS), metavar="NAME",
+                   help=f"a scenario (repeatable; default {', '.join(BENCH_SCENARIOS)})")
+    b.add_argument("--rate", type=_positive(float), default=sim.DEFAULT_RATE_HZ, metavar="HZ",
+                   help="control rate [Hz] (default %(default)g)")
+    b.add_argument("--substeps", type=_positive(int), default=sim.DEFAULT_SUBSTEPS,
+                   help="RK4 sub-steps per control period (default %(default)d)")
+    b.add_argument("--duration", type=_positive(float), default=2.0, metavar="S",
+                   help="simulated time per run [s] (default %(default)g)")
+    b.add_argument("--realtime", action="store_true", help="also run real time and report jitter")
+    b.add_argument("--out", default=None, metavar="FILE.json", help="also write the numbers here")
     a = p.parse_args(argv)
-    return {"sim": cmd_sim, "demo": cmd_demo, "probe": cmd_probe, "accuracy": cmd_accuracy}[a.cmd](a)
+    return {"sim": cmd_sim, "demo": cmd_demo, "probe": cmd_probe, "accuracy": cmd_accuracy,
+            "bench": cmd_bench}[a.cmd](a)
 
 
 if __name__ == "__main__":
