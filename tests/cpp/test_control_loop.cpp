@@ -576,6 +576,31 @@ TYPED_TEST(ControlLoopTyped, RejectedConfigKeepsTheRunningOneAndAnswersItsCode) 
   EXPECT_EQ(loop::to_double(a->last_controller_sample().t_s), 0.0);
 }
 
+TEST(ControlLoopConfig, ARangeRejectionDoesNotDisturbAnAcceptedPendingConfiguration) {
+  // A accepted (pending until the next tick), then B rejected by the fixed-point range check
+  // before any tick: A takes effect, exactly as in a twin that never saw B.
+  using S = fx::Fixed<25>;
+  auto a = std::make_unique<Loop<S>>();
+  auto b = std::make_unique<Loop<S>>();
+  loop::ConfigRequest first = circle_request(1);
+  first.config.end_effector.K[1][1] = 400.0;  // differs from the default 500 N/m
+  ASSERT_TRUE(a->configure(first).accepted);
+  ASSERT_TRUE(b->configure(first).accepted);
+  loop::ConfigRequest bad = circle_request(2);
+  bad.config.end_effector.K[1][1] = 1e9;
+  const loop::ConfigAck ack = a->configure(bad);
+  EXPECT_EQ(ack.error, static_cast<std::int32_t>(control::ConfigError::kRange));
+  Loop<S>::Command ca{}, cb{};
+  loop::WireSample w = wire(1, 0);
+  w.q_rad[0] += 0.05;  // off the circle: the stiffness matters
+  const auto s = raw<S>(w);
+  ASSERT_EQ(a->tick(0, &s, ca), Outcome::kCommand);
+  ASSERT_EQ(b->tick(0, &s, cb), Outcome::kCommand);
+  EXPECT_EQ(a->config_seq(), 1);
+  ca.status &= ~std::uint32_t{control::kStatusConfigRejected};
+  EXPECT_TRUE(same_command<S>(ca, cb));
+}
+
 // ------------------------------------------------------------------ deadlines, statistics
 TEST(ControlLoopDeadline, ATickStartingAfterItsSlotIsAnOverrunAndTheScheduleReAnchors) {
   auto l = configured_loop<fx::Fixed<25>>(loop::LoopOptions{true});

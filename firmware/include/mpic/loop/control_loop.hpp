@@ -311,15 +311,20 @@ class ControlLoop {
   /// request leaves the running configuration untouched. Not called during a tick.
   ConfigAck configure(const ConfigRequest& r) {
     ConfigAck ack{r.seq, false, kConfigOk, "ok"};
-    const std::int32_t e = check_and_prepare(r, scratch_);
+    bool reached_controller = false;
+    const std::int32_t e = check_and_prepare(r, scratch_, reached_controller);
     if (e == kConfigOk) {
       pending_ = scratch_;
       pending_valid_ = true;
       pending_seq_ = r.seq;
+      pending_config_ = r.config;
       ack.accepted = true;
       ++counters_.configs_accepted;
     } else {
       ++counters_.configs_rejected;
+      // Controller::configure converts into its pending slot before its range check fails:
+      // if an accepted configuration is still pending there, put it back (it passed before).
+      if (reached_controller && pending_valid_) (void)ctl_.configure(pending_config_);
     }
     config_rejected_ = e != kConfigOk;
     ack.error = e;
@@ -523,7 +528,7 @@ class ControlLoop {
     return periods * (active_valid_ ? active_.period_us : 0);
   }
 
-  std::int32_t check_and_prepare(const ConfigRequest& r, Params& p) {
+  std::int32_t check_and_prepare(const ConfigRequest& r, Params& p, bool& reached_controller) {
     if (r.version != kConfigVersion) return kConfigErrorVersion;
     const LoopSettings& ls = r.loop;
     if (ls.timeout_periods < kTimeoutPeriodsMin || ls.timeout_periods > kTimeoutPeriodsMax)
@@ -556,6 +561,7 @@ class ControlLoop {
       ok &= control::convert(pc.center_m[1], g.center_y_m);
     }
     if (!ok) return static_cast<std::int32_t>(control::ConfigError::kRange);
+    reached_controller = true;
     const control::ConfigError e = ctl_.configure(c);  // the controller's own (range) checks
     return static_cast<std::int32_t>(e);
   }
@@ -688,6 +694,7 @@ class ControlLoop {
   LoopOptions options_;
   Ctl ctl_{};
   Params active_{}, pending_{}, scratch_{};
+  control::Config pending_config_{};  ///< the accepted configuration not yet in force
   bool active_valid_ = false, pending_valid_ = false;
   std::int64_t config_seq_ = 0, pending_seq_ = 0;
   bool config_rejected_ = false;
