@@ -21,6 +21,7 @@ namespace {
 
 constexpr int64_t kNsPerS = 1000000000;
 constexpr double kUsPerS = 1e6;
+constexpr int64_t kReserveRecords = 100000;  // rows reserved up front (a 100-s run at 1 kHz)
 
 int64_t steady_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(
@@ -210,8 +211,9 @@ void PlantNode::publish_state(const Sample& s, int64_t seq, int64_t utime_us) {
 }
 
 int PlantNode::run() {
-  records_.clear();
-  records_.reserve(static_cast<std::size_t>(std::min<int64_t>(spec_.steps(), 10000000)));
+  if (ran_) return fail(kExitError, "PlantNode::run() runs once (the plant's state is consumed)");
+  ran_ = true;
+  records_.reserve(static_cast<std::size_t>(std::min<int64_t>(spec_.steps(), kReserveRecords)));
   int rc = configure();
   if (rc == kExitOk) rc = spec_.mode == Mode::kLockstep ? run_lockstep() : run_realtime();
   finish_stats();

@@ -79,7 +79,7 @@ class PlantNode {
   PlantNode& operator=(const PlantNode&) = delete;
 
   // Configuration handshake (if spec.config_path), the loop of spec.mode, then the CSV.
-  // Returns an ExitCode; on failure error() says why (also printed to stderr).
+  // Returns an ExitCode; on failure error() says why (also printed to stderr). Once per node.
   int run();
 
   const RunSpec& spec() const { return spec_; }
@@ -128,6 +128,7 @@ class PlantNode {
   bool ack_received_ = false;
   mpic::config_ack_t ack_{};
 
+  bool ran_ = false;
   RunStats stats_;
   std::vector<StepRecord> records_;
   std::vector<int64_t> latencies_ns_;

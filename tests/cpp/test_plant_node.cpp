@@ -221,6 +221,8 @@ TEST(PlantNode, MissingCommandIsATimeoutError) {
   EXPECT_EQ(node.run(), kExitError);
   EXPECT_NE(node.error().find("no torque_command_t answering state seq 1"), std::string::npos) << node.error();
   EXPECT_EQ(fw.states.size(), 1U);
+  EXPECT_EQ(node.run(), kExitError);  // the plant's state is consumed: once per node
+  EXPECT_NE(node.error().find("runs once"), std::string::npos) << node.error();
 }
 
 TEST(PlantNode, NoAckIsATimeoutError) {
