@@ -8,8 +8,6 @@
 #include "plant_sim.hpp"
 #include "run_spec.hpp"
 
-#include <nlohmann/json.hpp>
-
 #include <cstdio>
 #include <cstring>
 #include <exception>
@@ -124,30 +122,6 @@ int open_loop(const std::string& spec_path, const std::string& tau_path, const s
   return PlantNode::write_csv(out_path, n, rec) ? kExitOk : kExitError;
 }
 
-bool write_summary(const std::string& path, const PlantNode& node, int rc) {
-  const RunStats& s = node.stats();
-  nlohmann::json j = {
-      {"exit_code", rc},
-      {"error", node.error()},
-      {"mode", mode_name(node.spec().mode)},
-      {"rate_hz", node.spec().rate_hz},
-      {"steps", s.steps},
-      {"wall_s", s.wall_s},
-      {"steps_per_s", s.steps_per_s},
-      {"commands", s.commands},
-      {"commands_other", s.commands_other},
-      {"commands_bad", s.commands_bad},
-      {"periods_without_fresh_command", s.periods_without_fresh_command},
-      {"logged_events", s.logged_events},
-      {"latency_ns", {{"p50", s.latency_p50_ns}, {"p99", s.latency_p99_ns}, {"max", s.latency_max_ns}}},
-      {"config_error", s.config_error},
-      {"config_error_name", s.config_error_name},
-  };
-  std::ofstream out(path);
-  out << j.dump(2) << "\n";
-  return static_cast<bool>(out);
-}
-
 int run_node(int argc, char** argv) {
   std::string spec_path, lcm_url, mode, csv, log, summary;
   for (int i = 1; i < argc; ++i) {
@@ -191,7 +165,7 @@ int run_node(int argc, char** argv) {
               static_cast<long long>(s.latency_p50_ns), static_cast<long long>(s.latency_p99_ns),
               static_cast<long long>(s.latency_max_ns),
               static_cast<long long>(s.periods_without_fresh_command), rc);
-  if (!summary.empty() && !write_summary(summary, node, rc)) {
+  if (!summary.empty() && !node.write_summary(summary, rc)) {
     std::fprintf(stderr, "mpic_plant: cannot write %s\n", summary.c_str());
     return rc == kExitOk ? kExitError : rc;
   }

@@ -4,6 +4,8 @@
 #include "mpic/controller_config_t.hpp"
 #include "mpic/joint_state_t.hpp"
 
+#include <nlohmann/json.hpp>
+
 #include <poll.h>
 #include <time.h>
 
@@ -333,6 +335,30 @@ void PlantNode::finish_stats() {
   stats_.latency_p50_ns = percentile(v, 0.50);
   stats_.latency_p99_ns = percentile(v, 0.99);
   stats_.latency_max_ns = v.empty() ? -1 : v.back();
+}
+
+bool PlantNode::write_summary(const std::string& path, int rc) const {
+  const RunStats& s = stats_;
+  const nlohmann::json j = {
+      {"exit_code", rc},
+      {"error", error_},
+      {"mode", mode_name(spec_.mode)},
+      {"rate_hz", spec_.rate_hz},
+      {"steps", s.steps},
+      {"wall_s", s.wall_s},
+      {"steps_per_s", s.steps_per_s},
+      {"commands", s.commands},
+      {"commands_other", s.commands_other},
+      {"commands_bad", s.commands_bad},
+      {"periods_without_fresh_command", s.periods_without_fresh_command},
+      {"logged_events", s.logged_events},
+      {"latency_ns", {{"p50", s.latency_p50_ns}, {"p99", s.latency_p99_ns}, {"max", s.latency_max_ns}}},
+      {"config_error", s.config_error},
+      {"config_error_name", s.config_error_name},
+  };
+  std::ofstream out(path);
+  out << j.dump(2) << "\n";
+  return static_cast<bool>(out);
 }
 
 bool PlantNode::write_csv(const std::string& path, int n, const std::vector<StepRecord>& records) {

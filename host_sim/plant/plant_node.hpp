@@ -88,6 +88,10 @@ class PlantNode {
   const std::string& error() const { return error_; }
   const PlantSim& sim() const { return sim_; }
 
+  // The run's summary as JSON (keys in host_sim/README.md; exit_code = rc) to path; false on
+  // an I/O error. Shared by mpic_plant --summary and the one-process mpic_hil.
+  bool write_summary(const std::string& path, int rc) const;
+
   // Writes records in the CSV format of host_sim/README.md; false on an I/O error.
   static bool write_csv(const std::string& path, int n, const std::vector<StepRecord>& records);
 

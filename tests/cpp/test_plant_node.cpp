@@ -17,6 +17,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <string>
 #include <vector>
@@ -197,6 +198,15 @@ TEST(PlantNode, LockstepAnswersEveryStateAndLogsAllChannels) {
   EXPECT_EQ(count["MPIC_STATE"], steps);
   EXPECT_EQ(count["MPIC_COMMAND"], 2 * steps);
   EXPECT_EQ(events, node.stats().logged_events);
+
+  // The summary (mpic_plant --summary, mpic_hil).
+  const std::string summary = temp_path("summary.json");
+  ASSERT_TRUE(node.write_summary(summary, kExitOk));
+  std::ifstream sj(summary);
+  const std::string text((std::istreambuf_iterator<char>(sj)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("\"steps\": 51"), std::string::npos) << text;
+  EXPECT_NE(text.find("\"mode\": \"lockstep\""), std::string::npos) << text;
+  EXPECT_NE(text.find("\"logged_events\": " + std::to_string(events)), std::string::npos) << text;
 }
 
 TEST(PlantNode, RejectedConfigurationExitsWithItsError) {
