@@ -16,9 +16,6 @@
 #include <string>
 
 #include <lcm/lcm-cpp.hpp>
-#include <nlohmann/json.hpp>
-
-#include <fstream>
 
 #include "firmware_node.hpp"
 #include "plant_node.hpp"
@@ -42,24 +39,6 @@ int parse_int(const std::string& flag, const std::string& text) {
   const long v = std::strtol(text.c_str(), &end, 10);
   if (text.empty() || *end != '\0') throw std::invalid_argument(flag + ": not an integer: " + text);
   return static_cast<int>(v);
-}
-
-// TODO(lead): share with mpic_plant's --summary (host_sim/plant/main.cpp).
-bool write_run_summary(const std::string& path, const mpic::plant::PlantNode& node, int rc) {
-  const mpic::plant::RunStats& s = node.stats();
-  nlohmann::json j = {
-      {"exit_code", rc}, {"error", node.error()}, {"mode", mpic::plant::mode_name(node.spec().mode)},
-      {"rate_hz", node.spec().rate_hz}, {"steps", s.steps}, {"wall_s", s.wall_s},
-      {"steps_per_s", s.steps_per_s}, {"commands", s.commands}, {"commands_other", s.commands_other},
-      {"commands_bad", s.commands_bad},
-      {"periods_without_fresh_command", s.periods_without_fresh_command},
-      {"logged_events", s.logged_events},
-      {"latency_ns", {{"p50", s.latency_p50_ns}, {"p99", s.latency_p99_ns}, {"max", s.latency_max_ns}}},
-      {"config_error", s.config_error}, {"config_error_name", s.config_error_name},
-  };
-  std::ofstream out(path);
-  out << j.dump(2) << "\n";
-  return static_cast<bool>(out);
 }
 
 }  // namespace
@@ -137,7 +116,7 @@ int main(int argc, char** argv) {
                 static_cast<long long>(s.steps), s.wall_s, s.steps_per_s,
                 static_cast<long long>(s.latency_p50_ns), static_cast<long long>(s.latency_p99_ns),
                 static_cast<long long>(s.latency_max_ns), rc);
-    if (!summary.empty() && !write_run_summary(summary, node, rc)) {
+    if (!summary.empty() && !node.write_summary(summary, rc)) {
       std::fprintf(stderr, "mpic_hil: cannot write %s\n", summary.c_str());
       return rc == plant::kExitOk ? plant::kExitError : rc;
     }
