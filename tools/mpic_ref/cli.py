@@ -105,8 +105,9 @@ def cmd_sim(a) -> int:
                       "use --engine reference or firmware")
     if a.scalar is not None and a.engine not in ("firmware", "hil"):
         return _error("--scalar applies to --engine firmware and hil only")
-    if (a.mode is not None or a.transport is not None) and a.engine != "hil":
-        return _error("--mode and --transport apply to --engine hil only")
+    if (a.mode is not None or a.transport is not None or a.timeout_periods is not None) \
+            and a.engine != "hil":
+        return _error("--mode, --transport and --timeout-periods apply to --engine hil only")
     if a.engine == "firmware":
         return cmd_sim_firmware(a)
     if a.engine == "hil":
@@ -176,7 +177,8 @@ def _firmware_run(args):
     return name, _run((name, rate_hz, duration_s, substeps, "firmware", scalar))[1]
 
 
-def hil_runs(names, rate_hz, duration_s, substeps, out_dirs, mode, transport, scalar, jobs):
+def hil_runs(names, rate_hz, duration_s, substeps, out_dirs, mode, transport, scalar, jobs,
+             timeout_periods=hil.TIMEOUT_PERIODS):
     """HIL runs of the scenarios (one after the other: each is two busy processes), and the
     firmware-engine runs of the criteria window they are compared with (in parallel processes,
     started first). Returns {name: (run, wall s, info)}, {name: firmware run}."""
@@ -188,7 +190,8 @@ def hil_runs(names, rate_hz, duration_s, substeps, out_dirs, mode, transport, sc
         for n in names:
             t0 = time.perf_counter()
             run, info = hil.run_hil(scenarios.get(n), rate_hz, duration_s, substeps, out_dirs[n],
-                                    mode=mode, transport=transport, scalar=scalar)
+                                    mode=mode, transport=transport, scalar=scalar,
+                                    timeout_periods=timeout_periods)
             res[n] = (run, time.perf_counter() - t0, info)
         refs = dict(futs)
     return res, refs
@@ -196,7 +199,7 @@ def hil_runs(names, rate_hz, duration_s, substeps, out_dirs, mode, transport, sc
 
 def _hil_extra(info, window, wall):
     tel = info.get("telemetry") or {}
-    keep = ("mode", "faults", "steps", "overruns", "rejected_decode", "rejected_size",
+    keep = ("utime", "mode", "faults", "steps", "overruns", "rejected_decode", "rejected_size",
             "rejected_not_finite", "rejected_range", "rejected_seq", "timeouts", "saturated_steps",
             "torque_limit_steps", "slew_limit_steps", "near_singular_steps", "configs_accepted",
             "configs_rejected", "compute_mean_ns", "compute_max_ns", "channels")
@@ -231,7 +234,8 @@ def cmd_sim_hil(a) -> int:
     out = Path(a.out)
     dirs = {n: out if n == a.scenario else out / "hil" / f"baseline_{n}" for n in names}
     try:
-        res, refs = hil_runs(names, a.rate, duration, a.substeps, dirs, mode, transport, scalar, a.jobs)
+        res, refs = hil_runs(names, a.rate, duration, a.substeps, dirs, mode, transport, scalar, a.jobs,
+                             a.timeout_periods or hil.TIMEOUT_PERIODS)
     except (hil.HilError, ValueError, firmware.FirmwareLibraryError) as exc:
         return _error(str(exc))
     run_full, wall, info = res[a.scenario]
@@ -253,7 +257,8 @@ def cmd_sim_hil(a) -> int:
     tel = extra["firmware_telemetry"]
     rejected = sum(int(tel.get(k, 0)) for k in ("rejected_decode", "rejected_size",
                                                  "rejected_not_finite", "rejected_range", "rejected_seq"))
-    print(f"firmware: {tel.get('steps', '?')} steps, {rejected} states rejected, "
+    print(f"firmware (its last logged telemetry, t = {int(tel.get('utime', 0)) / 1e6:g} s): "
+          f"{tel.get('steps', '?')} steps, {rejected} states rejected, "
           f"{tel.get('timeouts', '?')} timeouts, faults 0x{int(tel.get('faults', 0)):x}")
     print(f"wrote {out}/trajectory.csv, target.csv, summary.json, run.lcmlog"
           f"{'' if a.no_plots else ', plots'} ({run_full.t.size} rows, {wall:.1f} s)")
@@ -312,22 +317,23 @@ def cmd_bench(a) -> int:
                 sc = scenarios.get(name)
                 try:
                     run, info = hil.run_hil(sc, a.rate, a.duration, a.substeps, Path(tmp) / f"{name}-rt",
-                                            mode="realtime", transport="netns")
+                                            mode="realtime", transport="netns",
+                                            timeout_periods=a.timeout_periods)
                 except hil.HilError as exc:
                     return _error(str(exc))
                 tel, p = info["telemetry"] or {}, info["plant"]
                 r = {"scenario": name, "mode": "realtime", "transport": "netns", "steps": p.get("steps"),
                      "periods_without_fresh_command": p.get("periods_without_fresh_command"),
-                     "firmware_overruns": tel.get("overruns"),
+                     "firmware_overruns": tel.get("overruns"), "firmware_timeouts": tel.get("timeouts"),
                      "firmware_period_us_last_window": {k: tel.get(f"period_{k}_us") for k in
                                                         ("mean", "min", "max", "std")}}
                 results.append(r)
                 w = r["firmware_period_us_last_window"]
                 rt_rows.append([name, f"{p.get('steps')}", f"{p.get('periods_without_fresh_command')}",
-                                f"{tel.get('overruns')}", f"{w['mean']:.1f}", f"{w['std']:.2f}",
+                                f"{tel.get('overruns')}", f"{tel.get('timeouts')}", f"{w['mean']:.1f}", f"{w['std']:.2f}",
                                 f"{w['min']:.1f}", f"{w['max']:.1f}"])
             print(f"\nReal time, {a.duration:g} s at {a.rate:g} Hz (two processes, wall clock):")
-            print(_table(rt_rows, ["scenario", "states", "without fresh command", "fw overruns",
+            print(_table(rt_rows, ["scenario", "states", "without fresh command", "fw overruns", "timeouts",
                                    "period mean [us]", "std [us]", "min [us]", "max [us]"]))
             print("period: the firmware loop's tick-to-tick interval over its last telemetry window.")
     if out is not None:
@@ -734,6 +740,10 @@ def main(argv=None) -> int:
                    help="--engine hil: netns (two processes, UDP multicast inside a private "
                         "network namespace; needs root), inproc (one process over memq://, "
                         "lockstep only), auto (netns if possible; default)")
+    s.add_argument("--timeout-periods", type=_positive(int), default=None, metavar="K",
+                   help="--engine hil: no valid state for K control periods -> safe mode "
+                        f"(default {hil.TIMEOUT_PERIODS}; a real-time run on a loaded, non-real-time "
+                        "host may need more)")
     s.add_argument("--out", required=True, metavar="DIR")
     s.add_argument("--duration", type=_positive(float), default=None, metavar="S",
                    help="simulated time [s] (default: the scenario's, 2 s)")
@@ -787,6 +797,8 @@ def main(argv=None) -> int:
     b.add_argument("--duration", type=_positive(float), default=2.0, metavar="S",
                    help="simulated time per run [s] (default %(default)g)")
     b.add_argument("--realtime", action="store_true", help="also run real time and report jitter")
+    b.add_argument("--timeout-periods", type=_positive(int), default=hil.TIMEOUT_PERIODS, metavar="K",
+                   help="real time: the firmware's state timeout [control periods] (default %(default)d)")
     b.add_argument("--out", default=None, metavar="FILE.json", help="also write the numbers here")
     a = p.parse_args(argv)
     return {"sim": cmd_sim, "demo": cmd_demo, "probe": cmd_probe, "accuracy": cmd_accuracy,

@@ -70,7 +70,7 @@ def _point_msg(t, src: firmware.MpicCtlPoint):
 
 
 def config_message(sc: Scenario, rate_hz: float, seq: int = 1, build_dir: Path = DEFAULT_BUILD,
-                   **limits):
+                   timeout_periods: int = TIMEOUT_PERIODS, **limits):
     """controller_config_t of a scenario: the same configuration as the firmware engine's
     (firmware.make_config), plus the loop settings."""
     t = lcmtypes(build_dir)
@@ -88,7 +88,7 @@ def config_message(sc: Scenario, rate_hz: float, seq: int = 1, build_dir: Path =
     m.num_virtual = int(c.num_virtual)
     m.virtual_points = [_point_msg(t, c.virtual_points[j]) for j in range(firmware.MAX_VIRTUAL)]
     m.W_diag = [float(x) for x in c.W_diag]
-    m.timeout_periods = TIMEOUT_PERIODS
+    m.timeout_periods = int(timeout_periods)
     m.safe_damping_Nms = [SAFE_DAMPING_NMS if k < n else 0.0 for k in range(firmware.MAX_JOINTS)]
     m.safe_tau_max_Nm = [SAFE_TAU_MAX_NM if k < n else 0.0 for k in range(firmware.MAX_JOINTS)]
     return m
@@ -242,7 +242,12 @@ def run_from_plant(sc: Scenario, rate_hz: float, substeps: int, cols: dict) -> "
 
 
 def last_telemetry(log_path: Path, build_dir: Path = DEFAULT_BUILD) -> dict | None:
-    """The last telemetry_t of the LCM log, as a dict (None if there is none)."""
+    """The last telemetry_t of the LCM log, as a dict, and the message count per channel.
+
+    The plant records the log, and stops when its last state is answered: in the two-process
+    run the firmware node's final telemetry_t (sent when it is stopped) comes later and is not
+    in it, so the counters are those of its last periodic telemetry (every 0.1 s of loop time;
+    `utime` says when). The one-process run logs the final one."""
     import lcm
     t = lcmtypes(build_dir)
     last = None
@@ -266,7 +271,7 @@ def last_telemetry(log_path: Path, build_dir: Path = DEFAULT_BUILD) -> dict | No
 
 def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_dir: Path,
             mode: str = "lockstep", transport: str = "auto", build_dir: Path = DEFAULT_BUILD,
-            scalar: str = "fixed"):
+            scalar: str = "fixed", timeout_periods: int = TIMEOUT_PERIODS):
     """One HIL run of a scenario. Returns (sim.Run of the plant's true trajectory, info dict:
     transport, plant summary (steps/s, latency), the firmware's last telemetry, files)."""
     import json
@@ -298,7 +303,10 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
     for stale in ("plant.csv", "plant_summary.json", "firmware_node.log"):
         (work / stale).unlink(missing_ok=True)
     log_path.unlink(missing_ok=True)
-    (work / "config.lcmbin").write_bytes(config_message(sc, rate_hz, build_dir=build_dir).encode())
+    if not (isinstance(timeout_periods, int) and timeout_periods >= 1):
+        raise HilError(f"the state timeout must be >= 1 control period, got {timeout_periods!r}")
+    msg = config_message(sc, rate_hz, build_dir=build_dir, timeout_periods=timeout_periods)
+    (work / "config.lcmbin").write_bytes(msg.encode())
     spec = plant_spec(sc, rate_hz, duration_s, substeps, mode, work, log_path)
     spec_path = work / "spec.json"
     spec_path.write_text(json.dumps(spec, indent=2) + "\n")
