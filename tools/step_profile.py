@@ -218,7 +218,19 @@ def profile(pcs: array, starts: list[int], syms: list[tuple[int, int, str]],
     return by_line, by_callee, by_symbol, innermost, compute_file
 
 
-def report(name: str, case, pcs: array, starts, syms, frames, top: int) -> None:
+def lines_in_file(pcs: array, frames, name: str) -> Counter:
+    """Instructions per line of the source file `name` (its outermost frame in that file, so
+    inclusive of what the line inlines; not of the out-of-line functions it calls)."""
+    out: Counter = Counter()
+    for pc in pcs:
+        hits = [(f, line) for _, f, line in (frames.get(pc) or []) if f.endswith(name)]
+        if hits:
+            out[hits[-1]] += 1
+    return out
+
+
+def report(name: str, case, pcs: array, starts, syms, frames, top: int,
+           files: list[str] | None = None) -> None:
     by_line, by_callee, by_symbol, innermost, compute_file = profile(pcs, starts, syms, frames)
     total = len(pcs)
     what = (f"{case.scenario}, {case.law}, N = {case.joints}, NV = {case.virtual_points}"
@@ -260,6 +272,17 @@ def report(name: str, case, pcs: array, starts, syms, frames, top: int) -> None:
     print("|---|---:|---:|")
     for fn, n in innermost.most_common(top):
         print(f"| {fn} | {n:,} | {100 * n / total:.1f} % |")
+    for fname in files or []:
+        counts = lines_in_file(pcs, frames, fname)
+        print(f"\nlines of {fname} (inclusive of what they inline, top {top}):\n")
+        print("| line | code | instructions | share |")
+        print("|---|---|---:|---:|")
+        for (path, line), n in counts.most_common(top):
+            text = Path(path).read_text().splitlines() if Path(path).exists() else []
+            code = text[line - 1].strip() if 0 < line <= len(text) else ""
+            code = code.replace("|", "\\|")
+            code = code if len(code) <= 70 else code[:67] + "..."
+            print(f"| {line} | `{code}` | {n:,} | {100 * n / total:.1f} % |")
 
 
 def main(argv: list[str]) -> int:
@@ -269,6 +292,9 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--scenario", action="append",
                         help="profile only this scenario (repeatable; default: all)")
     parser.add_argument("--top", type=int, default=DEFAULT_TOP, help="rows of the top lists")
+    parser.add_argument("--file", action="append", default=[],
+                        help="also list the heaviest lines of this source file (a name such "
+                             "as psd_pinv.hpp; repeatable)")
     args = parser.parse_args(argv)
     import bench_report  # tools/, stdlib only
 
@@ -290,7 +316,7 @@ def main(argv: list[str]) -> int:
     frames = resolve(addr2line, elf, pcs)
     print(f"step_profile: {manifest['cpu']}, {elf}")
     for name, seg in wanted:
-        report(name, parsed.cases.get(name), seg, starts, syms, frames, args.top)
+        report(name, parsed.cases.get(name), seg, starts, syms, frames, args.top, args.file)
     return 0
 
 

@@ -1289,6 +1289,64 @@ TYPED_TEST(LinalgProperties, PseudoInverseFindsTheRankOfRankDeficientInputs) {
               "|A P A - A| bound use %.3f\n", B::kName, worst);
 }
 
+// psd_pinv_factor on random symmetric PSD 3 x 3 matrices a = U diag(lambda) U^T (lambda_max
+// = 4, cond <= 1e3 on the kept eigenvalues, rank 3, 2, 1 or 0 with the null space in a random,
+// not axis-aligned, direction -- the fig9 case of the controller's G2): the rank found is the
+// true rank, h h^T is the Moore-Penrose a^+ (from the eigendecomposition) to >= 80 dB over
+// all trials and elements, and it is exactly symmetric. Also 6 x 6 (the kernel is generic).
+template <typename B, int K>
+void psd_pinv_trials(std::mt19937_64& rng, double& worst_snr_db) {
+  using T = typename B::Mass;  // Q22 in the fixed-point build: the controller's GramWork
+  using TY = la::UnitOf<T>;
+  std::uniform_int_distribution<int> rank_of(0, K);
+  double sum_ref = 0.0, sum_err = 0.0;
+  for (int trial = 0; trial < kRandomTrials; ++trial) {
+    fx::clear_overflow();
+    const int r = trial < 4 ? trial % (K + 1) : rank_of(rng);
+    const DMat u = random_orthogonal(rng, K);
+    std::vector<double> lam = spread(rng, K, 4.0, kPropCondMax);
+    for (int k = r; k < K; ++k) lam[static_cast<std::size_t>(k)] = 0.0;
+    DMat a(K, K), ref(K, K);
+    for (int i = 0; i < K; ++i)
+      for (int j = 0; j < K; ++j)
+        for (int k = 0; k < r; ++k) {
+          const double l = lam[static_cast<std::size_t>(k)];
+          a(i, j) += u(i, k) * l * u(j, k);
+          ref(i, j) += u(i, k) * u(j, k) / l;
+        }
+    double tr = 0.0;
+    for (int i = 0; i < K; ++i) tr += a(i, i);
+    const auto am = to_mat<T, K, K>(a);
+    la::Mat<T, K, K> h{};
+    const int rank = la::psd_pinv_factor<TY>(am, from_d<T>(std::max(1e-5 * tr, 1e-6)), h);
+    EXPECT_EQ(rank, r) << "trial " << trial;
+    EXPECT_FALSE(fx::overflowed()) << "trial " << trial;
+    la::Mat<typename B::TaskInertia, K, K> p{};  // a^+ <= 1 / lambda_min = 250: Q18
+    la::gram_a_at<typename B::TaskInertia>(h, p);
+    EXPECT_FALSE(fx::overflowed()) << "trial " << trial;
+    for (int i = 0; i < K; ++i)
+      for (int j = 0; j < K; ++j) {
+        EXPECT_EQ(to_d(p(i, j)), to_d(p(j, i)));
+        const double e = to_d(p(i, j)) - ref(i, j);
+        sum_ref += ref(i, j) * ref(i, j);
+        sum_err += e * e;
+      }
+  }
+  const double snr = 10.0 * std::log10(sum_ref / std::max(sum_err, 1e-300));
+  worst_snr_db = std::min(worst_snr_db, snr);
+  EXPECT_GE(snr, kSolveSnrBar_dB) << K << " x " << K;
+}
+
+TYPED_TEST(LinalgProperties, PsdPseudoInverseIsMoorePenroseAndFindsTheRank) {
+  using B = TypeParam;
+  std::mt19937_64 rng(29);
+  double worst = 1e9;
+  psd_pinv_trials<B, 3>(rng, worst);
+  psd_pinv_trials<B, 6>(rng, worst);
+  std::printf("[ linalg ] | property | %-6s | psd_pinv_factor: rank found = true rank (3x3, 6x6, "
+              "random null space); h h^T vs Moore-Penrose SNR %.1f dB\n", B::kName, worst);
+}
+
 // Near-singular (sigma_min = 1e-6, below rank_tol) and damped: the damped inverse stays
 // within 1/(2 lambda) whatever the conditioning and without the rank threshold doing it.
 TYPED_TEST(LinalgProperties, DampingBoundsTheSolution) {

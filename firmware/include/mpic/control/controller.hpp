@@ -93,8 +93,9 @@ T trace(const Mat<T, K, K>& a) {
 /// value ratio of ~3e-3). Between the fixed-point noise floor of a structurally singular
 /// Gram (~1e-7 relative) and the conditioning of the paper's postures (> 1e-3).
 inline constexpr double kRankRelTol = 1e-5;
-/// The same for singular values (the SVD of J_c in the first approach, the projected
-/// mobility of (52)): sqrt(kRankRelTol), relative to the Frobenius norm.
+/// The same for singular values (the SVD of J_c in the first approach): sqrt(kRankRelTol),
+/// relative to the Frobenius norm. (52)'s projected mobility Y is judged by the eigenvalues of
+/// Y^T Y against kRankRelTol |X_v|_F^2: the same threshold.
 inline constexpr double kSigmaRelTol = 3.1622776601683795e-3;
 
 template <typename Scalar, int N, int NV>
@@ -144,9 +145,16 @@ class Controller {
   /// in progress, if any, finishes with the old one). On error the old one stays in force.
   ConfigError configure(const Config& cfg) {
     ConfigError e = validate_config(cfg, N, NV);
-    if (e == ConfigError::kOk) e = convert_config(cfg, pending_);
+    // Converted into a staging copy first: a conversion that fails part-way (kRange) must not
+    // leave half of it in pending_, which may hold an accepted configuration not yet applied.
+    // (On the stack: configure() runs outside the control step.)
+    Params staged{};
+    if (e == ConfigError::kOk) e = convert_config(cfg, staged);
     rejected_ = e != ConfigError::kOk;
-    if (!rejected_) pending_valid_ = true;
+    if (!rejected_) {
+      pending_ = staged;
+      pending_valid_ = true;
+    }
     return e;
   }
 
@@ -177,13 +185,14 @@ class Controller {
   using Mobility = typename Types::mobility_type;
   using HalfMobility = typename Types::half_mobility_type;
   using TaskMobility = typename Types::task_mobility_type;
-  using Gram = typename Types::gram_type;
-  using GramInv = typename Types::gram_inv_type;
+  using GramWork = typename Types::gram_work_type;
+  using GramFactor = typename Types::gram_factor_type;
+  using InertiaFactor = typename Types::inertia_factor_type;
+  using ProjCoef = typename Types::proj_coef_type;
   using TaskInertia = typename Types::task_inertia_type;
   using WAccel = typename Types::weighted_accel_type;
   using TaskForce = typename Types::task_force_type;
   using Damping = typename Types::damping_type;
-  using ProjInv = typename Types::proj_inv_type;
   using Svd = typename Types::svd_type;
   using CmpM = typename Types::cmp_m_type;
   using CmpB = typename Types::cmp_b_type;
@@ -448,7 +457,7 @@ class Controller {
   /// Copy a Mat block.
   template <int R0, int C0, int R, int C, typename T, int RS, int CS>
   static Mat<T, R, C> block(const Mat<T, RS, CS>& a) {
-    Mat<T, R, C> out{};
+    Mat<T, R, C> out;  // written in full
     for (int i = 0; i < R; ++i)
       for (int j = 0; j < C; ++j) out(i, j) = a(R0 + i, C0 + j);
     return out;
@@ -503,10 +512,12 @@ class Controller {
     if constexpr (!std::is_floating_point_v<Scalar>) fx::clear_overflow();
     const Params& p = active_;
 
-    // 1. Kinematics of the task points, in J_c order [v1; v2; e].
+    // 1. Kinematics of the task points, in J_c order [v1; v2; e] (one pass of the link
+    // trigonometry for the points and the dynamics).
+    const auto motion = model::arm_motion(s.q_rad, s.qd_radps);
     for (int j = 0; j < kPoints; ++j) {
       const PointParams& pp = p.pts[j];
-      const auto pk = model::point_kinematics(p.dyn.geometry, s.q_rad, s.qd_radps, pp.point);
+      const auto pk = model::point_kinematics(p.dyn.geometry, motion, pp.point);
       Vec<Scalar, 3> X = pk.pose;
       Mat<Scalar, 3, N> J = pk.jacobian;
       Vec<ModelAccel, 3> jdq = pk.jdot_qdot;
@@ -534,15 +545,15 @@ class Controller {
       }
     }
     // 2. Dynamics, M^-1 J_c^T, S = J_c M^-1 J_c^T.
-    const auto dyn = model::dynamics(p.dyn, s.q_rad, s.qd_radps);
+    const auto dyn = model::dynamics(p.dyn, motion, s.qd_radps);
     constexpr Inertia kMinPivot = detail::konst<Inertia>(1e-4);
-    linalg::CholeskyFactor<Inertia, N> chol{};
+    linalg::CholeskyFactor<Inertia, N> chol;
     const bool m_ok = linalg::cholesky_factor(dyn.mass_matrix, kMinPivot, chol) == linalg::Status::kOk;
-    Mat<Scalar, N, kRows> jt{};
+    Mat<Scalar, N, kRows> jt;
     linalg::transpose(jc_, jt);
     // Y = L^-1 J_c^T, S = Y^T Y (exactly symmetric, and the error of the factor enters
     // once: cond(L) = sqrt(cond M)), X = L^-T Y = M^-1 J_c^T.
-    Mat<HalfMobility, N, kRows> y_half{};
+    Mat<HalfMobility, N, kRows> y_half;
     linalg::forward_substitute(chol, jt, y_half);
     linalg::back_substitute(chol, y_half, xm_);
     linalg::gram(y_half, s_);
@@ -550,23 +561,27 @@ class Controller {
     // and Lambda = S_ee^+ (41): the same matrix when no end-effector axis is free (one
     // pseudo-inverse then serves both).
     const auto s_ee = block<kE, kE, 3, 3>(s_);
-    Mat<TaskInertia, 3, 3> p1{};
+    Mat<TaskInertia, 3, 3> p1;
     int rank_e = 0;
     {
       const PointParams& e = p.pts[kEndEffector];
-      Mat<Gram, 3, 3> g1{};
+      Mat<GramWork, 3, 3> g1;
       linalg::congruence<TaskMobility>(e.c, s_ee, g1);
-      Mat<GramInv, 3, 3> g1_pinv{};
-      rank_e = linalg::pinv(g1, threshold(Tol::kEigen, detail::trace(g1)), g1_pinv);
-      linalg::congruence_t<typename Types::gram_c_type>(e.c, g1_pinv, p1);
+      rank_e = task_inertia(e.c, g1, threshold(Tol::kEigen, detail::trace(g1)), p1);
     }
     Mat<TaskInertia, 3, 3> lambda = p1;
     if (!p.pts[kEndEffector].all_axes_used) {
-      (void)linalg::pinv(s_ee, threshold(Tol::kEigen, detail::trace(s_ee)), lambda);
+      // Lambda = S_ee^+ (41) = h h^T.
+      Mat<GramWork, 3, 3> see;
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) see(i, j) = linalg::multiply<GramWork>(s_ee(i, j), one_unit());
+      Mat<GramFactor, 3, 3> h;
+      (void)linalg::psd_pinv_factor<Unit>(see, threshold(Tol::kEigen, detail::trace(see)), h);
+      linalg::gram_a_at<TaskInertia>(h, lambda);
     }
 
     // Task velocities J qd.
-    Vec<TaskVel, kRows> v{};
+    Vec<TaskVel, kRows> v;
     linalg::matvec(jc_, s.qd_radps, v);
 
     // 3. Dissipation (51) or (52): tau_d = -d P w, P w = w - J_e^T Lambda J_e M^-1 w.
@@ -576,10 +591,10 @@ class Controller {
         // w = [I - Y (Y^T Y)^+ Y^T] qd with Y = P^T M^-1 J_v^T: (52)'s
         // I - (J_v-bar^T P)^+ (J_v-bar^T P), the projector on the null space of J_v-bar^T P
         // (whose row space is that of Y^T).
-        Mat<Ratio, 3, kVRows> lam_sev{};
+        Mat<Ratio, 3, kVRows> lam_sev;
         Mat<TaskMobility, 3, kVRows> s_ev = block<kE, 0, 3, kVRows>(s_);
         linalg::matmul(lambda, s_ev, lam_sev);
-        Mat<Mobility, N, kVRows> y{};
+        Mat<Mobility, N, kVRows> y;
         for (int k = 0; k < N; ++k) {
           for (int c = 0; c < kVRows; ++c) {
             linalg::Dot<Mobility, Ratio> acc{};
@@ -588,11 +603,23 @@ class Controller {
             y(k, c) = acc.template result<Mobility>();
           }
         }
-        const auto xv = block<0, 0, N, kVRows>(xm_);
-        Mat<ProjInv, kVRows, N> y_pinv{};
-        linalg::pinv(y, threshold(Tol::kSigma, frobenius(xv)), y_pinv);
-        Vec<Momentum, kVRows> kcoef{};
-        linalg::matvec(y_pinv, s.qd_radps, kcoef);
+        // Pi qd = Y (Y^T Y)^+ Y^T qd with (Y^T Y)^+ = h h^T (psd_pinv_factor); the rank
+        // threshold kRankRelTol |X_v|_F^2 on the eigenvalues of Y^T Y is kSigmaRelTol |X_v|_F
+        // on the singular values of Y.
+        Mat<GramWork, kVRows, kVRows> yty;
+        linalg::gram(y, yty);
+        linalg::Dot<Mobility, Mobility> xv_sq{};
+        for (int k = 0; k < N; ++k)
+          for (int c = 0; c < kVRows; ++c) xv_sq.mac(xm_(k, c), xm_(k, c));
+        Mat<GramFactor, kVRows, kVRows> h;
+        (void)linalg::psd_pinv_factor<Unit>(
+            yty, threshold(Tol::kEigen, xv_sq.template result<GramWork>()), h);
+        Vec<MobRate, kVRows> u;
+        linalg::matvec_t(y, s.qd_radps, u);
+        Vec<ProjCoef, kVRows> hu;
+        linalg::matvec_t(h, u, hu);
+        Vec<Momentum, kVRows> kcoef;
+        linalg::matvec(h, hu, kcoef);
         for (int k = 0; k < N; ++k) {
           linalg::Dot<Mobility, Momentum> acc{};
           for (int c = 0; c < kVRows; ++c) acc.mac(y(k, c), kcoef(c));
@@ -600,15 +627,15 @@ class Controller {
         }
       }
     }
-    Vec<Torque, N> tau_d{};
+    Vec<Torque, N> tau_d;
     {
-      Vec<MobRate, 3> se{};
+      Vec<MobRate, 3> se;
       for (int r = 0; r < 3; ++r) {
         linalg::Dot<Mobility, Rate> acc{};
         for (int k = 0; k < N; ++k) acc.mac(xm_(k, kE + r), w(k));
         se(r) = acc.template result<MobRate>();
       }
-      Vec<Momentum, 3> pe{};
+      Vec<Momentum, 3> pe;
       linalg::matvec(lambda, se, pe);
       for (int k = 0; k < N; ++k) {
         linalg::Dot<Scalar, Momentum> acc{};
@@ -619,12 +646,12 @@ class Controller {
     }
 
     // 4. Natural task acceleration nu = S F_c + (M^-1 J_c^T)^T tau_d.
-    Vec<Force, kRows> f_c{};
+    Vec<Force, kRows> f_c;
     for (int r = 0; r < kPointRows; ++r) {
       f_c(kE + r) = s.f_e(r);
       for (int j = 0; j < NV; ++j) f_c(3 * j + r) = s.f_v[j](r);
     }
-    Vec<TaskAccel, kRows> nu{};
+    Vec<TaskAccel, kRows> nu;
     for (int i = 0; i < kRows; ++i) {
       linalg::Dot<TaskMobility, Force> a1{};
       for (int c = 0; c < kRows; ++c) a1.mac(s_(i, c), f_c(c));
@@ -634,14 +661,14 @@ class Controller {
     }
 
     // 5. Period-average deviations and the targets' task accelerations.
-    Vec<Scalar, kRows> dx{};
-    Vec<TaskVel, kRows> dxd{};
-    Vec<TaskAccel, kRows> add{};
+    Vec<Scalar, kRows> dx;  // the loops below write every row
+    Vec<TaskVel, kRows> dxd;
+    Vec<TaskAccel, kRows> add;
     for (int j = 0; j < kPoints; ++j) {
       const PointParams& pp = p.pts[j];
-      Vec<Scalar, 3> x0{}, x1{};
-      Vec<TaskVel, 3> v0{}, v1{};
-      Vec<TaskAccel, 3> a0{}, a1{};
+      Vec<Scalar, 3> x0, x1;  // desired() writes them in full
+      Vec<TaskVel, 3> v0, v1;
+      Vec<TaskAccel, 3> a0, a1;
       desired(pp, s.t_s, x0, v0, a0);
       desired(pp, s.t_s + p.dt_s, x1, v1, a1);
       for (int r = 0; r < 3; ++r) {
@@ -662,11 +689,11 @@ class Controller {
         add(i) = linalg::multiply<TaskAccel>(a0(r) + a1(r), half_unit());
       }
     }
-    Vec<TaskForce, kRows> f_task{};
+    Vec<TaskForce, kRows> f_task;
     if (p.law == Law::kFirst) {
       out.level_rank[0] = first_approach(p, dx, dxd, add, f_c, nu, f_task);
     } else {
-      Vec<TaskAccel, kRows> a{};
+      Vec<TaskAccel, kRows> a;  // every point's rows
       for (int j = 0; j < kPoints; ++j) target_accel(p.pts[j], j, dx, dxd, add, f_c, a);
       hierarchical(p, p1, a, nu, f_task, out.level_rank[1]);
       out.level_rank[0] = rank_e;
@@ -718,6 +745,20 @@ class Controller {
     }
   }
 
+  /// A level's task inertia P = C^T G^+ C (step 6) from its Gram matrix G = C (J Q J^T) C^T:
+  /// G^+ = h h^T (psd_pinv_factor, eigenvalues of G at or below rank_tol dropped), so
+  /// P = n n^T with n = C^T h (exactly symmetric, positive semi-definite). Returns rank G.
+  template <int K>
+  static int task_inertia(const Mat<SqrtMass, K, K>& c, const Mat<GramWork, K, K>& g,
+                          GramWork rank_tol, Mat<TaskInertia, K, K>& p_out) {
+    Mat<GramFactor, K, K> h;
+    const int rank = linalg::psd_pinv_factor<Unit>(g, rank_tol, h);
+    Mat<InertiaFactor, K, K> n;
+    linalg::matmul_at_b(c, h, n);
+    linalg::gram_a_at<TaskInertia>(n, p_out);
+    return rank;
+  }
+
   static Unit one_unit() { return linalg::ScalarOps<Unit>::one(); }
   /// bit if cond, else 0, without a branch.
   static std::uint32_t flag(bool cond, StatusBit bit) {
@@ -758,9 +799,9 @@ class Controller {
                     const Vec<TaskAccel, kRows>& a, const Vec<TaskAccel, kRows>& nu,
                     Vec<TaskForce, kRows>& f, std::int32_t& rank_v) const {
     // Level 1: z1 = P1 (a_e - nu_e).
-    Vec<TaskAccel, 3> de{};
+    Vec<TaskAccel, 3> de;
     for (int r = 0; r < 3; ++r) de(r) = a(kE + r) - nu(kE + r);
-    Vec<TaskForce, 3> z1{};
+    Vec<TaskForce, 3> z1;
     linalg::matvec(p1, de, z1);
     f = Vec<TaskForce, kRows>::zero();
     for (int r = 0; r < 3; ++r) f(kE + r) = z1(r);
@@ -770,7 +811,7 @@ class Controller {
       const auto s_ve = block<0, kE, kVRows, 3>(s_);
       const auto s_vv = block<0, 0, kVRows, kVRows>(s_);
       // nu_v after level 1: nu_v + S_ve z1; dv = a_v - that.
-      Vec<TaskAccel, kVRows> dv{};
+      Vec<TaskAccel, kVRows> dv;
       for (int i = 0; i < kVRows; ++i) {
         linalg::Dot<TaskMobility, TaskForce> acc{};
         for (int r = 0; r < 3; ++r) acc.mac(s_ve(i, r), z1(r));
@@ -778,9 +819,9 @@ class Controller {
       }
       // T = S_vv - S_ve P1 S_ev (J_v M^-1 J_v^T in the end-effector's null space);
       // G2 = C_v T C_v^T, its rank judged against C_v S_vv C_v^T.
-      Mat<Ratio, kVRows, 3> sp{};
+      Mat<Ratio, kVRows, 3> sp;
       linalg::matmul(s_ve, p1, sp);
-      Mat<TaskMobility, kVRows, kVRows> t{};
+      Mat<TaskMobility, kVRows, kVRows> t;
       for (int i = 0; i < kVRows; ++i) {
         for (int j = i; j < kVRows; ++j) {
           linalg::Dot<Ratio, TaskMobility> acc{};
@@ -790,24 +831,22 @@ class Controller {
           t(j, i) = t(i, j);
         }
       }
-      Mat<Gram, kVRows, kVRows> g2{}, h2{};
+      Mat<GramWork, kVRows, kVRows> g2, h2;
       linalg::congruence<TaskMobility>(p.c_v, t, g2);
       linalg::congruence<TaskMobility>(p.c_v, s_vv, h2);
-      Mat<GramInv, kVRows, kVRows> g2_pinv{};
-      rank_v = linalg::pinv(g2, threshold(Tol::kEigen, detail::trace(h2)), g2_pinv);
-      // z2 = C_v^T G2^+ C_v dv.
-      Mat<TaskInertia, kVRows, kVRows> p2{};
-      linalg::congruence_t<typename Types::gram_c_type>(p.c_v, g2_pinv, p2);
-      Vec<TaskForce, kVRows> z2{};
+      // z2 = P2 dv, P2 = C_v^T G2^+ C_v.
+      Mat<TaskInertia, kVRows, kVRows> p2;
+      rank_v = task_inertia(p.c_v, g2, threshold(Tol::kEigen, detail::trace(h2)), p2);
+      Vec<TaskForce, kVRows> z2;
       linalg::matvec(p2, dv, z2);
       // f_v = z2, f_e = z1 - P1 S_ev z2.
-      Vec<TaskAccel, 3> sz{};
+      Vec<TaskAccel, 3> sz;
       for (int r = 0; r < 3; ++r) {
         linalg::Dot<TaskMobility, TaskForce> acc{};
         for (int i = 0; i < kVRows; ++i) acc.mac(s_ve(i, r), z2(i));
         sz(r) = acc.template result<TaskAccel>();
       }
-      Vec<TaskForce, 3> pz{};
+      Vec<TaskForce, 3> pz;
       linalg::matvec(p1, sz, pz);
       for (int r = 0; r < 3; ++r) f(kE + r) = z1(r) - pz(r);
       for (int i = 0; i < kVRows; ++i) f(i) = z2(i);

@@ -32,14 +32,11 @@ struct ControlTypes {
   using mobility_type = Scalar;       ///< M^-1 J^T, its projections [1/(kg m)]
   using half_mobility_type = Scalar;  ///< L^-1 J^T (Cholesky intermediate) [1/(kg^1/2)]
   using task_mobility_type = Scalar;  ///< J M^-1 J^T [1/kg]
-  using gram_type = Scalar;           ///< C J M^-1 J^T C^T, dimensionless
-  using gram_inv_type = Scalar;       ///< its pseudo-inverse, dimensionless
   using task_inertia_type = Scalar;   ///< Lambda, C^T G^+ C [kg]
   using weighted_accel_type = Scalar; ///< C (a - J qdd) [kg^1/2 m/s^2]
   using task_force_type = Scalar;     ///< task-space forces of the levels [N]
   using torque_type = Scalar;         ///< joint torques [N m]
   using damping_type = Scalar;        ///< d [N m s/rad]
-  using proj_inv_type = Scalar;       ///< (P^T M^-1 J_v^T)^+ of (52) [kg m]
   using svd_type = Scalar;            ///< J_c in the SVD of the first approach [m]
   using cmp_m_type = Scalar;          ///< H_M = U^T W^2 M_c^-1 W^2 U [1/kg]
   using cmp_b_type = Scalar;          ///< H_B [s/N m]
@@ -58,7 +55,10 @@ struct ControlTypes {
   using inv_time_sq_type = Scalar;    ///< 1 / tf^2 [1/s^2]
   using chol_tmp_type = Scalar;       ///< l^-1 of the first approach's SPD inverses
   using spd_work_type = Scalar;       ///< the matrices of those inverses
-  using gram_c_type = Scalar;         ///< G^+ C, the intermediate of P = C^T G^+ C [kg^-1/2]
+  using gram_work_type = Scalar;      ///< a level's G = C J Q J^T C^T (and Y^T Y of (52)), dimensionless
+  using gram_factor_type = Scalar;    ///< h with G^+ = h h^T
+  using inertia_factor_type = Scalar; ///< C^T h: P = (C^T h)(C^T h)^T [kg^1/2]
+  using proj_coef_type = Scalar;      ///< h^T Y^T qd of (52)'s projector [(kg m)^1/2 /s]
 };
 
 /// Fixed point: the Q formats (Fixed<F>: LSB 2^-F, range +-2^(29-F)).
@@ -77,14 +77,11 @@ struct ControlTypes<fx::Fixed<F>> {
   using mobility_type = fx::Fixed<22>;       // +-128
   using half_mobility_type = fx::Fixed<23>;  // +-64
   using task_mobility_type = fx::Fixed<21>;  // +-256 1/kg
-  using gram_type = fx::Fixed<24>;           // +-32
-  using gram_inv_type = fx::Fixed<17>;       // +-4096
   using task_inertia_type = fx::Fixed<18>;   // +-2048 kg
   using weighted_accel_type = fx::Fixed<15>; // +-16384
   using task_force_type = fx::Fixed<16>;     // +-8192 N
   using torque_type = fx::Fixed<16>;         // +-8192 N m
   using damping_type = fx::Fixed<20>;        // +-512 N m s/rad
-  using proj_inv_type = fx::Fixed<16>;       // +-8192 kg m
   using svd_type = fx::Fixed<25>;            // +-16 m
   using cmp_m_type = fx::Fixed<24>;          // +-32 1/kg
   using cmp_b_type = fx::Fixed<26>;          // +-8
@@ -103,7 +100,10 @@ struct ControlTypes<fx::Fixed<F>> {
   using inv_time_sq_type = fx::Fixed<20>;    // +-512 1/s^2
   using chol_tmp_type = fx::Fixed<20>;       // +-512
   using spd_work_type = fx::Fixed<24>;       // +-32
-  using gram_c_type = fx::Fixed<21>;         // +-256
+  using gram_work_type = fx::Fixed<22>;      // +-128: trace G; 1/sqrt(eigenvalue) for eigenvalues >= 6e-5
+  using gram_factor_type = fx::Fixed<22>;    // +-128
+  using inertia_factor_type = fx::Fixed<23>; // +-64 kg^1/2 (P = n n^T within Q18)
+  using proj_coef_type = fx::Fixed<18>;      // +-2048
 };
 
 /// double -> T for the configuration path: false if x does not fit T's range.

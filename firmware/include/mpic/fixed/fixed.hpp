@@ -87,8 +87,10 @@ class Fixed {
   static constexpr int kFracBits = F;  ///< fractional bits of the format
   static constexpr raw_type kOneRaw = raw_type{1} << F;  ///< raw value of 1.0
 
-  /// Zero.
-  constexpr Fixed() noexcept = default;
+  /// Trivial: value-initialisation (`Fixed<F>{}`, `Fixed<F>()`, a `Mat<...> m{}`) gives
+  /// zero; a plain declaration (`Fixed<F> x;`, `Mat<...> m;`) leaves the value unspecified,
+  /// for workspaces that are written in full before they are read (no zeroing cost).
+  Fixed() noexcept = default;
 
   /// From a raw integer, saturated to the range (noting an overflow).
   static Fixed from_raw(std::int64_t raw) noexcept { return Fixed(saturate(raw)); }
@@ -157,7 +159,7 @@ class Fixed {
 
  private:
   constexpr explicit Fixed(raw_type raw) noexcept : raw_(raw) {}
-  raw_type raw_ = 0;
+  raw_type raw_;
 };
 
 /// a * b in another format Fo, with one rounding (the product is exact in 64 bits).

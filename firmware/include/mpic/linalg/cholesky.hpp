@@ -89,7 +89,7 @@ void back_substitute(const CholeskyFactor<T, N>& f, const Mat<TY, N, K>& y, Mat<
 /// Solve a x = b with the factor of a (x = l^-T l^-1 b), the intermediate l^-1 b in TY.
 template <typename TY, typename TX, typename T, typename TB, int N, int K>
 void cholesky_solve(const CholeskyFactor<T, N>& f, const Mat<TB, N, K>& b, Mat<TX, N, K>& x) {
-  Mat<TY, N, K> y{};
+  Mat<TY, N, K> y;  // written in full
   forward_substitute(f, b, y);
   back_substitute(f, y, x);
 }
@@ -98,7 +98,7 @@ void cholesky_solve(const CholeskyFactor<T, N>& f, const Mat<TB, N, K>& b, Mat<T
 /// of cholesky_factor(a, min_pivot).
 template <typename TY, typename TX, typename T, typename TB, int N, int K>
 Status spd_solve(const Mat<T, N, N>& a, T min_pivot, const Mat<TB, N, K>& b, Mat<TX, N, K>& x) {
-  CholeskyFactor<T, N> f{};
+  CholeskyFactor<T, N> f;  // written in full
   const Status status = cholesky_factor(a, min_pivot, f);
   cholesky_solve<TY>(f, b, x);
   return status;

@@ -9,6 +9,7 @@
 //   cholesky.hpp     cholesky_factor, forward/back_substitute, cholesky_solve, spd_solve
 //   sym_inverse.hpp  sym_inverse2, sym_inverse3 (adjugate / determinant)
 //   jacobi_svd.hpp   jacobi_svd, pinv, pinv_damped (one-sided Jacobi, fixed sweeps)
+//   psd_pinv.hpp     psd_pinv_factor (PSD pseudo-inverse a^+ = h h^T, pivoted Cholesky)
 #pragma once
 
 #include "mpic/linalg/mat.hpp"
@@ -19,3 +20,4 @@
 #include "mpic/linalg/cholesky.hpp"
 #include "mpic/linalg/sym_inverse.hpp"
 #include "mpic/linalg/jacobi_svd.hpp"
+#include "mpic/linalg/psd_pinv.hpp"

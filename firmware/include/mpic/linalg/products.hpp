@@ -85,13 +85,26 @@ void gram(const Mat<TA, R, C>& a, Mat<TC, C, C>& out) {
   }
 }
 
+/// out = a a^T (R x R, symmetric): the upper triangle is computed and mirrored.
+template <typename TC, typename TA, int R, int C>
+void gram_a_at(const Mat<TA, R, C>& a, Mat<TC, R, R>& out) {
+  for (int i = 0; i < R; ++i) {
+    for (int j = i; j < R; ++j) {
+      Dot<TA, TA> acc{};
+      for (int k = 0; k < C; ++k) acc.mac(a(i, k), a(j, k));
+      out(i, j) = acc.template result<TC>();
+      out(j, i) = out(i, j);
+    }
+  }
+}
+
 /// out = a s a^T for a symmetric s (a is R x K, s is K x K; out is R x R, exactly symmetric).
 /// Two stages, each rounded once: t = s a^T into TT (K x R, the caller's choice of type for
 /// the intermediate), then the upper triangle of a t, mirrored. e.g. J M^-1 J^T from
 /// s = M^-1, or from a = J and the solve's M^-1 J^T through matmul() instead.
 template <typename TT, typename TC, typename TA, typename TS, int R, int K>
 void congruence(const Mat<TA, R, K>& a, const Mat<TS, K, K>& s, Mat<TC, R, R>& out) {
-  Mat<TT, K, R> t{};
+  Mat<TT, K, R> t;  // written in full
   matmul_a_bt(s, a, t);  // t = s a^T
   for (int i = 0; i < R; ++i) {
     for (int j = i; j < R; ++j) {
@@ -108,7 +121,7 @@ void congruence(const Mat<TA, R, K>& a, const Mat<TS, K, K>& s, Mat<TC, R, R>& o
 /// a^T t, mirrored.
 template <typename TT, typename TC, typename TA, typename TS, int K, int C>
 void congruence_t(const Mat<TA, K, C>& a, const Mat<TS, K, K>& s, Mat<TC, C, C>& out) {
-  Mat<TT, K, C> t{};
+  Mat<TT, K, C> t;  // written in full
   matmul(s, a, t);  // t = s a
   for (int i = 0; i < C; ++i) {
     for (int j = i; j < C; ++j) {

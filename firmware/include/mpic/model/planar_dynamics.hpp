@@ -140,20 +140,25 @@ void bias_from(const DynamicsParams<Scalar, N>& p, const CentreTerms<Scalar, N>&
 
 }  // namespace detail
 
+/// M(q) [kg m^2] and h(q, qd) [N m] from a shared ArmMotion of (q, qd) (bit for bit the same
+/// as from q and qd); qd_radps [rad/s] for the friction term.
+template <typename Scalar, int N>
+Dynamics<Scalar, N> dynamics(const DynamicsParams<Scalar, N>& p, const ArmMotion<Scalar, N>& motion,
+                             const Vec<typename ModelTypes<Scalar>::rate_type, N>& qd_radps) {
+  detail::CentreTerms<Scalar, N> c;
+  detail::centre_terms(p, motion.trig, motion.omega_sq, c);
+  Dynamics<Scalar, N> out;
+  detail::mass_matrix_from(p, c, out.mass_matrix);
+  detail::bias_from(p, c, qd_radps, out.bias);
+  return out;
+}
+
 /// M(q) [kg m^2] and h(q, qd) [N m] at joint angles q_rad [rad] and joint velocities
 /// qd_radps [rad/s], from one pass of the trigonometry.
 template <typename Scalar, int N>
 Dynamics<Scalar, N> dynamics(const DynamicsParams<Scalar, N>& p, const Vec<Scalar, N>& q_rad,
                              const Vec<typename ModelTypes<Scalar>::rate_type, N>& qd_radps) {
-  const auto t = detail::link_trig(q_rad);
-  typename ModelTypes<Scalar>::rate_sq_type omega_sq[detail::extent(N)]{};
-  detail::link_rates_sq<Scalar, N>(qd_radps, omega_sq);
-  detail::CentreTerms<Scalar, N> c{};
-  detail::centre_terms(p, t, omega_sq, c);
-  Dynamics<Scalar, N> out{};
-  detail::mass_matrix_from(p, c, out.mass_matrix);
-  detail::bias_from(p, c, qd_radps, out.bias);
-  return out;
+  return dynamics(p, arm_motion(q_rad, qd_radps), qd_radps);
 }
 
 /// M(q) [kg m^2] alone (no velocity terms).

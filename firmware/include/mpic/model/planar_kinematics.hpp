@@ -189,7 +189,7 @@ struct LinkTrig {
 template <typename Scalar, int N>
 LinkTrig<Scalar, N> link_trig(const Vec<Scalar, N>& q_rad) {
   using M = Math<Scalar>;
-  LinkTrig<Scalar, N> t{};
+  LinkTrig<Scalar, N> t;  // written in full
   Scalar phi_rad = linalg::ScalarOps<Scalar>::zero();
   typename M::angle_sum_type angle_sum{};
   for (int j = 0; j < N; ++j) {
@@ -345,22 +345,46 @@ struct PointKinematics {
   Vec<typename ModelTypes<Scalar>::accel_type, kPoseDim> jdot_qdot;  ///< as point_jdot_qdot
 };
 
+/// The link trigonometry and squared link rates of one arm state, computed once and shared
+/// by the kinematics of several points and the dynamics (point_kinematics, dynamics).
+template <typename Scalar, int N>
+struct ArmMotion {
+  detail::LinkTrig<Scalar, N> trig;                                   ///< link angles, cos, sin
+  typename ModelTypes<Scalar>::rate_sq_type omega_sq[detail::extent(N)];  ///< omega_j^2 [rad^2/s^2]
+};
+
+/// ArmMotion at joint angles q_rad [rad] and joint velocities qd_radps [rad/s].
+template <typename Scalar, int N>
+ArmMotion<Scalar, N> arm_motion(const Vec<Scalar, N>& q_rad,
+                                const Vec<typename ModelTypes<Scalar>::rate_type, N>& qd_radps) {
+  ArmMotion<Scalar, N> m;  // written in full
+  m.trig = detail::link_trig(q_rad);
+  detail::link_rates_sq<Scalar, N>(qd_radps, m.omega_sq);
+  return m;
+}
+
+/// point_kinematics from a shared ArmMotion (bit for bit the same as from q and qd).
+template <typename Scalar, int N>
+PointKinematics<Scalar, N> point_kinematics(const ArmParams<Scalar, N>& arm,
+                                            const ArmMotion<Scalar, N>& motion,
+                                            const LinkPoint<Scalar>& point) {
+  detail::check_point(arm, point);
+  PointKinematics<Scalar, N> out;
+  out.pose = detail::pose_from(arm, motion.trig, point);
+  out.jacobian = detail::jacobian_from(arm, motion.trig, point);
+  detail::jdot_qdot_xy(arm, motion.trig, motion.omega_sq, point, out.jdot_qdot(kAxisX),
+                       out.jdot_qdot(kAxisY));
+  out.jdot_qdot(kAxisPhi) = typename ModelTypes<Scalar>::accel_type{};
+  return out;
+}
+
 /// point_pose, point_jacobian and point_jdot_qdot sharing the link trigonometry.
 template <typename Scalar, int N>
 PointKinematics<Scalar, N> point_kinematics(
     const ArmParams<Scalar, N>& arm, const Vec<Scalar, N>& q_rad,
     const Vec<typename ModelTypes<Scalar>::rate_type, N>& qd_radps,
     const LinkPoint<Scalar>& point) {
-  using Types = ModelTypes<Scalar>;
-  detail::check_point(arm, point);
-  const auto t = detail::link_trig(q_rad);
-  typename Types::rate_sq_type omega_sq[detail::extent(N)]{};
-  detail::link_rates_sq<Scalar, N>(qd_radps, omega_sq);
-  PointKinematics<Scalar, N> out{};
-  out.pose = detail::pose_from(arm, t, point);
-  out.jacobian = detail::jacobian_from(arm, t, point);
-  detail::jdot_qdot_xy(arm, t, omega_sq, point, out.jdot_qdot(kAxisX), out.jdot_qdot(kAxisY));
-  return out;
+  return point_kinematics(arm, arm_motion(q_rad, qd_radps), point);
 }
 
 }  // namespace mpic::model

@@ -1,0 +1,137 @@
+// Moore-Penrose pseudo-inverse of a small symmetric positive semi-definite matrix (the
+// controller's 3 x 3 Gram matrices: a level's G = C J Q J^T C^T, the Y^T Y of (52)) as a
+// factor, a^+ = h h^T, from a rank-revealing Cholesky factorisation -- the same instructions
+// for every input and every rank, no SVD.
+//
+// Method (docs/linalg.md, "PSD pseudo-inverse"):
+//   1. Cholesky with diagonal pivoting, in the original coordinates: K steps; step k takes the
+//      largest remaining diagonal d = r(p, p) of the residual r (initially a) among the rows
+//      not taken yet (branch-free selects), keeps it iff d > rank_tol, and then
+//      f_k = r(:, p) / sqrt(d) (zero if dropped) and r <- r - f_k f_k^T. Since the pivot is
+//      the largest diagonal left, what is dropped is the whole residual, whose trace is at most
+//      K rank_tol: a ~ F F^T with F = [f_0 .. f_{K-1}] of full column rank on the kept columns
+//      (a permuted lower-trapezoidal factor).
+//   2. a^+ = F (F^T F)^-2 F^T (Moore-Penrose for a = F F^T with F of full column rank:
+//      the four Penrose conditions hold), i.e. a^+ = h h^T with h = F (F^T F)^-1. F^T F is
+//      factored by Cholesky with the dropped rows and columns replaced by the identity (F's
+//      dropped columns are zero, so they stay zero in h): h^T = (F^T F)^-1 F^T by one
+//      cholesky_solve with K right-hand sides. For a full-rank a, h = F^-T (h h^T = a^-1).
+// Returns the rank (kept pivots). rank_tol is absolute, in the units of a (an eigenvalue-like
+// threshold: every kept pivot is >= the smallest eigenvalue, and a pivot at or below rank_tol
+// means the residual's largest diagonal, hence its eigenvalues, are at most rank_tol).
+//
+// Fixed point: F and F^T F in T (a's format: |F_ij| <= sqrt(a_ii), (F^T F)_jj <= trace a);
+// each f_k entry is one product with the rounded 1/sqrt(d); each residual update one exact
+// product rounded once; the intermediate l^-1 F^T (orthonormal rows: |.| <= 1) in TY, h in TH
+// (|h| <= 1/sqrt(smallest kept eigenvalue of a)).
+#pragma once
+
+#include <limits>
+#include <type_traits>
+
+#include "mpic/fixed/select.hpp"
+#include "mpic/linalg/cholesky.hpp"
+#include "mpic/linalg/mat.hpp"
+#include "mpic/linalg/products.hpp"
+#include "mpic/linalg/scalar_ops.hpp"
+
+namespace mpic::linalg {
+
+namespace detail {
+/// cond ? a : b for indices, without a branch (an opaque mask, mpic/fixed/select.hpp).
+inline int select_index(bool cond, int a, int b) noexcept {
+  return fx::detail::select_raw(cond, a, b);
+}
+/// The smallest positive value of T (the pivot floor of a Cholesky that cannot need one).
+template <typename T>
+constexpr T smallest_positive() {
+  if constexpr (std::is_floating_point_v<T>) {
+    return std::numeric_limits<T>::min();
+  } else {
+    return T::epsilon();
+  }
+}
+}  // namespace detail
+
+/// a^+ = h h^T for a symmetric PSD K x K matrix a (its upper triangle is read); returns the
+/// rank (pivots > rank_tol, units of a). T (a's type) is the working type of the residual, F,
+/// F^T F and its Cholesky factor with 1/diagonal: it must hold trace(a) and 1/sqrt of the
+/// smallest kept pivot. TY: the intermediate l^-1 F^T (|.| <= 1); TH: h.
+template <typename TY, typename TH, typename T, int K>
+int psd_pinv_factor(const Mat<T, K, K>& a, T rank_tol, Mat<TH, K, K>& h) {
+  using Ops = ScalarOps<T>;
+  Mat<T, K, K> r;  // the residual, symmetric
+  for (int i = 0; i < K; ++i)
+    for (int j = i; j < K; ++j) r(i, j) = r(j, i) = a(i, j);
+  Mat<T, K, K> f;  // column k written at step k
+  bool taken[detail::extent(K)] = {};
+  bool kept[detail::extent(K)] = {};
+  int rank = 0;
+  for (int k = 0; k < K; ++k) {
+    // The pivot: the largest diagonal among the rows not taken (the first of equal ones).
+    T best = Ops::zero();
+    bool found = false;
+    int p = 0;
+    for (int j = 0; j < K; ++j) {
+      const bool open = !taken[j];
+      const bool first = !found;
+      const bool better = open & (first | (best < r(j, j)));
+      best = Ops::select(better, r(j, j), best);
+      p = detail::select_index(better, j, p);
+      found |= better;
+    }
+    const bool keep = rank_tol < best;
+    kept[k] = keep;
+    rank += static_cast<int>(keep);
+    // Column p of the residual, without indexing by p (selects over the columns).
+    T col[detail::extent(K)];
+    for (int i = 0; i < K; ++i) {
+      T c = r(i, 0);
+      for (int j = 1; j < K; ++j) c = Ops::select(p == j, r(i, j), c);
+      col[i] = c;
+    }
+    for (int j = 0; j < K; ++j) taken[j] |= p == j;
+    // f_k = col / sqrt(d): each entry col times the stored 1/sqrt(d), rounded once (as the
+    // Cholesky factor's entries, cholesky.hpp); a dropped pivot divides by 1 (its column is
+    // discarded).
+    Dot<T, T> d{};
+    d.add(Ops::select(keep, best, Ops::one()));
+    const T inv_root = divide<T>(Ops::one(), d.template sqrt_result<T>());
+    for (int i = 0; i < K; ++i) {
+      Dot<T, T> c{};
+      c.add(col[i]);
+      f(i, k) = Ops::select(keep, c.template scaled_result<T>(inv_root), Ops::zero());
+    }
+    if (k == K - 1) break;  // the last residual is not needed (K is a compile-time size)
+    for (int i = 0; i < K; ++i) {
+      for (int j = i; j < K; ++j) {
+        Dot<T, T> acc{};
+        acc.add(r(i, j));
+        acc.msub(f(i, k), f(j, k));
+        r(i, j) = acc.template result<T>();
+        r(j, i) = r(i, j);
+      }
+    }
+  }
+  // F^T F with the dropped rows and columns replaced by the identity; h^T = (F^T F)^-1 F^T.
+  Mat<T, K, K> ftf;
+  for (int i = 0; i < K; ++i) {
+    for (int j = i; j < K; ++j) {
+      Dot<T, T> acc{};
+      for (int m = 0; m < K; ++m) acc.mac(f(m, i), f(m, j));
+      const T eye = i == j ? Ops::one() : Ops::zero();
+      ftf(i, j) = Ops::select(kept[i] & kept[j], acc.template result<T>(), eye);
+      ftf(j, i) = ftf(i, j);
+    }
+  }
+  Mat<T, K, K> ft;
+  transpose(f, ft);
+  CholeskyFactor<T, K> chol;
+  (void)cholesky_factor(ftf, detail::smallest_positive<T>(), chol);
+  Mat<TH, K, K> ht;
+  cholesky_solve<TY>(chol, ft, ht);
+  transpose(ht, h);
+  return rank;
+}
+
+}  // namespace mpic::linalg
