@@ -182,6 +182,38 @@ TEST(ControllerConfig, RejectsWithSpecificCodesAndKeepsThePrevious) {
   EXPECT_EQ(cmd.status & control::kStatusConfigRejected, 0u);
 }
 
+// An accepted configuration waits in the pending slot until the next step; a later one that
+// fails part-way through its conversion (kRange) must not leave any of itself there.
+TEST(ControllerConfig, ARangeRejectionDoesNotTouchAPendingConfiguration) {
+  Config a = fig7_config();
+  a.end_effector.K[1][1] = 50.0;  // differs from fig7 where the bad one will differ too
+  a.virtual_points[0].B[0][0] = 3.0;
+  Config bad = fig7_config();
+  bad.end_effector.K[1][1] = 1e9;  // beyond its Q format: kRange, after the other fields converted
+  static FixedCtl ctl;
+  static FixedCtl twin;
+  ASSERT_EQ(ctl.configure(a), ConfigError::kOk);    // pending, no step yet
+  ASSERT_EQ(ctl.configure(bad), ConfigError::kRange);
+  ASSERT_EQ(twin.configure(a), ConfigError::kOk);
+  auto s = rest_sample<FixedCtl>();
+  s.f_e(0) = FixedCtl::Force::one();
+  s.f_v[0](0) = FixedCtl::Force::one();
+  s.q_rad(1) = s.q_rad(1) + Fx::from_raw_unchecked(1 << 20);  // 2^-5 rad off the hold pose
+  FixedCtl::Command got{}, want{};
+  ctl.evaluate(s, got);
+  twin.evaluate(s, want);
+  EXPECT_TRUE(got.status & control::kStatusConfigRejected);
+  for (int k = 0; k < kN; ++k) EXPECT_EQ(got.tau_Nm(k), want.tau_Nm(k)) << "joint " << k + 1;
+  // and the controller runs the accepted one, not fig7's
+  static FixedCtl fig7;
+  ASSERT_EQ(fig7.configure(fig7_config()), ConfigError::kOk);
+  FixedCtl::Command other{};
+  fig7.evaluate(s, other);
+  bool differs = false;
+  for (int k = 0; k < kN; ++k) differs |= other.tau_Nm(k) != want.tau_Nm(k);
+  EXPECT_TRUE(differs);
+}
+
 TEST(ControllerStep, NotConfiguredGivesZeroTorqueAndSaysSo) {
   static FixedCtl ctl;
   FixedCtl::Command cmd{};
