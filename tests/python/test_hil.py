@@ -69,8 +69,9 @@ def test_every_state_answered_nothing_rejected(acceptance, name):
     assert tel["configs_accepted"] == 1 and tel["faults"] == 0
     assert tel["mode"] == hil.lcmtypes().telemetry_t.MODE_RUN
     assert info["faults_or"] == 0
-    # The paper scenarios never saturate, clip or lose rank in the fixed-point build.
-    assert info["status_or"] & ~0x8 == 0 or name in ("fig8", "fig9")  # fig8/9: singular J_c
+    # No command of a paper scenario is flagged: no saturation, no limit, full rank (fig8/fig9's
+    # singular J_c is the virtual end-point level's, not the end-effector level's).
+    assert info["status_or"] == 0
 
 
 def test_lcm_log_replayable(acceptance):
@@ -90,9 +91,11 @@ def test_lcm_log_replayable(acceptance):
     assert counts["MPIC_STATE"] == counts["MPIC_COMMAND"] == 2001
     assert counts["MPIC_CONFIG_ACK"] >= 1 and counts["MPIC_TELEMETRY"] >= 1
     assert seqs == list(range(1, 2002))
-    # The LCM tools read it too.
+    # lcm-logplayer reads it (playing into its own memq://: nothing reaches any network).
     tool = REPO / ".venv" / "bin" / "lcm-logplayer"
-    assert tool.is_file()
+    r = subprocess.run([str(tool), "--lcm-url=memq://", "--speed=1000", str(log_path)],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
 
 
 @needs_netns
@@ -144,7 +147,7 @@ def test_bad_arguments(tmp_path):
 @needs_netns
 def test_realtime_runs(tmp_path):
     """Real time: the firmware runs its own periodic loop on the wall clock. Timing is not
-    asserted (rule 6); the run completes, stays bounded, and most states get a command."""
+    asserted (rule 6): the run completes, stays bounded, and commands arrive."""
     run, info = hil.run_hil(scenarios.get("fig7"), 1000.0, 0.3, 2, tmp_path, mode="realtime",
                             transport="netns")
     assert run.t.size == 301 and not run.diverged

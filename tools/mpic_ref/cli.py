@@ -684,7 +684,7 @@ def cmd_demo(a) -> int:
                f"{a.substeps} sub-step(s) per period) and the firmware process (fixed-point "
                f"controller) over LCM, {', '.join(sorted(transports))}; steps/s is the plant's "
                "lockstep throughput (control steps per second of wall time). Each run's LCM log is "
-               "`<scenario>/run.lcmlog` (replay: docs/hil.md)")
+               "`<scenario>/run.lcmlog` (replay inside a private network namespace: lcmtypes/README.md)")
     else:
         how = f"reference engine, RK4 with {a.substeps} sub-step(s) per control period"
     report = [f"# MPIC demo report ({a.engine} engine)", "",

@@ -327,10 +327,21 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
         cmd = [str(bins["hil"]), str(spec_path), "--joints", str(n), "--virtual", str(nv),
                "--scalar", scalar, "--summary", str(summary_path)]
         env = None
+    import signal
+    # Its own process group: on a timeout the whole tree (plant, node) is killed, none orphaned.
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
     try:
-        r = subprocess.run(cmd, env=env, timeout=RUN_TIMEOUT_S + 30, capture_output=True, text=True)
+        stdout, stderr = proc.communicate(timeout=RUN_TIMEOUT_S + 30)
     except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
         raise HilError(f"the HIL run of {sc.name} did not finish within {RUN_TIMEOUT_S:g} s") from None
+    except BaseException:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        raise
+    r = subprocess.CompletedProcess(cmd, proc.returncode, stdout, stderr)
     (work / "launcher.log").write_text(r.stdout + r.stderr)
     if r.returncode != 0:
         tail = "\n".join((r.stdout + r.stderr).strip().splitlines()[-8:])
