@@ -106,3 +106,7 @@ if(TARGET mpic_plant_lib)
   mpic_host_test(test_plant_node PREFIX "hil.plant." SOURCES test_plant_node.cpp)
   target_link_libraries(test_plant_node PRIVATE mpic_plant_lib)
 endif()
+
+# Compensated arithmetic and the floating-point builds' task deviation
+# (mpic/model/compensated.hpp, mpic/control/precise_deviation.hpp) against long double.
+mpic_host_test(test_compensated PREFIX "compensated." SOURCES test_compensated.cpp)

@@ -33,9 +33,6 @@ ALL = list(scenarios.SCENARIOS)
 # Agreement of the probe's firmware torques with the reference: the accuracy bars; the double
 # build is not specified: 160 dB leaves it room for a different but equivalent formulation.
 PROBE_BARS_DB = {"fixed": 80.0, "float": 120.0, "double": 160.0}
-# The float build on the circle scenarios does not reach its 120-dB bar yet (114-116 dB against
-# the reference at the float32-rounded state; issue 4 stays open for it): the floor it holds.
-FLOAT_CIRCLE_SHORTFALL = {("fig11", "float"): 110.0, ("fig12", "float"): 110.0}
 
 
 def _compiler() -> str:
@@ -568,19 +565,13 @@ def test_accuracy_bars_all_scenarios(tmp_path):
     doc = json.loads(out.read_text()) if out.exists() else None
     assert doc is not None, "accuracy wrote no JSON (library missing? run ./tools/mpic build)"
     assert [s["scenario"] for s in doc["scenarios"]] == ALL
-    failing = []
     for s in doc["scenarios"]:
         assert s["states"] == 500
         for build, bar in (("fixed", 80.0), ("float", 120.0)):
             snr = s["builds"][build]["snr_db"]
             snr = float(snr) if isinstance(snr, str) else snr
-            if (s["scenario"], build) in FLOAT_CIRCLE_SHORTFALL:
-                # Known, open (issue 4): the float build on the circle is 114-116 dB.
-                assert snr >= FLOAT_CIRCLE_SHORTFALL[(s["scenario"], build)], f"{s['scenario']} {build}: {snr:.1f} dB"
-                failing += [(s["scenario"], build)] if snr < bar else []
-                continue
             assert snr >= bar, f"{s['scenario']} {build}: {snr:.1f} dB < {bar:g} dB"
-    assert (rc == 0) == (not failing) and doc["passed"] is (not failing)
+    assert rc == 0 and doc["passed"] is True
 
 
 # ---------------------------------------------------------------------------------- closed loop

@@ -31,6 +31,7 @@
 #include <type_traits>
 
 #include "mpic/control/config.hpp"
+#include "mpic/control/precise_deviation.hpp"
 #include "mpic/control/types.hpp"
 #include "mpic/fixed/fixed.hpp"
 #include "mpic/linalg/linalg.hpp"
@@ -177,6 +178,7 @@ class Controller {
 
  private:
   using Ops = linalg::ScalarOps<Scalar>;
+  using Precise = PreciseDeviation<Scalar, N, kPoints>;  ///< floating point: step 5's deviation
   using GainM = typename Types::gain_m_type;
   using GainB = typename Types::gain_b_type;
   using GainK = typename Types::gain_k_type;
@@ -246,6 +248,9 @@ class Controller {
     Mat<ImpM, kRows, kRows> m_c;
     Torque tau_max_Nm[linalg::detail::extent(N)];              ///< 0 = none
     Torque slew_max_per_step_Nm[linalg::detail::extent(N)];    ///< slew limit times dt, 0 = none
+    /// Floating point: lengths, period and points as hi + lo pairs for the deviation of step
+    /// 5 (fixed point: empty, taking no space).
+    [[no_unique_address]] typename Precise::Data precise;
   };
 
   // ------------------------------------------------------------------ configuration
@@ -266,6 +271,7 @@ class Controller {
     const double dt = 1.0 / c.rate_hz;
     cv(dt, p.dt_s);
     cv(0.5 * dt, p.half_dt_s);
+    ok &= Precise::configure(c, p.precise);
     for (int j = 0; j < kPoints; ++j) {
       const PointConfig& pc = j == kEndEffector ? c.end_effector : c.virtual_points[j];
       ok &= convert_point(pc, dt, p.pts[j]);
@@ -671,6 +677,10 @@ class Controller {
       Vec<TaskAccel, 3> a0, a1;
       desired(pp, s.t_s, x0, v0, a0);
       desired(pp, s.t_s + p.dt_s, x1, v1, a1);
+      Scalar precise_dev[3] = {};
+      if constexpr (Precise::kEnabled) {
+        Precise::deviation(p.precise, j, s.q_rad, s.t_s, precise_dev);
+      }
       for (int r = 0; r < 3; ++r) {
         const int i = 3 * j + r;
         Scalar d01 = x1(r) - x0(r);
@@ -681,6 +691,7 @@ class Controller {
         // X - X^d_avg, X^d_avg = X^d(t) + 1/2 (X^d(t + dt) - X^d(t))
         dev = dev - linalg::multiply<Scalar>(d01, half_unit());
         if (pp.angular[r]) dev = AngleOps<Scalar>::wrap(dev);
+        if constexpr (Precise::kEnabled) dev = precise_dev[r];  // the same, compensated
         const bool used = pp.row_used[r];
         // dX_avg = X - X^d_avg + dt/2 Xd
         dx(i) = Ops::select(used, dev + linalg::multiply<Scalar>(p.half_dt_s, v(i)), Ops::zero());

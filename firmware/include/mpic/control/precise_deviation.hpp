@@ -1,0 +1,153 @@
+// The task deviation X - X^d_avg of the floating-point builds in compensated arithmetic
+// (mpic/model/compensated.hpp: hi + lo pairs of the scalar, no wider type).
+//
+// The controller's step 5 forms, per task point and row (docs/discrete_time.md),
+//     X^d_avg = X^d(t) + 1/2 wrap(X^d(t + dt) - X^d(t)),   dev = wrap(X - X^d_avg)
+// (wrap on angular rows). In float, X (~0.5 m, ~pi rad) and X^d (up to 2 pi rad on the
+// circle's (55)) each carry roundings of 1e-7 rad / 3e-8 m before they cancel, and the
+// circle's light, stiff targets amplify that into a ~5e-4 N m rms torque floor (114 dB,
+// bar 120 dB; compensated.hpp). Here X comes from the compensated pose (link angles summed
+// exactly, exact products, the configured lengths, centre and targets as hi + lo pairs), X^d
+// from (55) evaluated the same way, and the deviation is rounded once, after the
+// cancellation; what remains is the rounding of std::cos / std::sin (on the circle's arm
+// 4.8e-9 m rms, 5.7e-8 m at worst; tests/cpp/test_compensated.cpp).
+//
+// PreciseDeviation<Scalar, N, NP> (N joints, NP task points in the controller's order
+// [v1, v2, e]) for floating point; for fx::Fixed its Data is empty (kEnabled false; the
+// controller holds it [[no_unique_address]], so the fixed-point build's layout and code are
+// unchanged) and the controller keeps its integer deviation (Q25 positions, exact binary-angle
+// sums).
+#pragma once
+
+#include <type_traits>
+
+#include "mpic/control/config.hpp"
+#include "mpic/linalg/mat.hpp"
+#include "mpic/model/compensated.hpp"
+#include "mpic/model/planar_kinematics.hpp"
+#include "mpic/model/polar_task.hpp"
+
+namespace mpic::control {
+
+/// Fixed point: nothing (the controller's own deviation is used).
+template <typename Scalar, int N, int NP, typename Enable = void>
+struct PreciseDeviation {
+  static constexpr bool kEnabled = false;
+  struct Data {};
+  static bool configure(const Config&, Data&) { return true; }
+};
+
+/// Floating point: the deviation in compensated arithmetic.
+template <typename Scalar, int N, int NP>
+struct PreciseDeviation<Scalar, N, NP, std::enable_if_t<std::is_floating_point_v<Scalar>>> {
+  static constexpr bool kEnabled = true;
+  using S = model::compensated::Split<Scalar>;
+
+  /// The arm's lengths and the control period as Splits of the configured values.
+  struct Arm {
+    model::compensated::SplitArm<Scalar, N> geometry;
+    S dt_s;  ///< control period [s]
+  };
+
+  /// One task point's coordinates and targets as Splits of the configured values.
+  struct Point {
+    model::compensated::SplitPoint<Scalar> point;
+    bool polar;
+    bool angular[model::kPoseDim];   ///< rows whose deviation is an angle (wrapped)
+    bool quintic;                    ///< (55) rather than hold
+    S center_m[2];                   ///< polar centre (x, y) [m]
+    S hold_X[model::kPoseDim];       ///< kHold: desired task coordinates
+    S quintic_r_m;                   ///< (55): desired radius [m]
+    S quintic_phi0_rad;              ///< (55): start angle [rad]
+    S inv_tf;                        ///< (55): 1 / tf [1/s]
+  };
+
+  /// The arm and the task points [v1, v2, e] of a configuration.
+  struct Data {
+    Arm arm;
+    Point pts[linalg::detail::extent(NP)];  ///< [v1, v2, e]
+  };
+
+  /// Data of the (validated) configuration c (configuration path).
+  static bool configure(const Config& c, Data& d) {
+    configure_arm(c, d.arm);
+    for (int j = 0; j < NP; ++j)
+      configure_point(j == NP - 1 ? c.end_effector : c.virtual_points[j], d.pts[j]);
+    return true;
+  }
+
+  static void configure_arm(const Config& c, Arm& a) {
+    for (int k = 0; k < N; ++k)
+      a.geometry.length_m[k] = model::compensated::from_double<Scalar>(c.length_m[k]);
+    a.dt_s = model::compensated::from_double<Scalar>(1.0 / c.rate_hz);
+  }
+
+  static void configure_point(const PointConfig& pc, Point& p) {
+    using model::compensated::from_double;
+    p.point.link = pc.link;
+    p.point.s_m = from_double<Scalar>(pc.s_m);
+    p.polar = pc.coords == Coords::kPolar;
+    for (int r = 0; r < model::kPoseDim; ++r) {
+      p.angular[r] = p.polar ? (r == model::kPolarPhi) : (r == model::kAxisPhi && pc.dim == 3);
+      p.hold_X[r] = from_double<Scalar>(r < pc.dim ? pc.hold_X[r] : 0.0);
+    }
+    p.quintic = pc.trajectory == TrajectoryKind::kPolarQuintic;
+    for (int i = 0; i < 2; ++i) p.center_m[i] = from_double<Scalar>(pc.center_m[i]);
+    p.quintic_r_m = from_double<Scalar>(p.quintic ? pc.quintic_r_m : 0.0);
+    p.quintic_phi0_rad = from_double<Scalar>(p.quintic ? pc.quintic_phi0_rad : 0.0);
+    p.inv_tf = from_double<Scalar>(p.quintic ? 1.0 / pc.quintic_tf_s : 1.0);
+  }
+
+  /// X^d(t) of the point (rows as the controller's x_: Cartesian (x, y, phi), polar
+  /// (phi, r, 0)); (55) phi^d = phi0 + pi s^3 (20 - 30 s + 12 s^2), s = t / tf in [0, 1].
+  static void desired(const Point& p, S t_s, S (&x)[model::kPoseDim]) {
+    using namespace model::compensated;
+    for (int r = 0; r < model::kPoseDim; ++r) x[r] = p.hold_X[r];
+    if (!p.quintic) return;
+    S sv = mul(p.inv_tf, t_s);
+    const bool before = !(Scalar(0) < sv.hi);
+    const bool after = !(sv.hi < Scalar(1));
+    sv = before ? exact(Scalar(0)) : (after ? exact(Scalar(1)) : sv);
+    constexpr double kPi = 3.14159265358979323846264338327950;
+    const S pi{static_cast<Scalar>(kPi), static_cast<Scalar>(kPi - static_cast<double>(static_cast<Scalar>(kPi)))};
+    const S s2 = mul(sv, sv);
+    const S s3 = mul(s2, sv);
+    // 20 - 30 s + 12 s^2 (the integer coefficients are exact in the scalar)
+    const S inner = add(add(mul(sv, Scalar(-30)), mul(s2, Scalar(12))), Scalar(20));
+    const S frac = mul(inner, s3);  // phi^d / pi, in [0, 2]
+    x[model::kPolarPhi] = add(p.quintic_phi0_rad, mul(pi, frac));
+    x[model::kPolarR] = p.quintic_r_m;
+    x[2] = exact(Scalar(0));
+  }
+
+  /// dev = wrap(X - X^d_avg) per row of task point j at joint angles q_rad [rad] and time t_s
+  /// [s], X^d_avg = X^d(t) + 1/2 wrap(X^d(t + dt) - X^d(t)); rounded once per row.
+  static void deviation(const Data& d, int j, const linalg::Vec<Scalar, N>& q_rad, Scalar t_s,
+                        Scalar (&dev)[model::kPoseDim]) {
+    deviation(d.arm, d.pts[j], q_rad, t_s, dev);
+  }
+
+  static void deviation(const Arm& a, const Point& p, const linalg::Vec<Scalar, N>& q_rad,
+                        Scalar t_s, Scalar (&dev)[model::kPoseDim]) {
+    using namespace model::compensated;
+    const SplitPose<Scalar> pose = model::compensated::point_pose(a.geometry, q_rad, p.point);
+    S x[model::kPoseDim] = {pose.x_m, pose.y_m, pose.phi_rad};
+    if (p.polar) {
+      polar(sub(pose.x_m, p.center_m[0]), sub(pose.y_m, p.center_m[1]), x[model::kPolarPhi],
+            x[model::kPolarR]);
+      x[2] = exact(Scalar(0));
+    }
+    S x0[model::kPoseDim], x1[model::kPoseDim];
+    desired(p, exact(t_s), x0);
+    desired(p, add(a.dt_s, t_s), x1);
+    for (int r = 0; r < model::kPoseDim; ++r) {
+      S d01 = sub(x1[r], x0[r]);
+      if (p.angular[r]) d01 = wrap_angle(d01);
+      S d = sub(sub(x[r], x0[r]), mul(d01, Scalar(0.5)));
+      if (p.angular[r]) d = wrap_angle(d);
+      dev[r] = value(d);
+    }
+  }
+};
+
+}  // namespace mpic::control
