@@ -61,6 +61,10 @@ constexpr double kUsPerS = 1e6;
 constexpr std::int64_t kNsPerUs = 1000;
 constexpr std::int64_t kNsPerS = 1000000000;
 constexpr int kLockstepWaitMs = 100;  // run_lockstep: longest wait for a message [ms]
+/// Realtime: a configuration's rate_hz must equal --rate to this relative tolerance.
+constexpr double kRateMatch = 1e-9;
+/// error_name of that rejection (error ERROR_LOOP_SETTINGS).
+constexpr const char* kErrorRateMismatch = "loop_settings: rate_hz differs from the node's --rate";
 
 std::int64_t steady_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(
@@ -156,6 +160,7 @@ loop::ConfigRequest to_request(const mpic::controller_config_t& m) {
 std::unique_ptr<LoopPort> make_port(const FirmwareNodeOptions& o) {
   loop::LoopOptions lo{};
   lo.check_deadlines = o.mode == NodeMode::kRealtime;
+  lo.sample_clock = o.mode == NodeMode::kLockstep;  // the clock follows valid states only
   switch (o.scalar) {
     case NodeScalar::kFixed: return make_fixed_loop(o.joints, o.virtual_points, lo);
     case NodeScalar::kFloat: return make_float_loop(o.joints, o.virtual_points, lo);
@@ -232,7 +237,8 @@ void FirmwareNode::on_state(const lcm::ReceiveBuffer* rbuf, const std::string&) 
   }
   const loop::WireSample w = to_wire(msg);
   if (options_.mode == NodeMode::kLockstep) {
-    tick_and_publish(msg.utime, &w);  // sample time
+    // Sample time: the loop's clock moves to msg.utime only if the state validates.
+    tick_and_publish(msg.utime, &w);
   } else {
     counters_.states_superseded += pending_->fresh ? 1 : 0;
     pending_->sample = w;
@@ -252,6 +258,15 @@ void FirmwareNode::on_config(const lcm::ReceiveBuffer* rbuf, const std::string&)
     ack.accepted = 0;
     ack.error = loop::kConfigErrorDecode;
     ack.error_name = loop::config_ack_error_name(loop::kConfigErrorDecode);
+  } else if (options_.mode == NodeMode::kRealtime &&
+             !(std::fabs(msg.rate_hz - options_.rate_hz) <= kRateMatch * options_.rate_hz)) {
+    // Real time: the node ticks at --rate; a configuration of another rate would make the
+    // loop's deadlines and timeout wrong. Rejected here; the running configuration stays.
+    ++counters_.configs_rate_mismatch;
+    ack.config_seq = msg.seq;
+    ack.accepted = 0;
+    ack.error = loop::kConfigErrorLoopSettings;
+    ack.error_name = kErrorRateMismatch;
   } else {
     const loop::ConfigAck a = port_->configure(to_request(msg));
     ack.config_seq = a.config_seq;
@@ -278,6 +293,8 @@ void FirmwareNode::tick_and_publish(std::int64_t now_us, const void* fresh_wire_
   const auto* fresh = static_cast<const loop::WireSample*>(fresh_wire_sample);
   PortCommand cmd{};
   const loop::Outcome o = port_->tick(now_us, fresh, cmd);
+  // The loop's clock (lockstep: never moved by a rejected state's utime).
+  now_us = port_->clock_us();
   last_tick_us_ = now_us;
   if (o != loop::Outcome::kNone) {
     mpic::torque_command_t m{};
@@ -345,7 +362,7 @@ void FirmwareNode::publish_telemetry(std::int64_t now_us) {
   t.slew_limit_steps = c.slew_limit_steps;
   t.near_singular_steps = c.near_singular_steps;
   t.configs_accepted = c.configs_accepted;
-  t.configs_rejected = c.configs_rejected + counters_.config_decode_failures;
+  t.configs_rejected = c.configs_rejected + counters_.config_decode_failures + counters_.configs_rate_mismatch;
   lcm_.publish(kChannelTelemetry, &t);
   ++counters_.telemetry_published;
 }

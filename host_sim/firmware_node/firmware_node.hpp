@@ -9,7 +9,8 @@
 //
 // Modes:
 //   lockstep  the tick runs inside the MPIC_STATE handler, on sample time (now = the state's
-//             utime): one command per accepted state; a rejected state gets none (it is
+//             utime, LoopOptions::sample_clock: the clock moves only with states that
+//             validate): one command per accepted state; a rejected state gets none (it is
 //             counted, and counts toward the timeout; in safe mode every state is answered by
 //             a safe-mode command). All work happens in LCM handlers: no thread, no blocking,
 //             so the plant may share the lcm::LCM (memq://) in the same thread.
@@ -17,7 +18,8 @@
 //             schedule (clock_nanosleep TIMER_ABSTIME), LCM drained without blocking between
 //             ticks; each tick uses the latest unconsumed state (older unconsumed ones are
 //             counted as superseded), a tick without one counts toward the timeout, late
-//             ticks are overruns.
+//             ticks are overruns. A configuration whose rate_hz differs from rate_hz is
+//             rejected (ERROR_LOOP_SETTINGS).
 #pragma once
 
 #include <csignal>
@@ -51,7 +53,8 @@ struct FirmwareNodeOptions {
   int virtual_points = 1;              ///< NV, 0..2
   NodeScalar scalar = NodeScalar::kFixed;  ///< fixed: all shapes; float/double: (3, 1), (6, 1)
   NodeMode mode = NodeMode::kLockstep;
-  double rate_hz = 1000.0;             ///< realtime: the loop's rate [Hz]
+  double rate_hz = 1000.0;             ///< realtime: the loop's rate [Hz]; a configuration
+                                       ///< of another rate_hz is rejected (ERROR_LOOP_SETTINGS)
   double telemetry_period_s = 0.1;     ///< telemetry every this much loop time [s]
 };
 
@@ -62,6 +65,7 @@ struct NodeCounters {
   std::int64_t commands_published;
   std::int64_t configs_received;
   std::int64_t config_decode_failures;
+  std::int64_t configs_rate_mismatch;  ///< realtime: rate_hz != --rate (rejected)
   std::int64_t modes_received;
   std::int64_t mode_decode_failures;
   std::int64_t telemetry_published;

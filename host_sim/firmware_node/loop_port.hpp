@@ -35,6 +35,8 @@ class LoopPort {
   virtual loop::Mode mode() const = 0;
   virtual std::uint32_t faults() const = 0;
   virtual std::int64_t config_seq() const = 0;
+  /// The loop's clock at the last tick [us] (ControlLoop::clock_us).
+  virtual std::int64_t clock_us() const = 0;
 };
 
 template <typename Scalar, int N, int NV>
@@ -69,6 +71,7 @@ class LoopPortImpl final : public LoopPort {
   loop::Mode mode() const override { return loop_.mode(); }
   std::uint32_t faults() const override { return loop_.faults(); }
   std::int64_t config_seq() const override { return loop_.config_seq(); }
+  std::int64_t clock_us() const override { return loop_.clock_us(); }
 
  private:
   Loop loop_;

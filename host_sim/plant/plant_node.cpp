@@ -95,9 +95,8 @@ PlantNode::PlantNode(lcm::LCM& lcm, const RunSpec& spec) : lcm_(lcm), spec_(spec
 void PlantNode::any_cb(const lcm::ReceiveBuffer* rbuf, const std::string& channel, PlantNode* self) {
   self->on_any(rbuf, channel);
 }
-void PlantNode::command_cb(const lcm::ReceiveBuffer* rbuf, const std::string& channel,
-                           const mpic::torque_command_t* msg, PlantNode* self) {
-  self->on_command(rbuf, channel, msg);
+void PlantNode::command_cb(const lcm::ReceiveBuffer* rbuf, const std::string& channel, PlantNode* self) {
+  self->on_command_bytes(rbuf, channel);
 }
 void PlantNode::ack_cb(const lcm::ReceiveBuffer* rbuf, const std::string& channel,
                        const mpic::config_ack_t* msg, PlantNode* self) {
@@ -131,10 +130,20 @@ bool PlantNode::command_ok(const mpic::torque_command_t& c) {
   return true;
 }
 
-void PlantNode::on_command(const lcm::ReceiveBuffer*, const std::string&,
-                           const mpic::torque_command_t* msg) {
+// Raw bytes, decoded here (a typed subscription would drop what fails to decode unseen): the
+// whole buffer must decode, trailing bytes included; a failure is a bad command.
+void PlantNode::on_command_bytes(const lcm::ReceiveBuffer* rbuf, const std::string&) {
   const int64_t now = steady_ns();
   ++stats_.commands;
+  mpic::torque_command_t decoded{};
+  const bool decodes = rbuf->data_size <= static_cast<uint32_t>(INT32_MAX) &&
+                       decoded.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) ==
+                           static_cast<int>(rbuf->data_size);
+  if (!decodes) {
+    ++stats_.commands_bad;
+    return;
+  }
+  const mpic::torque_command_t* msg = &decoded;
   if (!command_ok(*msg)) {
     ++stats_.commands_bad;
     return;
@@ -250,7 +259,10 @@ int PlantNode::run_lockstep() {
         return fail(kExitError, "no torque_command_t answering state seq " + std::to_string(seq) +
                                     " within " + std::to_string(spec_.timeouts.command_s) +
                                     " s (lockstep; " + std::to_string(stats_.commands_bad - bad_before) +
-                                    " bad commands in the meantime)");
+                                    " bad commands in the meantime). The firmware answers no state it "
+                                    "rejected (decode, size, NaN/Inf, range, seq or utime rules, "
+                                    "docs/hil.md): its MPIC_TELEMETRY rejected_* counters (in the LCM "
+                                    "log) say which; or no firmware node runs on this LCM URL");
       }
       if (lcm_.handleTimeout(ms_ceil(deadline - now)) < 0) return fail(kExitError, "LCM receive failed");
     }

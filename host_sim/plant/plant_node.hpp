@@ -60,7 +60,8 @@ struct RunStats {
   double steps_per_s = 0.0;
   int64_t commands = 0;           // commands received
   int64_t commands_other = 0;     // received commands that did not answer the awaited state
-  int64_t commands_bad = 0;       // wrong num_joints or non-finite torque (never applied)
+  int64_t commands_bad = 0;       // did not decode, wrong num_joints or non-finite torque
+                                  // (never applied)
   int64_t periods_without_fresh_command = 0;  // realtime: periods without a fresh command
   int64_t logged_events = 0;      // events written to the LCM log
   int64_t latency_p50_ns = -1, latency_p99_ns = -1, latency_max_ns = -1;  // of the answered states
@@ -103,14 +104,12 @@ class PlantNode {
   void publish_state(const Sample& s, int64_t seq, int64_t utime_us);
   bool command_ok(const mpic::torque_command_t& c);
   void finish_stats();
-  void on_command(const lcm::ReceiveBuffer* rbuf, const std::string& channel,
-                  const mpic::torque_command_t* msg);
+  void on_command_bytes(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
   void on_ack(const lcm::ReceiveBuffer* rbuf, const std::string& channel,
               const mpic::config_ack_t* msg);
   void on_any(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
   static void any_cb(const lcm::ReceiveBuffer* rbuf, const std::string& channel, PlantNode* self);
-  static void command_cb(const lcm::ReceiveBuffer* rbuf, const std::string& channel,
-                         const mpic::torque_command_t* msg, PlantNode* self);
+  static void command_cb(const lcm::ReceiveBuffer* rbuf, const std::string& channel, PlantNode* self);
   static void ack_cb(const lcm::ReceiveBuffer* rbuf, const std::string& channel,
                      const mpic::config_ack_t* msg, PlantNode* self);
 

@@ -254,6 +254,13 @@ const BadSample kBadSamples[] = {
     {"qd beyond 100 rad/s", [](loop::WireSample& w) { w.qd_radps[1] = -101.0; }, Reject::kRange},
     {"fe beyond 100 N", [](loop::WireSample& w) { w.fe[0] = 100.5; }, Reject::kRange},
     {"fv beyond 100 N m", [](loop::WireSample& w) { w.fv[0][2] = -120.0; }, Reject::kRange},
+    {"utime negative", [](loop::WireSample& w) { w.utime_us = -1; }, Reject::kRange},
+    {"utime INT64_MAX", [](loop::WireSample& w) { w.utime_us = INT64_MAX; }, Reject::kRange},
+    {"utime INT64_MIN", [](loop::WireSample& w) { w.utime_us = INT64_MIN; }, Reject::kRange},
+    {"seq INT64_MAX", [](loop::WireSample& w) { w.seq = INT64_MAX; }, Reject::kRange},
+    {"seq beyond 2^53", [](loop::WireSample& w) { w.seq = (std::int64_t{1} << 53) + 1; }, Reject::kRange},
+    {"seq jump ahead of time", [](loop::WireSample& w) { w.seq = 1000; }, Reject::kOutOfOrder},
+    {"utime from the future", [](loop::WireSample& w) { w.utime_us = 1000000000; }, Reject::kOutOfOrder},
     {"polar F_phi within range", [](loop::WireSample& w) {  // r = 0.25 m: 24.75 N m
        w.fe[0] = 0.0;
        w.fe[1] = 99.0;
@@ -293,7 +300,7 @@ void expect_rejected_and_unused(const loop::WireSample& bad, Reject why, const c
 
 TYPED_TEST(ControlLoopTyped, EachBadSampleIsRejectedCountedAndNeverUsed) {
   for (const BadSample& bc : kBadSamples) {
-    loop::WireSample w = wire(7, kPeriodUs);
+    loop::WireSample w = wire(2, kPeriodUs);
     bc.mutate(w);
     expect_rejected_and_unused<TypeParam>(w, bc.expected, bc.what);
   }
@@ -302,7 +309,7 @@ TYPED_TEST(ControlLoopTyped, EachBadSampleIsRejectedCountedAndNeverUsed) {
 TYPED_TEST(ControlLoopTyped, PolarTaskForceBeyondRangeIsRejected) {
   // The tip is 0.25 m from the centre: F_y = 99 N gives F_phi = 24.75 N m (accepted, above);
   // at a posture with the tip 1.1 m from the centre F_phi = 109 N m > 100 N m.
-  loop::WireSample w = wire(7, kPeriodUs);
+  loop::WireSample w = wire(2, kPeriodUs);
   w.q_rad[0] = -kPi / 2;  // arm folded down-left: tip far from (0.35, 0.45)
   w.q_rad[1] = 0.0;
   w.q_rad[2] = 0.0;
@@ -311,10 +318,128 @@ TYPED_TEST(ControlLoopTyped, PolarTaskForceBeyondRangeIsRejected) {
   expect_rejected_and_unused<TypeParam>(w, Reject::kRange, "polar F_phi out of range");
 }
 
+/// Joint angles putting the tip (link 3 end) at (px, py) with link 3 along world x.
+void q_for_tip(double px, double py, double (&q)[kN]) {
+  const double jx = px - kLinkM, jy = py;
+  const double d2 = jx * jx + jy * jy;
+  const double q2 = -std::acos((d2 - 2 * kLinkM * kLinkM) / (2 * kLinkM * kLinkM));
+  const double q1 = std::atan2(jy, jx) - std::atan2(kLinkM * std::sin(q2), kLinkM + kLinkM * std::cos(q2));
+  q[0] = q1;
+  q[1] = q2;
+  q[2] = -q1 - q2;
+}
+
+TYPED_TEST(ControlLoopTyped, PolarRadialForceBeyondRangeIsRejected) {
+  // Tip at 45 degrees from the centre, r = 0.25 m: F = (99, 99) N (each component within
+  // 100 N) gives F_r = 99 sqrt(2) = 140 N > 100 N (F_phi = 0): rejected in every scalar
+  // (Fixed<25>'s force format would otherwise saturate it to 128 N). F = (70, 70): 99 N, fine.
+  const double c = std::sqrt(0.5);
+  double q[kN];
+  q_for_tip(kCenterX + 0.25 * c, kCenterY + 0.25 * c, q);
+  loop::WireSample w = wire(2, kPeriodUs);
+  for (int k = 0; k < kN; ++k) w.q_rad[k] = q[k];
+  w.fe[0] = 99.0;
+  w.fe[1] = 99.0;
+  expect_rejected_and_unused<TypeParam>(w, Reject::kRange, "polar F_r out of range");
+  auto l = configured_loop<TypeParam>();
+  typename Loop<TypeParam>::Command out{};
+  w = wire(1, 0);
+  for (int k = 0; k < kN; ++k) w.q_rad[k] = q[k];
+  w.fe[0] = 70.0;
+  w.fe[1] = 70.0;
+  const auto s = raw<TypeParam>(w);
+  ASSERT_EQ(l->tick(0, &s, out), Outcome::kCommand);
+  EXPECT_NEAR(loop::to_double(l->last_controller_sample().f_e(model::kPolarR)), 70.0 * std::sqrt(2.0), 1e-3);
+}
+
+TYPED_TEST(ControlLoopTyped, ARejectedSampleLeavesTheControllerSampleUntouched) {
+  // A sample rejected by the task-force check (after its joint values were looked at) must
+  // not leave its q / qd in the controller's sample.
+  auto l = configured_loop<TypeParam>();
+  typename Loop<TypeParam>::Command out{};
+  const auto g = raw<TypeParam>(wire(1, 0));
+  ASSERT_EQ(l->tick(0, &g, out), Outcome::kCommand);
+  double before[kN], qd_before[kN];
+  for (int k = 0; k < kN; ++k) {
+    before[k] = loop::to_double(l->last_controller_sample().q_rad(k));
+    qd_before[k] = loop::to_double(l->last_controller_sample().qd_radps(k));
+  }
+  loop::WireSample w = wire(2, kPeriodUs);
+  w.q_rad[0] = -kPi / 2;
+  w.q_rad[1] = 0.0;
+  w.q_rad[2] = 0.0;
+  w.qd_radps[1] = 7.0;
+  w.fe[1] = 0.0;
+  w.fe[0] = 99.0;  // F_phi = 163 N m: rejected by task_force
+  const auto b = raw<TypeParam>(w);
+  ASSERT_EQ(l->tick(kPeriodUs, &b, out), Outcome::kNone);
+  ASSERT_EQ(l->counters().rejected[static_cast<int>(Reject::kRange)], 1);
+  for (int k = 0; k < kN; ++k) {
+    EXPECT_EQ(loop::to_double(l->last_controller_sample().q_rad(k)), before[k]) << k;
+    EXPECT_EQ(loop::to_double(l->last_controller_sample().qd_radps(k)), qd_before[k]) << k;
+  }
+}
+
+TYPED_TEST(ControlLoopTyped, ASampleStampedInTheFutureDoesNotLockTheLoopOut) {
+  // Real-time operation (loop clock independent of the sender's, here 1 s ahead): one sample
+  // stamped 1000 s ahead (its seq the next one) is rejected (out of order: its utime and seq
+  // disagree), and the correct samples after it are accepted: no timeout, no safe mode.
+  auto l = configured_loop<TypeParam>();
+  typename Loop<TypeParam>::Command out{};
+  const std::int64_t offset = 1000000;
+  std::int64_t seq = 1, t = 0;
+  for (; seq <= 3; ++seq, t += kPeriodUs) {
+    const auto s = raw<TypeParam>(wire(seq, t));
+    ASSERT_EQ(l->tick(t + offset, &s, out), Outcome::kCommand);
+  }
+  const auto future = raw<TypeParam>(wire(seq++, t + 1000000000));
+  EXPECT_EQ(l->tick(t + offset, &future, out), Outcome::kNone);
+  EXPECT_EQ(l->counters().rejected[static_cast<int>(Reject::kOutOfOrder)], 1);
+  t += kPeriodUs;
+  for (int i = 0; i < 10; ++i, ++seq, t += kPeriodUs) {
+    const auto s = raw<TypeParam>(wire(seq, t));
+    EXPECT_EQ(l->tick(t + offset, &s, out), Outcome::kCommand) << i;
+  }
+  EXPECT_EQ(l->counters().timeouts, 0);
+  EXPECT_EQ(l->mode(), loop::Mode::kRun);
+  // One sample whose seq jumps far ahead of its time (seq poisoning): rejected likewise.
+  const auto jump = raw<TypeParam>(wire(seq + 1000000, t));
+  EXPECT_EQ(l->tick(t + offset, &jump, out), Outcome::kNone);
+  t += kPeriodUs;
+  for (int i = 0; i < 5; ++i, ++seq, t += kPeriodUs) {
+    const auto s = raw<TypeParam>(wire(seq + 1, t));
+    EXPECT_EQ(l->tick(t + offset, &s, out), Outcome::kCommand) << i;
+  }
+  EXPECT_EQ(l->counters().timeouts, 0);
+}
+
+TEST(ControlLoopExtremes, ExtremeClockAndSampleValuesAreHandledWithoutOverflow) {
+  // The sanitizer build (UBSan) reports any signed overflow in these paths.
+  auto l = configured_loop<fx::Fixed<25>>();
+  Loop<fx::Fixed<25>>::Command out{};
+  const std::int64_t nows[] = {0, INT64_MAX, INT64_MIN, INT64_MAX, 1000, INT64_MIN, INT64_MAX};
+  std::int64_t seq = 1;
+  for (std::int64_t now : nows) {
+    loop::WireSample w = wire(seq++, now);  // utime = now: mostly out of range
+    const auto s = raw<fx::Fixed<25>>(w);
+    l->tick(now, &s, out);
+    l->tick(now, nullptr, out);
+    for (int k = 0; k < kN; ++k) EXPECT_TRUE(std::isfinite(loop::to_double(out.tau_Nm(k))));
+  }
+  l->request_mode(loop::ModeRequest{1, loop::kRequestRearm});
+  l->tick(INT64_MAX, nullptr, out);
+  l->tick(INT64_MIN, nullptr, out);
+  const loop::WindowStats w = l->take_window();
+  EXPECT_GE(w.period_sum_us, 0);
+  EXPECT_GE(w.period_sq_sum_us2, 0);
+  EXPECT_LE(w.period_max_us, std::int64_t{1} << 31);
+  EXPECT_GT(l->counters().rejected[static_cast<int>(Reject::kRange)], 0);
+}
+
 TYPED_TEST(ControlLoopTyped, DuplicateOutOfOrderAndStaleSeqAreRejected) {
   auto l = configured_loop<TypeParam>();
   typename Loop<TypeParam>::Command out{};
-  auto s = raw<TypeParam>(wire(10, 0));
+  auto s = raw<TypeParam>(wire(10, 500));  // sent 0.5 ms "ahead" of the loop's clock
   ASSERT_EQ(l->tick(0, &s, out), Outcome::kCommand);
   s = raw<TypeParam>(wire(10, kPeriodUs));  // duplicate seq
   EXPECT_EQ(l->tick(kPeriodUs, &s, out), Outcome::kNone);
@@ -322,15 +447,15 @@ TYPED_TEST(ControlLoopTyped, DuplicateOutOfOrderAndStaleSeqAreRejected) {
   s = raw<TypeParam>(wire(9, kPeriodUs));  // out of order
   EXPECT_EQ(l->tick(kPeriodUs, &s, out), Outcome::kNone);
   EXPECT_EQ(l->counters().rejected[static_cast<int>(Reject::kOutOfOrder)], 1);
-  s = raw<TypeParam>(wire(11, -1));  // newer seq, but utime before the last accepted
+  s = raw<TypeParam>(wire(11, 0));  // newer seq, but utime before the last accepted
   EXPECT_EQ(l->tick(kPeriodUs, &s, out), Outcome::kNone);
   EXPECT_EQ(l->counters().rejected[static_cast<int>(Reject::kOutOfOrder)], 2);
   // A gap in seq is fine (lost samples).
   s = raw<TypeParam>(wire(13, 2 * kPeriodUs));
   EXPECT_EQ(l->tick(2 * kPeriodUs, &s, out), Outcome::kCommand);
   EXPECT_EQ(out.state_seq, 13);
-  // Stale by age: sent at 2.5 ms, arriving at 6 ms: 3.5 ms beyond the smallest delay (0) >
-  // the 3-ms timeout.
+  // Stale by age: sent at 2.5 ms, arriving at 6 ms: 4 ms beyond the smallest delay (-0.5 ms)
+  // > the 3-ms timeout.
   s = raw<TypeParam>(wire(14, 2500));
   EXPECT_EQ(l->tick(6000, &s, out), Outcome::kSafe);  // and 4 ms without a valid one: safe
   EXPECT_EQ(l->counters().rejected[static_cast<int>(Reject::kStale)], 1);
@@ -388,12 +513,12 @@ TYPED_TEST(ControlLoopTyped, NoValidStateForThreePeriodsEntersSafeModeWithBounde
   expect_safe_torque<TypeParam>(out, qd);
   EXPECT_EQ(l->counters().timeouts, 1);
   // Safe mode stays (latched) while valid samples come back; it damps their qd.
-  w = wire(2, 4 * kPeriodUs);
+  w = wire(5, 4 * kPeriodUs);  // seq counts sample instants (2..4 lost)
   const double qd2[kN] = {-0.5, 4.0, 0.0};
   for (int k = 0; k < kN; ++k) w.qd_radps[k] = qd2[k];
   const auto s2 = raw<TypeParam>(w);
   EXPECT_EQ(l->tick(4 * kPeriodUs, &s2, out), Outcome::kSafe);
-  EXPECT_EQ(out.state_seq, 2);
+  EXPECT_EQ(out.state_seq, 5);
   EXPECT_TRUE(out.faults & loop::kFaultStateTimeout);
   expect_safe_torque<TypeParam>(out, qd2);
   EXPECT_EQ(l->counters().timeouts, 1);
@@ -407,11 +532,11 @@ TYPED_TEST(ControlLoopTyped, AValidSampleAfterTheTimeoutGapStillEntersSafeMode) 
   typename Loop<TypeParam>::Command out{};
   auto s = raw<TypeParam>(wire(1, 0));
   ASSERT_EQ(l->tick(0, &s, out), Outcome::kCommand);
-  s = raw<TypeParam>(wire(2, 3 * kPeriodUs));
+  s = raw<TypeParam>(wire(4, 3 * kPeriodUs));  // seq counts sample instants: 2, 3 were lost
   EXPECT_EQ(l->tick(3 * kPeriodUs, &s, out), Outcome::kCommand);
-  s = raw<TypeParam>(wire(3, 7 * kPeriodUs));
+  s = raw<TypeParam>(wire(8, 7 * kPeriodUs));
   EXPECT_EQ(l->tick(7 * kPeriodUs, &s, out), Outcome::kSafe);
-  EXPECT_EQ(out.state_seq, 3);
+  EXPECT_EQ(out.state_seq, 8);
   EXPECT_EQ(out.faults, loop::kFaultSafeMode | loop::kFaultStateTimeout);
   // Realtime: two ticks without a sample, then the third period's sample: no timeout.
   auto r = configured_loop<TypeParam>();
@@ -419,7 +544,7 @@ TYPED_TEST(ControlLoopTyped, AValidSampleAfterTheTimeoutGapStillEntersSafeMode) 
   ASSERT_EQ(r->tick(0, &s, out), Outcome::kCommand);
   EXPECT_EQ(r->tick(kPeriodUs, nullptr, out), Outcome::kNone);
   EXPECT_EQ(r->tick(2 * kPeriodUs, nullptr, out), Outcome::kNone);
-  s = raw<TypeParam>(wire(2, 3 * kPeriodUs));
+  s = raw<TypeParam>(wire(4, 3 * kPeriodUs));
   EXPECT_EQ(r->tick(3 * kPeriodUs, &s, out), Outcome::kCommand);
   EXPECT_EQ(r->counters().timeouts, 0);
 }
@@ -446,34 +571,35 @@ TYPED_TEST(ControlLoopTyped, RejectedStatesCountTowardTheTimeoutOnSampleTime) {
 TYPED_TEST(ControlLoopTyped, SafeModeIsLeftOnlyByReArmWithAFreshValidSample) {
   auto l = configured_loop<TypeParam>();
   typename Loop<TypeParam>::Command out{};
-  std::int64_t seq = 1, t = 0;
-  auto s = raw<TypeParam>(wire(seq++, t));
+  std::int64_t t = 0;
+  const auto at = [](std::int64_t t_us) { return wire(t_us / kPeriodUs + 1, t_us); };  // seq by time
+  auto s = raw<TypeParam>(at(t));
   ASSERT_EQ(l->tick(t, &s, out), Outcome::kCommand);
   for (int i = 0; i < 3; ++i) l->tick(t += kPeriodUs, nullptr, out);
   ASSERT_EQ(l->mode(), loop::Mode::kSafe);
   // Valid samples alone do not leave it.
   for (int i = 0; i < 5; ++i) {
-    s = raw<TypeParam>(wire(seq++, t += kPeriodUs));
+    s = raw<TypeParam>(at(t += kPeriodUs));
     EXPECT_EQ(l->tick(t, &s, out), Outcome::kSafe);
   }
   // A re-arm without a valid sample does not leave it; it expires after the timeout.
   l->request_mode(loop::ModeRequest{1, loop::kRequestRearm});
   for (int i = 0; i < 5; ++i) EXPECT_EQ(l->tick(t += kPeriodUs, nullptr, out), Outcome::kSafe);
-  loop::WireSample bad = wire(seq++, t += kPeriodUs);
+  loop::WireSample bad = at(t += kPeriodUs);
   bad.qd_radps[0] = 1e3;
   s = raw<TypeParam>(bad);
   EXPECT_EQ(l->tick(t, &s, out), Outcome::kSafe);
   EXPECT_EQ(l->counters().rearms_refused, 1);
   EXPECT_EQ(l->counters().rearms, 0);
-  s = raw<TypeParam>(wire(seq++, t += kPeriodUs));
+  s = raw<TypeParam>(at(t += kPeriodUs));
   EXPECT_EQ(l->tick(t, &s, out), Outcome::kSafe);  // the expired re-arm does not apply
   // Re-arm followed by a valid sample: back to the control law, faults cleared.
   l->request_mode(loop::ModeRequest{2, loop::kRequestRearm});
-  s = raw<TypeParam>(wire(seq++, t += kPeriodUs));
+  s = raw<TypeParam>(at(t += kPeriodUs));
   EXPECT_EQ(l->tick(t, &s, out), Outcome::kCommand);
   EXPECT_EQ(l->mode(), loop::Mode::kRun);
   EXPECT_EQ(out.faults, 0u);
-  EXPECT_EQ(out.state_seq, seq - 1);
+  EXPECT_EQ(out.state_seq, t / kPeriodUs + 1);
   EXPECT_EQ(l->counters().rearms, 1);
 }
 
@@ -491,6 +617,86 @@ TYPED_TEST(ControlLoopTyped, ReArmForgetsTheSeqBaselineOfARestartedSender) {
   s = raw<TypeParam>(wire(3, 3 * kPeriodUs));
   EXPECT_EQ(l->tick(3 * kPeriodUs, &s, out), Outcome::kCommand);
   EXPECT_EQ(out.state_seq, 3);
+}
+
+TYPED_TEST(ControlLoopTyped, ReArmByASampleAfterALongGapDoesNotReEnterSafeMode) {
+  // Timeout, then a re-arm request, then the first valid sample after a gap longer than the
+  // timeout: that sample re-arms (RUN), and the gap it ends is not a second timeout.
+  auto l = configured_loop<TypeParam>();
+  typename Loop<TypeParam>::Command out{};
+  auto s = raw<TypeParam>(wire(1, 0));
+  ASSERT_EQ(l->tick(0, &s, out), Outcome::kCommand);
+  for (int i = 1; i <= 3; ++i) l->tick(i * kPeriodUs, nullptr, out);
+  ASSERT_EQ(l->mode(), loop::Mode::kSafe);
+  ASSERT_EQ(l->counters().timeouts, 1);
+  l->request_mode(loop::ModeRequest{1, loop::kRequestRearm});
+  s = raw<TypeParam>(wire(11, 10 * kPeriodUs));
+  EXPECT_EQ(l->tick(10 * kPeriodUs, &s, out), Outcome::kCommand);
+  EXPECT_EQ(l->mode(), loop::Mode::kRun);
+  EXPECT_EQ(out.faults, loop::kFaultOverrun);  // the late tick itself, nothing latched
+  EXPECT_EQ(l->counters().timeouts, 1);
+  EXPECT_EQ(l->counters().rearms, 1);
+  s = raw<TypeParam>(wire(12, 11 * kPeriodUs));
+  EXPECT_EQ(l->tick(11 * kPeriodUs, &s, out), Outcome::kCommand);
+  EXPECT_EQ(l->counters().timeouts, 1);
+}
+
+TYPED_TEST(ControlLoopTyped, ReArmOutsideSafeModeChangesNothing) {
+  // Twins with a slew-rate limit (so that a controller reset would show): A gets a re-arm
+  // request in RUN. Its next sample repeats the last seq: still a duplicate; and A's
+  // commands stay B's bit for bit.
+  loop::ConfigRequest r = circle_request(1);
+  for (int k = 0; k < kN; ++k) r.config.slew_max_Nm_per_s[k] = 50.0;
+  auto a = std::make_unique<Loop<TypeParam>>();
+  auto b = std::make_unique<Loop<TypeParam>>();
+  ASSERT_TRUE(a->configure(r).accepted);
+  ASSERT_TRUE(b->configure(r).accepted);
+  typename Loop<TypeParam>::Command ca{}, cb{};
+  std::int64_t t = 0;
+  for (std::int64_t seq = 1; seq <= 3; ++seq, t += kPeriodUs) {
+    const auto s = raw<TypeParam>(wire(seq, t));
+    ASSERT_EQ(a->tick(t, &s, ca), Outcome::kCommand);
+    ASSERT_EQ(b->tick(t, &s, cb), Outcome::kCommand);
+  }
+  a->request_mode(loop::ModeRequest{1, loop::kRequestRearm});
+  const auto dup = raw<TypeParam>(wire(3, t));
+  EXPECT_EQ(a->tick(t, &dup, ca), Outcome::kNone);
+  EXPECT_EQ(a->counters().rejected[static_cast<int>(Reject::kDuplicate)], 1);
+  EXPECT_EQ(b->tick(t, nullptr, cb), Outcome::kNone);
+  t += kPeriodUs;
+  for (std::int64_t seq = 5; seq <= 8; ++seq, t += kPeriodUs) {
+    const auto s = raw<TypeParam>(wire(seq, t));
+    ASSERT_EQ(a->tick(t, &s, ca), Outcome::kCommand);
+    ASSERT_EQ(b->tick(t, &s, cb), Outcome::kCommand);
+    EXPECT_TRUE(same_command<TypeParam>(ca, cb)) << seq;
+  }
+  EXPECT_EQ(a->counters().rearms, 0);
+  EXPECT_EQ(a->mode(), loop::Mode::kRun);
+}
+
+TYPED_TEST(ControlLoopTyped, ADelayedOldStateDoesNotReArm) {
+  // Safe mode by timeout, re-arm requested; the seq baseline is dropped (a restarted sender
+  // may re-arm), but the age check stays: a state sent before the outage and delivered
+  // 6.5 ms late is stale, not the sample that re-arms. A fresh one then re-arms.
+  auto l = configured_loop<TypeParam>();
+  typename Loop<TypeParam>::Command out{};
+  std::int64_t t = 0;
+  for (std::int64_t seq = 1; seq <= 3; ++seq, t += kPeriodUs) {
+    const auto s = raw<TypeParam>(wire(seq, t));
+    ASSERT_EQ(l->tick(t, &s, out), Outcome::kCommand);
+  }
+  for (int i = 0; i < 4; ++i, t += kPeriodUs) l->tick(t, nullptr, out);
+  ASSERT_EQ(l->mode(), loop::Mode::kSafe);
+  l->request_mode(loop::ModeRequest{1, loop::kRequestRearm});
+  const auto old = raw<TypeParam>(wire(4, 2500));
+  EXPECT_EQ(l->tick(9000, &old, out), Outcome::kSafe);
+  EXPECT_EQ(l->counters().rejected[static_cast<int>(Reject::kStale)], 1);
+  EXPECT_EQ(l->mode(), loop::Mode::kSafe);
+  EXPECT_EQ(l->counters().rearms, 0);
+  const auto fresh = raw<TypeParam>(wire(10, 9500));
+  EXPECT_EQ(l->tick(9500, &fresh, out), Outcome::kCommand);
+  EXPECT_EQ(l->mode(), loop::Mode::kRun);
+  EXPECT_EQ(l->counters().rearms, 1);
 }
 
 TYPED_TEST(ControlLoopTyped, SafeModeRequestEntersItAtTheNextTick) {

@@ -275,9 +275,9 @@ TEST_F(FirmwareNodeTest, RejectedStatesGetNoCommandAndAreCountedByReason) {
   send(mpic::hil::kChannelState, range);
   send(mpic::hil::kChannelState, state(1, kPeriodUs));  // duplicate seq
   EXPECT_EQ(rec_.commands.size(), 1u);
-  send(mpic::hil::kChannelState, state(5, 2 * kPeriodUs));
+  send(mpic::hil::kChannelState, state(3, 2 * kPeriodUs));  // seq counts sample instants
   ASSERT_EQ(rec_.commands.size(), 2u);
-  EXPECT_EQ(rec_.commands[1].state_seq, 5);
+  EXPECT_EQ(rec_.commands[1].state_seq, 3);
   node.publish_final_telemetry();
   drain();
   ASSERT_EQ(rec_.telemetry.size(), 1u);
@@ -319,25 +319,69 @@ TEST_F(FirmwareNodeTest, LockstepTimeoutOnSampleTimeAndReArmOverMode) {
   send(mpic::hil::kChannelConfig, circle_config(1));
   send(mpic::hil::kChannelState, state(1, 0));
   // The next valid state comes 5 periods later: the states between were lost.
-  send(mpic::hil::kChannelState, state(2, 5 * kPeriodUs));
+  send(mpic::hil::kChannelState, state(6, 5 * kPeriodUs));
   ASSERT_EQ(rec_.commands.size(), 2u);
   const mpic::torque_command_t& safe = rec_.commands[1];
   EXPECT_EQ(safe.faults, +mpic::torque_command_t::FAULT_SAFE_MODE | +mpic::torque_command_t::FAULT_STATE_TIMEOUT);
-  EXPECT_EQ(safe.state_seq, 2);
+  EXPECT_EQ(safe.state_seq, 6);
   EXPECT_NEAR(safe.tau_Nm[0], -2.0 * 0.5, 1e-4);  // -d qd
   EXPECT_EQ(safe.tau_Nm[1], 0.0);
   mpic::mode_command_t rearm{};
   rearm.seq = 1;
   rearm.request = mpic::mode_command_t::REQUEST_REARM;
   send(mpic::hil::kChannelMode, rearm);
-  send(mpic::hil::kChannelState, state(3, 6 * kPeriodUs));
+  send(mpic::hil::kChannelState, state(7, 6 * kPeriodUs));
   ASSERT_EQ(rec_.commands.size(), 3u);
   EXPECT_EQ(rec_.commands[2].faults, 0);
-  EXPECT_EQ(rec_.commands[2].state_seq, 3);
+  EXPECT_EQ(rec_.commands[2].state_seq, 7);
   node.publish_final_telemetry();
   drain();
   EXPECT_EQ(rec_.telemetry.back().timeouts, 1);
   EXPECT_EQ(rec_.telemetry.back().mode, +mpic::telemetry_t::MODE_RUN);
+}
+
+TEST_F(FirmwareNodeTest, LockstepStateStampedInTheFutureMovesNoClockAndLocksNothingOut) {
+  // Lockstep runs on sample time; a state stamped 1000 s ahead (seq still the next one) is
+  // rejected (its utime disagrees with its seq), gets no command, and does not move the
+  // loop's clock: the correct states after it are answered, no timeout.
+  FirmwareNode node(lcm_, options());
+  send(mpic::hil::kChannelConfig, circle_config(1));
+  send(mpic::hil::kChannelState, state(1, 0));
+  send(mpic::hil::kChannelState, state(2, kPeriodUs));
+  send(mpic::hil::kChannelState, state(3, 1000000000));
+  ASSERT_EQ(rec_.commands.size(), 2u);
+  for (int i = 4; i <= 10; ++i) send(mpic::hil::kChannelState, state(i, (i - 1) * kPeriodUs));
+  ASSERT_EQ(rec_.commands.size(), 9u);
+  EXPECT_EQ(rec_.commands.back().state_seq, 10);
+  EXPECT_EQ(rec_.commands.back().faults, 0);
+  EXPECT_EQ(rec_.commands.back().utime, 9 * kPeriodUs);  // the clock never jumped
+  // An extreme utime is rejected too (no command, no clock jump, no overflow).
+  send(mpic::hil::kChannelState, state(11, INT64_MAX));
+  send(mpic::hil::kChannelState, state(12, 11 * kPeriodUs));
+  ASSERT_EQ(rec_.commands.size(), 10u);
+  EXPECT_EQ(rec_.commands.back().state_seq, 12);
+  node.publish_final_telemetry();
+  drain();
+  EXPECT_EQ(rec_.telemetry.back().timeouts, 0);
+  EXPECT_EQ(rec_.telemetry.back().mode, +mpic::telemetry_t::MODE_RUN);
+}
+
+TEST_F(FirmwareNodeTest, RealtimeNodeRejectsAConfigurationOfAnotherRate) {
+  FirmwareNodeOptions o = options();
+  o.mode = mpic::hil::NodeMode::kRealtime;
+  o.rate_hz = 2000.0;
+  FirmwareNode node(lcm_, o);
+  send(mpic::hil::kChannelConfig, circle_config(5));  // 1000 Hz
+  ASSERT_EQ(rec_.acks.size(), 1u);
+  EXPECT_FALSE(rec_.acks[0].accepted);
+  EXPECT_EQ(rec_.acks[0].error, +mpic::config_ack_t::ERROR_LOOP_SETTINGS);
+  EXPECT_EQ(rec_.acks[0].config_seq, 5);
+  EXPECT_NE(rec_.acks[0].error_name.find("rate"), std::string::npos) << rec_.acks[0].error_name;
+  auto same = circle_config(6);
+  same.rate_hz = 2000.0;
+  send(mpic::hil::kChannelConfig, same);
+  ASSERT_EQ(rec_.acks.size(), 2u);
+  EXPECT_TRUE(rec_.acks[1].accepted) << rec_.acks[1].error_name;
 }
 
 TEST_F(FirmwareNodeTest, RealtimeRunsItsTicksAndPublishesFinalTelemetry) {

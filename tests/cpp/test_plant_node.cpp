@@ -14,6 +14,8 @@
 #include <gtest/gtest.h>
 #include <lcm/lcm-cpp.hpp>
 
+#include <stdlib.h>
+
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -32,9 +34,23 @@ constexpr double kDamping_Nms = 1.0;
 constexpr int32_t kFakeStatus = 8;             // echoed in every command
 constexpr int32_t kFakeComputeNs = 1234;
 
+// A directory of this test process's own (mkdtemp): build trees running the test at the same
+// time never share a file.
+const std::string& temp_dir() {
+  static const std::string dir = [] {
+    std::string pattern = ::testing::TempDir() + "/mpic_plant_test_XXXXXX";
+    if (mkdtemp(pattern.data()) == nullptr) {
+      ADD_FAILURE() << "mkdtemp " << pattern << " failed";
+      return ::testing::TempDir();
+    }
+    return pattern;
+  }();
+  return dir;
+}
+
 std::string temp_path(const std::string& name) {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  return ::testing::TempDir() + "/plant_" + info->name() + "_" + name;
+  return temp_dir() + "/" + info->name() + "_" + name;
 }
 
 // A 3-joint arm, end-effector + one virtual end-point, a step force on each from t = 0.
@@ -87,6 +103,10 @@ class FakeFirmware {
   void on_state(const lcm::ReceiveBuffer*, const std::string&, const mpic::joint_state_t* m) {
     states.push_back(*m);
     if (!answer_) return;
+    if (garbage_first_) {  // bytes that do not decode as torque_command_t: counted as bad
+      const uint8_t junk[7] = {1, 2, 3, 4, 5, 6, 7};
+      lcm_.publish(kChannelCommand, junk, sizeof junk);
+    }
     if (stale_first_) {  // a command that answers an older state: must not be taken
       mpic::torque_command_t old{};
       old.seq = ++seq_;
@@ -118,6 +138,7 @@ class FakeFirmware {
   std::vector<mpic::joint_state_t> states;
   int configs = 0;
   bool stale_first_ = false;
+  bool garbage_first_ = false;
 
  private:
   lcm::LCM& lcm_;
@@ -209,6 +230,19 @@ TEST(PlantNode, LockstepAnswersEveryStateAndLogsAllChannels) {
   EXPECT_NE(text.find("\"logged_events\": " + std::to_string(events)), std::string::npos) << text;
 }
 
+TEST(PlantNode, CommandsThatDoNotDecodeAreCountedAsBad) {
+  RunSpec spec = parse_run_spec_text(spec_json(0.01), "");
+  lcm::LCM lcm("memq://");
+  FakeFirmware fw(lcm, true);
+  fw.garbage_first_ = true;
+  PlantNode node(lcm, spec);
+  ASSERT_EQ(node.run(), kExitOk) << node.error();
+  const int64_t steps = spec.steps();
+  EXPECT_EQ(node.stats().commands_bad, steps);  // one undecodable message per state
+  EXPECT_EQ(node.stats().commands, 2 * steps);
+  for (const auto& r : node.records()) EXPECT_TRUE(r.fresh);
+}
+
 TEST(PlantNode, RejectedConfigurationExitsWithItsError) {
   const std::string cfg = temp_path("config.bin");
   write_config(cfg, 3, 3, 1);
@@ -230,6 +264,9 @@ TEST(PlantNode, MissingCommandIsATimeoutError) {
   PlantNode node(lcm, spec);
   EXPECT_EQ(node.run(), kExitError);
   EXPECT_NE(node.error().find("no torque_command_t answering state seq 1"), std::string::npos) << node.error();
+  // It says why that may be: the firmware answers no state it rejects; its telemetry says.
+  EXPECT_NE(node.error().find("rejected"), std::string::npos) << node.error();
+  EXPECT_NE(node.error().find("MPIC_TELEMETRY"), std::string::npos) << node.error();
   EXPECT_EQ(fw.states.size(), 1U);
   EXPECT_EQ(node.run(), kExitError);  // the plant's state is consumed: once per node
   EXPECT_NE(node.error().find("runs once"), std::string::npos) << node.error();

@@ -11,10 +11,13 @@
 // configuration path (configure(), double, as Controller::configure) runs between ticks, and
 // the window statistics are turned into means and deviations by the caller (WindowStats).
 //
-// Time: now_us is the loop's clock [us] (the target's timer; the host process passes sample
-// time in lockstep mode and CLOCK_MONOTONIC in real-time mode). Sample times (utime_us) are
-// on the sender's clock; only differences of them are used (trajectory time, order), and the
-// age of a sample is measured against the fastest sample seen (see kReject Stale below).
+// Time: now_us is the loop's clock [us] (the target's timer; the host process passes
+// CLOCK_MONOTONIC in real-time mode, and in lockstep mode the state's utime with
+// LoopOptions::sample_clock, where the loop's clock follows only the utimes of samples that
+// validate). Sample times (utime_us) are on the sender's clock; only differences of them are
+// used (trajectory time, order), and the age of a sample is measured against the fastest
+// sample seen (see Reject::kStale below). All time arithmetic is on bounded values
+// (kClockLimitUs, kUtimeMaxUs): no signed overflow whatever the inputs.
 #pragma once
 
 #include <cmath>
@@ -49,10 +52,18 @@ inline constexpr double kForceMax = 100.0;
 /// Radius below which the polar conversion divides by this instead [m] (as the controller).
 inline constexpr double kPolarMinRadiusM = 1e-3;
 
-/// Loop settings ranges (config_ack_t.ERROR_LOOP_SETTINGS outside them).
+/// Sample times and numbers: 0 <= utime_us <= 2^53 [us] (285 years; exact in a double) and
+/// 1 <= seq <= 2^53; outside, the sample is rejected (kRange; seq <= 0: kOutOfOrder).
+inline constexpr std::int64_t kUtimeMaxUs = std::int64_t{1} << 53;
+inline constexpr std::int64_t kSeqMax = std::int64_t{1} << 53;
+/// The loop's clock (now_us) is clamped to +-2^61 [us] (73,000 years), so that differences
+/// of clock values and sample times never overflow int64.
+inline constexpr std::int64_t kClockLimitUs = std::int64_t{1} << 61;
+
+/// Loop settings ranges (config_ack_t.ERROR_LOOP_SETTINGS outside them). timeout_periods
+/// has no default here: the configuration always carries it (the launcher sends 3).
 inline constexpr std::int32_t kTimeoutPeriodsMin = 1;
 inline constexpr std::int32_t kTimeoutPeriodsMax = 10000;
-inline constexpr std::int32_t kTimeoutPeriodsDefault = 3;
 inline constexpr double kSafeDampingMaxNms = 100.0;  ///< safe_damping_Nms in [0, 100]
 inline constexpr double kSafeTauMaxNm = 1000.0;      ///< safe_tau_max_Nm in (0, 1000]
 /// Control rates the loop's microsecond clock supports [Hz] (period 1 s .. 10 us).
@@ -75,7 +86,8 @@ enum class Reject : std::uint8_t {
   kNotFinite,   ///< a NaN or Inf among the used values
   kRange,       ///< a value outside its documented range (kJointAngleMaxRad, ...)
   kDuplicate,   ///< seq == the last accepted seq
-  kOutOfOrder,  ///< seq < the last accepted (or <= 0), or utime before the last accepted
+  kOutOfOrder,  ///< seq < the last accepted (or <= 0), utime before the last accepted, or
+                ///< ahead of time: seq and utime not advancing together (+-timeout / 2)
   kStale,       ///< older than the timeout: its delay exceeds the fastest seen by it
 };
 inline constexpr int kRejectCount = 8;
@@ -208,6 +220,7 @@ struct LoopCounters {
   std::int64_t safe_requests;            ///< entries into safe mode by request
   std::int64_t rearms;                   ///< safe mode left by a re-arm
   std::int64_t rearms_refused;           ///< re-arm requests that expired without a valid sample
+  std::int64_t rearms_ignored;           ///< re-arm requests outside safe mode (no effect)
   std::int64_t mode_requests_unknown;    ///< mode requests of an unknown kind
   std::int64_t overruns;                 ///< ticks that started after their deadline
   std::int64_t saturated_steps;          ///< commands with kStatusSaturated
@@ -222,7 +235,8 @@ struct LoopCounters {
 struct WindowStats {
   std::int64_t ticks;           ///< tick-to-tick intervals in the window
   std::int64_t period_sum_us;   ///< their sum [us]
-  std::int64_t period_sq_sum_us2;  ///< sum of squares [us^2] (intervals clamped to 2^31 us)
+  std::int64_t period_sq_sum_us2;  ///< sum of squares [us^2] (intervals clamped to 2^31 us;
+                                   ///< the sums saturate at INT64_MAX)
   std::int64_t period_min_us;
   std::int64_t period_max_us;
   std::int64_t compute_count;   ///< compute times fed by the adapter
@@ -236,6 +250,10 @@ struct LoopOptions {
   /// Count ticks that start after their deadline as overruns (real-time operation). Off for
   /// event-driven operation (lockstep), where ticks come with the samples.
   bool check_deadlines = true;
+  /// Lockstep: now_us is the fresh sample's utime, and the loop's clock becomes
+  /// max(previous clock, now_us) only if that sample validates; otherwise (rejected, or no
+  /// sample) it stays. Deadlines are not checked (ticks come with the samples).
+  bool sample_clock = false;
 };
 
 namespace detail {
@@ -253,6 +271,16 @@ bool finite(T x) {
     (void)x;
     return true;
   }
+}
+
+/// a + b, saturating at INT64_MAX (a, b >= 0).
+inline std::int64_t add_saturating(std::int64_t a, std::int64_t b) {
+  return a > INT64_MAX - b ? INT64_MAX : a + b;
+}
+
+/// x clamped to [-kClockLimitUs, kClockLimitUs].
+inline std::int64_t clamp_clock(std::int64_t x) {
+  return x < -kClockLimitUs ? -kClockLimitUs : (x > kClockLimitUs ? kClockLimitUs : x);
 }
 
 /// |x| <= limit (false for NaN).
@@ -345,43 +373,36 @@ class ControlLoop {
 
   /// The compute time of the last tick, measured by the adapter [ns].
   void note_compute_ns(std::int64_t ns) {
+    ns = ns < 0 ? 0 : ns;
     ++window_.compute_count;
-    window_.compute_sum_ns += ns;
+    window_.compute_sum_ns = detail::add_saturating(window_.compute_sum_ns, ns);
     window_.compute_max_ns = ns > window_.compute_max_ns ? ns : window_.compute_max_ns;
   }
 
   // ---------------------------------------------------------------- the tick
   /// One tick at loop time now_us [us] with the fresh sample (or null if none arrived since
   /// the last tick). Fills `out` and says whether it is a command to publish.
-  Outcome tick(std::int64_t now_us, const Sample* fresh, Command& out) {
+  Outcome tick(std::int64_t now_in_us, const Sample* fresh, Command& out) {
     ++counters_.ticks;
     out.state_seq = 0;
     out.tau_Nm = linalg::Vec<Torque, N>::zero();
     out.status = 0;
     out.faults = 0;
+    const bool sample_clock = options_.sample_clock;
+    const bool deadlines = options_.check_deadlines && !sample_clock;
+    std::int64_t now_us = detail::clamp_clock(now_in_us);
 
-    // 0. Schedule: tick-to-tick interval and deadline (the tick's slot ends one period after
-    //    its release; a tick that starts later missed it: overrun, the schedule re-anchors).
+    // 0. Schedule (sample clock: after step 3, once the clock is known).
     bool overrun = false;
-    if (have_tick_) {
-      const std::int64_t interval = now_us - last_tick_us_;
-      note_interval(interval);
-      if (options_.check_deadlines && active_valid_) {
-        const std::int64_t release = next_release_us_;
-        overrun = now_us > release + active_.period_us;
-        next_release_us_ = overrun ? now_us + active_.period_us : release + active_.period_us;
-      }
-    } else {
-      next_release_us_ = now_us + (active_valid_ ? active_.period_us : 0);
-    }
-    have_tick_ = true;
-    last_tick_us_ = now_us;
-    if (overrun) ++counters_.overruns;
+    if (!sample_clock) overrun = schedule(now_us, deadlines);
 
     // 1. A configuration accepted since the last tick takes effect now (the controller
-    //    applies its own copy at its next step). Trajectory time restarts with it.
+    //    applies its own copy at its next step). Trajectory time restarts with it. The first
+    //    one also drops the sample baselines of the unconfigured loop (their bounds need the
+    //    timeout, so unconfigured samples were not checked against them).
     if (pending_valid_) {
-      if (!active_valid_ && options_.check_deadlines) next_release_us_ = now_us + pending_.period_us;
+      if (!active_valid_ && deadlines) next_release_us_ = now_us + pending_.period_us;
+      if (!active_valid_) have_seq_ = have_delay_ = false;
       active_ = pending_;
       active_valid_ = true;
       pending_valid_ = false;
@@ -389,37 +410,53 @@ class ControlLoop {
       started_ = false;
     }
 
-    // 2. Requests: safe mode now; a re-arm waits for a fresh valid sample for at most the
-    //    timeout and forgets the seq baseline (a restarted sender can be re-armed).
+    // 2. Requests: safe mode now. A re-arm in safe mode waits for a fresh valid sample for
+    //    at most the timeout and forgets the seq / utime baseline (a restarted sender can be
+    //    re-armed) but not the delay baseline (a delayed old state stays stale); outside safe
+    //    mode a re-arm has no effect (counted).
     if (safe_requested_) {
       safe_requested_ = false;
       if (!safe_) ++counters_.safe_requests;
       safe_ = true;
       latched_ |= kFaultSafeMode;
     }
+    bool rearm_starts = false;
     if (rearm_requested_) {
       rearm_requested_ = false;
-      rearm_pending_ = true;
-      rearm_deadline_us_ = now_us + timeout_us();
-      have_seq_ = false;
+      if (safe_) {
+        rearm_pending_ = true;
+        rearm_starts = true;
+        have_seq_ = false;
+      } else {
+        ++counters_.rearms_ignored;
+      }
     }
 
-    // 3. Read and validate the sample.
-    const std::int64_t since_valid_us = now_us - last_valid_us_;  // before this tick's sample
+    // 3. Read and validate the sample (sample clock: at max(clock, its utime); the clock
+    //    moves there only if it validates).
+    const std::int64_t prev_valid_us = last_valid_us_;  // before this tick's sample
     const bool was_armed = armed_;
     bool valid = false;
+    if (sample_clock && have_tick_ && now_us < last_tick_us_) now_us = last_tick_us_;
     if (fresh != nullptr) {
       const Reject why = validate(*fresh, now_us);
       valid = why == Reject::kNone;
       counters_.rejected[static_cast<int>(why)] += valid ? 0 : 1;
       last_rejected_ = !valid;
-      if (valid) accept(*fresh, now_us);
     } else {
       ++counters_.no_sample_ticks;
     }
+    if (sample_clock) {
+      if (!valid) now_us = have_tick_ ? last_tick_us_ : 0;
+      if (valid || have_tick_) overrun = schedule(now_us, false);
+    }
+    if (valid) accept(*fresh, now_us);
+    if (rearm_starts) rearm_deadline_us_ = now_us + timeout_us();
+    bool rearmed = false;
     if (rearm_pending_) {
       if (valid) {
         rearm_pending_ = false;
+        rearmed = safe_;
         if (safe_) ++counters_.rearms;
         safe_ = false;
         latched_ = 0;
@@ -434,9 +471,11 @@ class ControlLoop {
     //    sample instants in a row without a valid sample -> safe mode: counted up to now if
     //    this tick has none, up to the period before if it has one (a valid sample arriving
     //    after a longer gap, as in lockstep where lost states make no tick, still trips it);
-    //    half a period of tolerance for jitter.
+    //    half a period of tolerance for jitter. Not on the tick whose sample re-armed: the
+    //    gap it ends is the safe mode's, already answered.
+    const std::int64_t since_valid_us = now_us - prev_valid_us;
     const std::int64_t missed_us = since_valid_us - (valid ? active_.period_us : 0);
-    if (was_armed && !safe_ &&
+    if (was_armed && !safe_ && !rearmed &&
         missed_us >= active_.timeout_periods * active_.period_us - active_.period_us / 2) {
       safe_ = true;
       latched_ |= kFaultSafeMode | kFaultStateTimeout;
@@ -500,6 +539,9 @@ class ControlLoop {
   Mode mode() const { return safe_ ? Mode::kSafe : (active_valid_ ? Mode::kRun : Mode::kUnconfigured); }
   /// Latched faults (kFaultSafeMode, kFaultStateTimeout) and kFaultStateRejected.
   std::uint32_t faults() const { return latched_ | (last_rejected_ ? std::uint32_t{kFaultStateRejected} : 0u); }
+  /// The loop's clock at the last tick [us] (with LoopOptions::sample_clock: the utime of
+  /// the latest sample that validated, never moved by a rejected one).
+  std::int64_t clock_us() const { return last_tick_us_; }
   /// seq of the configuration in force (0: none).
   std::int64_t config_seq() const { return active_valid_ ? config_seq_ : 0; }
   /// The control period of the configuration in force [us] (0: none).
@@ -523,9 +565,28 @@ class ControlLoop {
     PointGeo points[linalg::detail::extent(NV + 1)];  ///< [v1, v2, e] as the controller
   };
 
-  std::int64_t timeout_us() const {
-    const std::int64_t periods = active_valid_ ? active_.timeout_periods : kTimeoutPeriodsDefault;
-    return periods * (active_valid_ ? active_.period_us : 0);
+  /// The state timeout of the configuration in force [us] (0 unconfigured: a re-arm there
+  /// waits one tick).
+  std::int64_t timeout_us() const { return active_valid_ ? active_.timeout_periods * active_.period_us : 0; }
+
+  /// Step 0: tick-to-tick interval and deadline (the tick's slot ends one period after its
+  /// release; a tick that starts later missed it: overrun, the schedule re-anchors).
+  bool schedule(std::int64_t now_us, bool deadlines) {
+    bool overrun = false;
+    if (have_tick_) {
+      note_interval(now_us - last_tick_us_);
+      if (deadlines && active_valid_) {
+        const std::int64_t release = next_release_us_;
+        overrun = now_us > release + active_.period_us;
+        next_release_us_ = overrun ? now_us + active_.period_us : release + active_.period_us;
+      }
+    } else {
+      next_release_us_ = now_us + (active_valid_ ? active_.period_us : 0);
+    }
+    have_tick_ = true;
+    last_tick_us_ = now_us;
+    if (overrun) ++counters_.overruns;
+    return overrun;
   }
 
   std::int32_t check_and_prepare(const ConfigRequest& r, Params& p, bool& reached_controller) {
@@ -589,16 +650,35 @@ class ControlLoop {
       for (int j = 0; j < NV; ++j) in_range &= !s.fv_valid[j] || detail::within(s.fv[j][r], kFMax);
     }
     if (!in_range) return Reject::kRange;
+    if (s.utime_us < 0 || s.utime_us > kUtimeMaxUs || s.seq > kSeqMax) return Reject::kRange;
     if (s.seq <= 0) return Reject::kOutOfOrder;
+    // Time rules (docs/hil.md, "Sample times and numbers"). All operands are bounded: utime
+    // and seq by 2^53, now by 2^61, the timeout by 10^10 us.
+    const std::int64_t delay_us = now_us - s.utime_us;
+    const std::int64_t timeout = timeout_us();
+    const std::int64_t tolerance_us = timeout / 2;
     if (have_seq_) {
       if (s.seq == last_seq_) return Reject::kDuplicate;
       if (s.seq < last_seq_ || s.utime_us < last_utime_us_) return Reject::kOutOfOrder;
-      // Age: the delay (now - utime) beyond the smallest delay seen; a sample that waited
-      // longer than the timeout is no better than none.
-      if (active_valid_ && (now_us - s.utime_us) - min_delay_us_ > timeout_us()) return Reject::kStale;
+      if (active_valid_) {
+        // Ahead of time: seq counts sample instants (seq k + 1 at utime k P), so seq and
+        // utime advance together: |dutime - dseq P| <= T / 2, lost samples included. A
+        // sample whose seq or utime alone jumped ahead is rejected before it can move the
+        // baseline (dseq is compared by division first: dseq P could overflow).
+        const std::int64_t dt_us = s.utime_us - last_utime_us_;
+        const std::int64_t dseq = s.seq - last_seq_;
+        const std::int64_t period = active_.period_us;
+        if (dseq > (dt_us + tolerance_us) / period) return Reject::kOutOfOrder;
+        if (dt_us - dseq * period > tolerance_us) return Reject::kOutOfOrder;
+      }
     }
-    // The controller's sample: joint values, and the wrenches in the task axes.
-    typename Ctl::Sample& cs = ctl_sample_;
+    // Age: the delay (now - utime) beyond the smallest delay seen; a sample that waited
+    // longer than the timeout is no better than none. Kept across a re-arm.
+    if (have_delay_ && active_valid_ && delay_us - min_delay_us_ > timeout) return Reject::kStale;
+    // The controller's sample: joint values, and the wrenches in the task axes (built here,
+    // copied into the controller's sample only when accepted).
+    typename Ctl::Sample& cs = candidate_;
+    cs = ctl_sample_;
     for (int k = 0; k < N; ++k) {
       cs.q_rad(k) = s.q_rad[k];
       cs.qd_radps(k) = s.qd_radps[k];
@@ -617,7 +697,7 @@ class ControlLoop {
   /// J_r = u^T J_xy (polar_task.hpp), F_xy = F_phi u_perp / r + F_r u, hence
   ///   F_phi = d_x F_y - d_y F_x [N m],   F_r = (d_x F_x + d_y F_y) / r [N]
   /// (the moment M_z has no polar axis and is dropped, as for a Cartesian point of dim 2).
-  /// False if a task-axis force leaves +-kForceMax.
+  /// False if a task-axis force (F_phi or F_r) leaves +-kForceMax.
   bool task_force(const PointGeo& g, const linalg::Vec<Scalar, N>& q, bool valid,
                   const Force (&w)[kWrenchDim], linalg::Vec<Force, control::kPointRows>& f) const {
     using FOps = linalg::ScalarOps<Force>;
@@ -644,9 +724,12 @@ class ControlLoop {
     linalg::Dot<Unit, Force> f_r{};
     f_r.mac(ux, w[model::kAxisX]);
     f_r.mac(uy, w[model::kAxisY]);
+    // Both in the wide format (F_r reaches 100 sqrt(2) N with components of 100 N; the
+    // force format would saturate it at 128 N).
     const TaskForce phi_wide = f_phi.template result<TaskForce>();
+    const TaskForce r_wide = f_r.template result<TaskForce>();
     constexpr TaskForce kFMaxWide = detail::konst<TaskForce>(kForceMax);
-    if (!detail::within(phi_wide, kFMaxWide)) return false;
+    if (!detail::within(phi_wide, kFMaxWide) || !detail::within(r_wide, kFMaxWide)) return false;
     f(model::kPolarPhi) = f_phi.template result<Force>();
     f(model::kPolarR) = f_r.template result<Force>();
     return true;
@@ -654,8 +737,10 @@ class ControlLoop {
 
   void accept(const Sample& s, std::int64_t now_us) {
     ++counters_.accepted;
+    ctl_sample_ = candidate_;
     const std::int64_t delay = now_us - s.utime_us;
-    min_delay_us_ = (!have_seq_ || delay < min_delay_us_) ? delay : min_delay_us_;
+    min_delay_us_ = (!have_delay_ || delay < min_delay_us_) ? delay : min_delay_us_;
+    have_delay_ = true;
     have_seq_ = true;
     last_seq_ = s.seq;
     last_utime_us_ = s.utime_us;
@@ -676,8 +761,8 @@ class ControlLoop {
     const std::int64_t v = interval_us < 0 ? 0 : (interval_us > kClamp ? kClamp : interval_us);
     const bool first = window_.ticks == 0;
     ++window_.ticks;
-    window_.period_sum_us += v;
-    window_.period_sq_sum_us2 += v * v;
+    window_.period_sum_us = detail::add_saturating(window_.period_sum_us, v);
+    window_.period_sq_sum_us2 = detail::add_saturating(window_.period_sq_sum_us2, v * v);
     window_.period_min_us = (first || v < window_.period_min_us) ? v : window_.period_min_us;
     window_.period_max_us = (first || v > window_.period_max_us) ? v : window_.period_max_us;
   }
@@ -699,8 +784,9 @@ class ControlLoop {
   std::int64_t config_seq_ = 0, pending_seq_ = 0;
   bool config_rejected_ = false;
   typename Ctl::Sample ctl_sample_{};
-  // Sample history.
-  bool have_seq_ = false;
+  typename Ctl::Sample candidate_{};  ///< validate()'s sample, copied on accept
+  // Sample history: the seq / utime baseline (dropped by a re-arm) and the delay baseline.
+  bool have_seq_ = false, have_delay_ = false;
   std::int64_t last_seq_ = 0, last_utime_us_ = 0, min_delay_us_ = 0;
   bool last_rejected_ = false;
   Rate last_qd_[linalg::detail::extent(N)]{};
