@@ -413,6 +413,36 @@ TYPED_TEST(ControlLoopTyped, ASampleStampedInTheFutureDoesNotLockTheLoopOut) {
   EXPECT_EQ(l->counters().timeouts, 0);
 }
 
+TEST(ControlLoopSampleClock, OnlyAValidSampleMovesTheLockstepClock) {
+  // Lockstep (sample clock): now = the sample's utime. A rejected state (future-stamped, or
+  // NaN) leaves the clock where it was; the correct states after it are answered on time.
+  loop::LoopOptions o{};
+  o.check_deadlines = false;
+  o.sample_clock = true;
+  auto l = configured_loop<double>(o);
+  Loop<double>::Command out{};
+  auto s = raw<double>(wire(1, 0));
+  ASSERT_EQ(l->tick(0, &s, out), Outcome::kCommand);
+  s = raw<double>(wire(2, kPeriodUs));
+  ASSERT_EQ(l->tick(kPeriodUs, &s, out), Outcome::kCommand);
+  EXPECT_EQ(l->clock_us(), kPeriodUs);
+  s = raw<double>(wire(3, 1000000000));  // seq 3 belongs at 2 ms
+  EXPECT_EQ(l->tick(1000000000, &s, out), Outcome::kNone);
+  EXPECT_EQ(l->clock_us(), kPeriodUs);
+  loop::WireSample nan = wire(3, 2 * kPeriodUs);
+  nan.q_rad[0] = std::nan("");
+  s = raw<double>(nan);
+  EXPECT_EQ(l->tick(500000000, &s, out), Outcome::kNone);  // a corrupt one, whatever its time
+  EXPECT_EQ(l->clock_us(), kPeriodUs);
+  s = raw<double>(wire(4, 3 * kPeriodUs));
+  EXPECT_EQ(l->tick(3 * kPeriodUs, &s, out), Outcome::kCommand);
+  EXPECT_EQ(l->clock_us(), 3 * kPeriodUs);
+  EXPECT_EQ(l->counters().timeouts, 0);
+  EXPECT_EQ(l->counters().rejected[static_cast<int>(Reject::kOutOfOrder)], 1);
+  const loop::WindowStats w = l->take_window();
+  EXPECT_EQ(w.period_max_us, 2 * kPeriodUs);  // intervals of the clock, not of the lies
+}
+
 TEST(ControlLoopExtremes, ExtremeClockAndSampleValuesAreHandledWithoutOverflow) {
   // The sanitizer build (UBSan) reports any signed overflow in these paths.
   auto l = configured_loop<fx::Fixed<25>>();
