@@ -68,7 +68,7 @@ def test_bad_arguments_give_a_clear_error(args, msg, tmp_path):
     assert not (tmp_path / "x").exists()
 
 
-def test_engine_not_built_yet_is_reported(tmp_path):
-    r = _mpic("sim", "--scenario", "fig7", "--engine", "hil", "--out", str(tmp_path / "x"))
-    assert r.returncode == 2 and "not built yet" in r.stderr
+def test_unknown_engine_is_refused(tmp_path):
+    r = _mpic("sim", "--scenario", "fig7", "--engine", "hardware", "--out", str(tmp_path / "x"))
+    assert r.returncode == 2 and "invalid choice" in r.stderr and "hil" in r.stderr
     assert not (tmp_path / "x").exists()

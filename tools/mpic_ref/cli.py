@@ -30,7 +30,6 @@ from .controller import Controller
 
 ENGINES = ("reference", "firmware", "hil")
 PROBE_ENGINES = ("reference", "firmware")
-LATER_ENGINES: dict[str, str] = {}
 SCALARS = ("fixed", "float", "double")  # builds of the firmware controller (mpic_ctl.h)
 DEFAULT_SCALAR = "fixed"
 REPO = Path(__file__).resolve().parents[2]
@@ -100,9 +99,6 @@ def _error(msg: str, code: int = 2) -> int:
 
 
 def cmd_sim(a) -> int:
-    if a.engine in LATER_ENGINES:
-        return _error(f"engine {a.engine!r} ({LATER_ENGINES[a.engine]}) is not built yet; "
-                      "use --engine reference or firmware")
     if a.scalar is not None and a.engine not in ("firmware", "hil"):
         return _error("--scalar applies to --engine firmware and hil only")
     if (a.mode is not None or a.transport is not None or a.timeout_periods is not None) \
@@ -727,10 +723,13 @@ def main(argv=None) -> int:
                     f"{metrics.AGREEMENT_LIMIT * 100:g} % of peak, where peak = max |ref(t) - "
                     "ref(0)| per axis over the 2-s window, at least "
                     f"{metrics.AGREEMENT_PEAK_FLOOR_M * 1e3:g} mm / "
-                    f"{metrics.AGREEMENT_PEAK_FLOOR_RAD * 1e3:g} mrad. Exit 0 all criteria pass, "
-                    "1 one fails, 2 bad arguments or no firmware library.")
+                    f"{metrics.AGREEMENT_PEAK_FLOOR_RAD * 1e3:g} mrad. --engine hil: the plant process "
+                    "and the firmware process (fixed point) over LCM (--mode, --transport), judged "
+                    "also against the firmware-engine run by the same rule; DIR/run.lcmlog holds "
+                    "every message. Exit 0 all criteria pass, 1 one fails, 2 bad arguments, no "
+                    "build or a rejected configuration.")
     s.add_argument("--scenario", required=True, choices=list(scenarios.SCENARIOS))
-    s.add_argument("--engine", default="reference", choices=list(ENGINES) + list(LATER_ENGINES))
+    s.add_argument("--engine", default="reference", choices=list(ENGINES))
     s.add_argument("--scalar", choices=SCALARS, default=None,
                    help=f"firmware build (--engine firmware or hil; default {DEFAULT_SCALAR})")
     s.add_argument("--mode", choices=hil.MODES, default=None,
