@@ -1,6 +1,8 @@
 // The LCM adapter of the control loop (firmware_node.hpp).
 #include "firmware_node.hpp"
 
+#include <sched.h>
+
 #include <poll.h>
 #include <time.h>
 
@@ -412,12 +414,15 @@ std::int64_t FirmwareNode::run_realtime(const volatile std::sig_atomic_t* stop, 
   return ticks;
 }
 
-void FirmwareNode::run_lockstep(const volatile std::sig_atomic_t* stop, double max_idle_s) {
+void FirmwareNode::run_lockstep(const volatile std::sig_atomic_t* stop, double max_idle_s, bool spin) {
   for (;;) {
     if (stop != nullptr && *stop != 0) break;
     if (max_idle_s > 0.0 && idle_seconds() > max_idle_s) break;
-    const int r = lcm_.handleTimeout(kLockstepWaitMs);
+    // spin: poll without sleeping (yielding the core to anyone runnable), so that a state is
+    // picked up without the scheduler's wake-up latency; else block up to kLockstepWaitMs.
+    const int r = lcm_.handleTimeout(spin ? 0 : kLockstepWaitMs);
     if (r < 0) break;  // LCM failed
+    if (spin && r == 0) sched_yield();
   }
   publish_final_telemetry();
 }
@@ -438,6 +443,7 @@ const char* usage_text() {
          "  --scalar S        fixed (default, the firmware's build; all shapes), float or double\n"
          "                    (3 or 6 joints with 1 virtual end-point)\n"
          "  --max-idle-s S    exit after S seconds without any message (default 0: never)\n"
+         "  --spin            lockstep: poll LCM without sleeping (one busy core; lower latency)\n"
          "Exits on SIGINT/SIGTERM, publishing a final telemetry_t on MPIC_TELEMETRY.\n";
 }
 
@@ -473,6 +479,10 @@ bool parse_command_line(int argc, const char* const* argv, NodeCommandLine& out,
     if (a == "-h" || a == "--help") {
       out.help = true;
       return true;
+    }
+    if (a == "--spin") {
+      out.spin = true;
+      continue;
     }
     if (i + 1 >= argc) {
       error = a.rfind("--", 0) == 0 ? a + " needs a value" : "unexpected argument '" + a + "'";

@@ -89,7 +89,8 @@ class FirmwareNode {
 
   /// Lockstep mode as a process: handles LCM messages (waiting at most 100 ms at a time) until
   /// *stop or max_idle_s without any message; then publishes a final telemetry_t.
-  void run_lockstep(const volatile std::sig_atomic_t* stop, double max_idle_s);
+  /// spin: poll without sleeping (sched_yield between polls) instead of blocking.
+  void run_lockstep(const volatile std::sig_atomic_t* stop, double max_idle_s, bool spin = false);
 
   /// Publish a telemetry_t now (the window since the last one) at loop time now_us [us].
   void publish_telemetry(std::int64_t now_us);
@@ -131,6 +132,7 @@ struct NodeCommandLine {
   FirmwareNodeOptions options;
   std::string lcm_url;
   double max_idle_s = 0.0;
+  bool spin = false;  ///< --spin: lockstep polls without sleeping
   bool help = false;
 };
 bool parse_command_line(int argc, const char* const* argv, NodeCommandLine& out, std::string& error);

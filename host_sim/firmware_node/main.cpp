@@ -39,7 +39,7 @@ int main(int argc, char** argv) {
     if (cl.options.mode == mpic::hil::NodeMode::kRealtime) {
       node.run_realtime(&g_stop, cl.max_idle_s);
     } else {
-      node.run_lockstep(&g_stop, cl.max_idle_s);
+      node.run_lockstep(&g_stop, cl.max_idle_s, cl.spin);
     }
     const auto& c = node.counters();
     std::fprintf(stderr,

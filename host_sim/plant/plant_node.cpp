@@ -1,6 +1,8 @@
 // PlantNode: the plant simulator on LCM (see plant_node.hpp).
 #include "plant_node.hpp"
 
+#include <sched.h>
+
 #include "mpic/controller_config_t.hpp"
 #include "mpic/joint_state_t.hpp"
 
@@ -264,7 +266,10 @@ int PlantNode::run_lockstep() {
                                     "docs/hil.md): its MPIC_TELEMETRY rejected_* counters (in the LCM "
                                     "log) say which; or no firmware node runs on this LCM URL");
       }
-      if (lcm_.handleTimeout(ms_ceil(deadline - now)) < 0) return fail(kExitError, "LCM receive failed");
+      // spin: poll without sleeping (yielding to anyone runnable), no wake-up latency.
+      const int r = lcm_.handleTimeout(spec_.spin ? 0 : ms_ceil(deadline - now));
+      if (r < 0) return fail(kExitError, "LCM receive failed");
+      if (spec_.spin && r == 0) sched_yield();
     }
     StepRecord r;
     r.t_s = sim_.t_s();

@@ -72,6 +72,7 @@ struct RunSpec {
   SensorSpec sensors;
   uint64_t seed = 1;
   Mode mode = Mode::kLockstep;
+  bool spin = false;        // lockstep: poll LCM without sleeping while awaiting a command
   std::string config_path;  // LCM-encoded controller_config_t; empty: none sent
   std::string csv_path;     // trajectory CSV; empty: none written
   std::string log_path;     // LCM log of all channels; empty: none

@@ -308,6 +308,10 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
     msg = config_message(sc, rate_hz, build_dir=build_dir, timeout_periods=timeout_periods)
     (work / "config.lcmbin").write_bytes(msg.encode())
     spec = plant_spec(sc, rate_hz, duration_s, substeps, mode, work, log_path)
+    # Two processes in lockstep: both poll without sleeping (one busy core each, yielding to
+    # anyone runnable), so no state or command waits for a scheduler wake-up.
+    spin = transport == "netns" and mode == "lockstep"
+    spec["spin"] = spin
     spec_path = work / "spec.json"
     spec_path.write_text(json.dumps(spec, indent=2) + "\n")
     n, nv = sc.arm.n, len(sc.virtual_points)
@@ -315,7 +319,7 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
     if transport == "netns":
         node_cmd = [str(bins["node"]), "--joints", str(n), "--virtual", str(nv), "--scalar", scalar,
                     "--lcm-url", NETNS_LCM_URL, "--mode", mode, "--rate", repr(float(rate_hz)),
-                    "--max-idle-s", repr(NODE_IDLE_EXIT_S)]
+                    "--max-idle-s", repr(NODE_IDLE_EXIT_S)] + (["--spin"] if spin else [])
         plant_cmd = [str(bins["plant"]), str(spec_path), "--lcm-url", NETNS_LCM_URL,
                      "--summary", str(summary_path)]
         inner = {"node_cmd": node_cmd, "plant_cmd": plant_cmd, "timeout_s": RUN_TIMEOUT_S,
