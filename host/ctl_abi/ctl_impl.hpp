@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <memory>
 
+#include "mpic/control/config_copy.hpp"
 #include "mpic/control/controller.hpp"
 #include "mpic_ctl.h"
 
@@ -21,48 +22,7 @@ class ControllerBase {
 
 /// The ABI config as the controller's Config (a field-by-field copy).
 inline control::Config to_config(const mpic_ctl_config& c) {
-  control::Config out{};
-  out.num_joints = c.num_joints;
-  for (int k = 0; k < model::kMaxJoints; ++k) {
-    out.length_m[k] = c.length_m[k];
-    out.com_m[k] = c.com_m[k];
-    out.mass_kg[k] = c.mass_kg[k];
-    out.inertia_kgm2[k] = c.inertia_kgm2[k];
-    out.friction_Nms[k] = c.friction_Nms[k];
-    out.tau_max_Nm[k] = c.tau_max_Nm[k];
-    out.slew_max_Nm_per_s[k] = c.slew_max_Nm_per_s[k];
-  }
-  out.gravity_mps2 = c.gravity_mps2;
-  out.law = static_cast<control::Law>(c.law);
-  out.rate_hz = c.rate_hz;
-  out.d_Nms = c.d_Nms;
-  out.num_virtual = c.num_virtual;
-  const auto point = [](const mpic_ctl_point& p) {
-    control::PointConfig q{};
-    q.link = p.link;
-    q.s_m = p.s_m;
-    q.dim = p.dim;
-    q.coords = static_cast<control::Coords>(p.coords);
-    q.center_m[0] = p.center_m[0];
-    q.center_m[1] = p.center_m[1];
-    for (int i = 0; i < 3; ++i) {
-      for (int j = 0; j < 3; ++j) {
-        q.M[i][j] = p.M[i][j];
-        q.B[i][j] = p.B[i][j];
-        q.K[i][j] = p.K[i][j];
-      }
-      q.hold_X[i] = p.hold_X[i];
-    }
-    q.trajectory = static_cast<control::TrajectoryKind>(p.trajectory);
-    q.quintic_r_m = p.quintic_r_m;
-    q.quintic_tf_s = p.quintic_tf_s;
-    q.quintic_phi0_rad = p.quintic_phi0_rad;
-    return q;
-  };
-  out.end_effector = point(c.end_effector);
-  for (int j = 0; j < control::kMaxVirtual; ++j) out.virtual_points[j] = point(c.virtual_points[j]);
-  for (int i = 0; i < control::kMaxTaskRows; ++i) out.W_diag[i] = c.W_diag[i];
-  return out;
+  return control::config_from_fields(c);
 }
 
 template <typename T>

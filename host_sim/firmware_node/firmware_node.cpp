@@ -1,6 +1,8 @@
 // The LCM adapter of the control loop (firmware_node.hpp).
 #include "firmware_node.hpp"
 
+#include "mpic/control/config_copy.hpp"
+
 #include <sched.h>
 
 #include <poll.h>
@@ -107,54 +109,15 @@ loop::WireSample to_wire(const mpic::joint_state_t& m) {
   return w;
 }
 
-control::PointConfig to_point(const mpic::point_config_t& p) {
-  control::PointConfig q{};
-  q.link = p.link;
-  q.s_m = p.s_m;
-  q.dim = p.dim;
-  q.coords = static_cast<control::Coords>(p.coords);
-  q.center_m[0] = p.center_m[0];
-  q.center_m[1] = p.center_m[1];
-  for (int i = 0; i < 3; ++i) {
-    for (int j = 0; j < 3; ++j) {
-      q.M[i][j] = p.M[i][j];
-      q.B[i][j] = p.B[i][j];
-      q.K[i][j] = p.K[i][j];
-    }
-    q.hold_X[i] = p.hold_X[i];
-  }
-  q.trajectory = static_cast<control::TrajectoryKind>(p.trajectory);
-  q.quintic_r_m = p.quintic_r_m;
-  q.quintic_tf_s = p.quintic_tf_s;
-  q.quintic_phi0_rad = p.quintic_phi0_rad;
-  return q;
-}
-
 loop::ConfigRequest to_request(const mpic::controller_config_t& m) {
   loop::ConfigRequest r{};
   r.seq = m.seq;
   r.version = m.version;
-  control::Config& c = r.config;
-  c.num_joints = m.num_joints;
+  r.config = control::config_from_fields(m);
   for (int k = 0; k < loop::kMaxJoints; ++k) {
-    c.length_m[k] = m.length_m[k];
-    c.com_m[k] = m.com_m[k];
-    c.mass_kg[k] = m.mass_kg[k];
-    c.inertia_kgm2[k] = m.inertia_kgm2[k];
-    c.friction_Nms[k] = m.friction_Nms[k];
-    c.tau_max_Nm[k] = m.tau_max_Nm[k];
-    c.slew_max_Nm_per_s[k] = m.slew_max_Nm_per_s[k];
     r.loop.safe_damping_Nms[k] = m.safe_damping_Nms[k];
     r.loop.safe_tau_max_Nm[k] = m.safe_tau_max_Nm[k];
   }
-  c.gravity_mps2 = m.gravity_mps2;
-  c.law = static_cast<control::Law>(m.law);
-  c.rate_hz = m.rate_hz;
-  c.d_Nms = m.d_Nms;
-  c.num_virtual = m.num_virtual;
-  c.end_effector = to_point(m.end_effector);
-  for (int j = 0; j < control::kMaxVirtual; ++j) c.virtual_points[j] = to_point(m.virtual_points[j]);
-  for (int i = 0; i < control::kMaxTaskRows; ++i) c.W_diag[i] = m.W_diag[i];
   r.loop.timeout_periods = m.timeout_periods;
   return r;
 }
