@@ -341,6 +341,36 @@ TEST(Sqrt, RoundedExactlyOnEdgesAndRandomInputs) {
   EXPECT_EQ(im::sqrt_u64(kTop * kTop + kTop + 1), kTop + 1);
 }
 
+// sqrt_and_rsqrt_u64: the root is sqrt_u64's bit for bit, the reciprocal within 2^-31 relative
+// of 1/sqrt(x) (refine_rsqrt's bound) at every scale, including the extremes and x = 0.
+TEST(Sqrt, RootAndReciprocalFromOneEstimate) {
+  std::vector<std::uint64_t> xs = {0, 1, 2, 3, 4, 5, std::numeric_limits<std::uint64_t>::max(),
+                                   std::uint64_t{1} << 62, (std::uint64_t{1} << 62) - 1,
+                                   std::uint64_t{1} << 63, std::uint64_t{0xFFFFFFFF} * 0xFFFFFFFF};
+  std::mt19937_64 rng(kSeed + 21);
+  for (int i = 0; i < (1 << 17); ++i) {
+    xs.push_back(rng());
+    xs.push_back(rng() >> (rng() % 64));
+    const std::uint64_t k = rng() >> 32;
+    for (const std::uint64_t x : {k * k, k * k - 1, k * k + k, k * k + k + 1}) xs.push_back(x);
+  }
+  constexpr long double kRelBound = 1.0L / 2147483648.0L;  // 2^-31
+  long double worst = 0.0L;
+  for (const std::uint64_t x : xs) {
+    const im::RootAndInverse ri = im::sqrt_and_rsqrt_u64(x);
+    ASSERT_EQ(ri.root, im::sqrt_u64(x)) << x;
+    ASSERT_GE(ri.half_shift, 0);
+    ASSERT_LE(ri.half_shift, 31);
+    const long double xe = x == 0 ? 1.0L : static_cast<long double>(x);  // 0 is taken as 1
+    const long double inv = std::ldexp(static_cast<long double>(ri.inv_q31), ri.half_shift - 63);
+    const long double rel = std::fabs(inv * std::sqrt(xe) - 1.0L);
+    worst = std::max(worst, rel);
+    ASSERT_LT(rel, kRelBound) << x;
+  }
+  std::printf("[intmath] sqrt_and_rsqrt_u64: %zu inputs, roots exact, reciprocal rel. error <= %.3Lg\n",
+              xs.size(), worst);
+}
+
 TEST(Sqrt, QFormatRoundsExactlyAndFlagsNegatives) {
   std::mt19937_64 rng(kSeed + 7);
   for (int f = 0; f <= im::kMaxFracBits; ++f) {

@@ -605,7 +605,7 @@ class Controller {
           for (int c = 0; c < kVRows; ++c) {
             linalg::Dot<Mobility, Ratio> acc{};
             acc.add(xm_(k, c));
-            for (int r = 0; r < 3; ++r) acc.msub(xm_(k, kE + r), lam_sev(r, c));
+            MPIC_UNROLL for (int r = 0; r < 3; ++r) acc.msub(xm_(k, kE + r), lam_sev(r, c));
             y(k, c) = acc.template result<Mobility>();
           }
         }
@@ -616,7 +616,7 @@ class Controller {
         linalg::gram(y, yty);
         linalg::Dot<Mobility, Mobility> xv_sq{};
         for (int k = 0; k < N; ++k)
-          for (int c = 0; c < kVRows; ++c) xv_sq.mac(xm_(k, c), xm_(k, c));
+          MPIC_UNROLL for (int c = 0; c < kVRows; ++c) xv_sq.mac(xm_(k, c), xm_(k, c));
         Mat<GramFactor, kVRows, kVRows> h;
         (void)linalg::psd_pinv_factor<Unit>(
             yty, threshold(Tol::kEigen, xv_sq.template result<GramWork>()), h);
@@ -628,7 +628,7 @@ class Controller {
         linalg::matvec(h, hu, kcoef);
         for (int k = 0; k < N; ++k) {
           linalg::Dot<Mobility, Momentum> acc{};
-          for (int c = 0; c < kVRows; ++c) acc.mac(y(k, c), kcoef(c));
+          MPIC_UNROLL for (int c = 0; c < kVRows; ++c) acc.mac(y(k, c), kcoef(c));
           w(k) = s.qd_radps(k) - acc.template result<Rate>();
         }
       }
@@ -638,14 +638,14 @@ class Controller {
       Vec<MobRate, 3> se;
       for (int r = 0; r < 3; ++r) {
         linalg::Dot<Mobility, Rate> acc{};
-        for (int k = 0; k < N; ++k) acc.mac(xm_(k, kE + r), w(k));
+        MPIC_UNROLL for (int k = 0; k < N; ++k) acc.mac(xm_(k, kE + r), w(k));
         se(r) = acc.template result<MobRate>();
       }
       Vec<Momentum, 3> pe;
       linalg::matvec(lambda, se, pe);
       for (int k = 0; k < N; ++k) {
         linalg::Dot<Scalar, Momentum> acc{};
-        for (int r = 0; r < 3; ++r) acc.mac(jc_(kE + r, k), pe(r));
+        MPIC_UNROLL for (int r = 0; r < 3; ++r) acc.mac(jc_(kE + r, k), pe(r));
         const Rate pw = w(k) - acc.template result<Rate>();
         tau_d(k) = -linalg::multiply<Torque>(p.d_Nms, pw);
       }
@@ -660,9 +660,9 @@ class Controller {
     Vec<TaskAccel, kRows> nu;
     for (int i = 0; i < kRows; ++i) {
       linalg::Dot<TaskMobility, Force> a1{};
-      for (int c = 0; c < kRows; ++c) a1.mac(s_(i, c), f_c(c));
+      MPIC_UNROLL for (int c = 0; c < kRows; ++c) a1.mac(s_(i, c), f_c(c));
       linalg::Dot<Mobility, Torque> a2{};
-      for (int k = 0; k < N; ++k) a2.mac(xm_(k, i), tau_d(k));
+      MPIC_UNROLL for (int k = 0; k < N; ++k) a2.mac(xm_(k, i), tau_d(k));
       nu(i) = a1.template result<TaskAccel>() + a2.template result<TaskAccel>();
     }
 
@@ -713,7 +713,7 @@ class Controller {
     // 7. tau = h + tau_d + J_c^T f.
     for (int k = 0; k < N; ++k) {
       linalg::Dot<Scalar, TaskForce> acc{};
-      for (int i = 0; i < kRows; ++i) acc.mac(jc_(i, k), f_task(i));
+      MPIC_UNROLL for (int i = 0; i < kRows; ++i) acc.mac(jc_(i, k), f_task(i));
       out.tau_Nm(k) = linalg::multiply<Torque>(dyn.bias(k), one_unit()) + tau_d(k) +
                       acc.template result<Torque>();
     }
@@ -825,7 +825,7 @@ class Controller {
       Vec<TaskAccel, kVRows> dv;
       for (int i = 0; i < kVRows; ++i) {
         linalg::Dot<TaskMobility, TaskForce> acc{};
-        for (int r = 0; r < 3; ++r) acc.mac(s_ve(i, r), z1(r));
+        MPIC_UNROLL for (int r = 0; r < 3; ++r) acc.mac(s_ve(i, r), z1(r));
         dv(i) = a(i) - nu(i) - acc.template result<TaskAccel>();
       }
       // T = S_vv - S_ve P1 S_ev (J_v M^-1 J_v^T in the end-effector's null space);
@@ -837,7 +837,7 @@ class Controller {
         for (int j = i; j < kVRows; ++j) {
           linalg::Dot<Ratio, TaskMobility> acc{};
           acc.add(s_vv(i, j));
-          for (int r = 0; r < 3; ++r) acc.msub(sp(i, r), s_ve(j, r));
+          MPIC_UNROLL for (int r = 0; r < 3; ++r) acc.msub(sp(i, r), s_ve(j, r));
           t(i, j) = acc.template result<TaskMobility>();
           t(j, i) = t(i, j);
         }
@@ -854,7 +854,7 @@ class Controller {
       Vec<TaskAccel, 3> sz;
       for (int r = 0; r < 3; ++r) {
         linalg::Dot<TaskMobility, TaskForce> acc{};
-        for (int i = 0; i < kVRows; ++i) acc.mac(s_ve(i, r), z2(i));
+        MPIC_UNROLL for (int i = 0; i < kVRows; ++i) acc.mac(s_ve(i, r), z2(i));
         sz(r) = acc.template result<TaskAccel>();
       }
       Vec<TaskForce, 3> pz;

@@ -527,6 +527,35 @@ constexpr std::uint32_t sqrt_u64(std::uint64_t x) noexcept {
   return static_cast<std::uint32_t>(saturated) & ~detail::mask32(x == 0);
 }
 
+/// round(sqrt(x)) and 1/sqrt(x) from one estimate, for the Cholesky pivots (a factor's
+/// diagonal and the reciprocal it multiplies by): the root bit for bit sqrt_u64(x), and
+/// inv_q31 = 2^63 / sqrt(x 4^half_shift) (x normalised by an even shift 2 half_shift into
+/// [2^62, 2^64)), so that 1/sqrt(x) = inv_q31 2^(half_shift - 63), relative error < 2^-31
+/// (detail::refine_rsqrt), saturated to 2^32 - 1. x = 0 is taken as 1 (root 0, as sqrt_u64;
+/// inv_q31 = 2^31 with half_shift = 31: 1/sqrt(1)). One sqrt_normalized serves both: the
+/// reciprocal costs a Newton step instead of a division.
+struct RootAndInverse {
+  std::uint32_t root;     ///< round(sqrt(x)), = sqrt_u64(x)
+  std::uint32_t inv_q31;  ///< 2^63 / sqrt(x 4^half_shift)
+  int half_shift;         ///< half the even normalising shift, 0..31
+};
+constexpr RootAndInverse sqrt_and_rsqrt_u64(std::uint64_t x) noexcept {
+  const std::uint64_t xs = x | static_cast<std::uint64_t>(x == 0);  // 0 -> 1, masked below
+  const int shift = detail::clz64(xs) & ~1;  // 0..62
+  const int k = shift / 2;
+  const detail::RootEstimate est = detail::sqrt_normalized(xs << shift);
+  // sqrt_estimate's rounding of est.root / 2^k, then sqrt_u64's exact test.
+  const std::uint32_t half_bit = (est.root >> ((k - 1) & 31)) & static_cast<std::uint32_t>(k != 0);
+  const std::uint32_t y = (est.root >> k) + half_bit;
+  const auto e = static_cast<std::int64_t>(xs - std::uint64_t{y} * y);
+  const std::int64_t yy = y;
+  const std::uint64_t rounded = std::uint64_t{y} + static_cast<std::uint64_t>(e > yy) -
+                                static_cast<std::uint64_t>(e <= -yy);
+  const std::uint64_t saturated = rounded - (rounded >> 32);
+  const std::uint32_t root = static_cast<std::uint32_t>(saturated) & ~detail::mask32(x == 0);
+  return {root, detail::refine_rsqrt(est), k};
+}
+
 /// sqrt of x_raw in Q(frac_bits), 0 <= frac_bits <= 31, rounded to nearest (exact rounding,
 /// error <= 0.5 LSB): round(sqrt(x_raw 2^frac_bits)), < 2^31. A negative x_raw gives 0 and
 /// sets domain_error.

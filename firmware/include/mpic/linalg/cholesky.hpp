@@ -18,11 +18,56 @@
 // N divisions per factorisation (the reciprocals), none per solve.
 #pragma once
 
+#include <cstdint>
+#include <type_traits>
+
+#include "mpic/fixed/fixed.hpp"
+#include "mpic/fixed/intmath.hpp"
 #include "mpic/linalg/mat.hpp"
 #include "mpic/linalg/scalar_ops.hpp"
+#include "mpic/linalg/scalar_ops_fixed.hpp"
 #include "mpic/linalg/status.hpp"
 
 namespace mpic::linalg {
+
+namespace detail {
+/// root = sqrt(s) and inv = 1 / sqrt(s), each rounded once into T, for the exact sum s of a
+/// Cholesky pivot (a Dot<T, T>; s > 0 after the pivot floor). root is sum.sqrt_result<T>()
+/// bit for bit. For Fixed<F>, inv is round(2^(2F) / sqrt(s)) from the same square-root
+/// estimate (intmath::sqrt_and_rsqrt_u64: a Newton step instead of a division), within
+/// 1/2 LSB + 2^-31 relative of 1/sqrt(s) -- rather than 1/root, which carries root's own
+/// rounding as well; saturating with the overflow flag (s <= 0 included). For floating point
+/// inv = 1 / root.
+template <typename T>
+void root_and_inverse(const Dot<T, T>& sum, T& root, T& inv) noexcept {
+  if constexpr (fx::is_fixed_v<T>) {
+    constexpr int kF = T::kFracBits;  // s in Q(2F)
+    const std::int64_t s_raw = sum.acc.raw;
+    const bool negative = s_raw < 0;
+    const bool nonpositive = s_raw <= 0;
+    fx::note_overflow(nonpositive);
+    const auto mag = static_cast<std::uint64_t>(fx::detail::select_raw64(negative, 0, s_raw));
+    const fx::intmath::RootAndInverse ri = fx::intmath::sqrt_and_rsqrt_u64(mag);
+    const bool over = ri.root > static_cast<std::uint32_t>(fx::kRawMax);
+    fx::note_overflow(over);
+    root = T::from_raw_unchecked(
+        fx::detail::select_raw(over, fx::kRawMax, static_cast<std::int32_t>(ri.root)));
+    // inv raw = 2^(2F) / sqrt(s) = inv_q31 2^(2F + half_shift - 63): a rounded right shift by
+    // r = 63 - 2F - half_shift >= 1; r <= 0 would make it >= 2^31 (inv_q31 >= 2^31), beyond
+    // the range: saturate.
+    const int r = 63 - 2 * kF - ri.half_shift;
+    const bool fits = r >= 1;
+    const std::int64_t shifted = round_shift_right_ct(
+        static_cast<std::int64_t>(ri.inv_q31), fx::detail::select_raw(fits, r, 1));
+    const std::int64_t v = fx::detail::select_raw64(fits & !nonpositive, shifted,
+                                                    std::int64_t{fx::kRawMax} + 1);
+    inv = T::from_raw(v);
+  } else {
+    root = sum.template sqrt_result<T>();
+    inv = divide<T>(ScalarOps<T>::one(), root);
+  }
+}
+}  // namespace detail
 
 /// The Cholesky factor of an N x N SPD matrix: A = l l^T.
 template <typename T, int N>
@@ -40,19 +85,18 @@ Status cholesky_factor(const Mat<T, N, N>& a, T min_pivot, CholeskyFactor<T, N>&
   bool pivot_ok = true;
   Dot<T, T> floor_acc{};
   floor_acc.add(min_pivot);
-  for (int j = 0; j < N; ++j) {
+  MPIC_UNROLL for (int j = 0; j < N; ++j) {
     Dot<T, T> pivot{};
     pivot.add(a(j, j));
-    for (int k = 0; k < j; ++k) pivot.msub(f.l(j, k), f.l(j, k));
+    MPIC_UNROLL for (int k = 0; k < j; ++k) pivot.msub(f.l(j, k), f.l(j, k));
     const bool ok = pivot.greater(min_pivot);
     pivot_ok &= ok;  // no short-circuit: the same work for every input
     pivot = Dot<T, T>::select(ok, pivot, floor_acc);
-    f.l(j, j) = pivot.template sqrt_result<T>();
-    f.inv_diag(j) = divide<T>(Ops::one(), f.l(j, j));
-    for (int i = j + 1; i < N; ++i) {
+    detail::root_and_inverse(pivot, f.l(j, j), f.inv_diag(j));
+    MPIC_UNROLL for (int i = j + 1; i < N; ++i) {
       Dot<T, T> acc{};
       acc.add(a(i, j));
-      for (int k = 0; k < j; ++k) acc.msub(f.l(i, k), f.l(j, k));
+      MPIC_UNROLL for (int k = 0; k < j; ++k) acc.msub(f.l(i, k), f.l(j, k));
       f.l(i, j) = acc.template scaled_result<T>(f.inv_diag(j));
       f.l(j, i) = Ops::zero();
     }
@@ -64,10 +108,10 @@ Status cholesky_factor(const Mat<T, N, N>& a, T min_pivot, CholeskyFactor<T, N>&
 template <typename TY, typename T, typename TB, int N, int K>
 void forward_substitute(const CholeskyFactor<T, N>& f, const Mat<TB, N, K>& b, Mat<TY, N, K>& y) {
   for (int c = 0; c < K; ++c) {
-    for (int i = 0; i < N; ++i) {
+    MPIC_UNROLL for (int i = 0; i < N; ++i) {
       Dot<T, TY> acc{};
       acc.add(b(i, c));
-      for (int j = 0; j < i; ++j) acc.msub(f.l(i, j), y(j, c));
+      MPIC_UNROLL for (int j = 0; j < i; ++j) acc.msub(f.l(i, j), y(j, c));
       y(i, c) = acc.template scaled_result<TY>(f.inv_diag(i));
     }
   }
@@ -77,10 +121,10 @@ void forward_substitute(const CholeskyFactor<T, N>& f, const Mat<TB, N, K>& b, M
 template <typename TX, typename T, typename TY, int N, int K>
 void back_substitute(const CholeskyFactor<T, N>& f, const Mat<TY, N, K>& y, Mat<TX, N, K>& x) {
   for (int c = 0; c < K; ++c) {
-    for (int i = N - 1; i >= 0; --i) {
+    MPIC_UNROLL for (int i = N - 1; i >= 0; --i) {
       Dot<T, TX> acc{};
       acc.add(y(i, c));
-      for (int j = i + 1; j < N; ++j) acc.msub(f.l(j, i), x(j, c));
+      MPIC_UNROLL for (int j = i + 1; j < N; ++j) acc.msub(f.l(j, i), x(j, c));
       x(i, c) = acc.template scaled_result<TX>(f.inv_diag(i));
     }
   }

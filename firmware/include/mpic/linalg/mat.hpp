@@ -9,6 +9,20 @@
 #include <cassert>
 #include <cstddef>
 
+/// Unroll the next loop completely: the kernels' loops have compile-time trip counts (at most
+/// the matrix sizes, <= 9), and the cross build is -O2, which does not peel them by itself
+/// (docs/target.md, "Why Release -O2"): unrolled, a term of an exact dot product is two loads
+/// and one SMLAL instead of ~10 instructions with the loop's counter and branch. On the
+/// innermost loop of a product; on the outer loops too where an inner bound depends on them
+/// (triangular loops), so that the whole nest unrolls.
+#if defined(__GNUC__) && !defined(__clang__)
+#define MPIC_UNROLL _Pragma("GCC unroll 16")
+#elif defined(__clang__)
+#define MPIC_UNROLL _Pragma("unroll")
+#else
+#define MPIC_UNROLL
+#endif
+
 namespace mpic::linalg {
 
 namespace detail {

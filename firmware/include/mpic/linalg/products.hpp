@@ -21,7 +21,7 @@ void matmul(const Mat<TA, R, K>& a, const Mat<TB, K, C>& b, Mat<TC, R, C>& out) 
   for (int i = 0; i < R; ++i) {
     for (int j = 0; j < C; ++j) {
       Dot<TA, TB> acc{};
-      for (int k = 0; k < K; ++k) acc.mac(a(i, k), b(k, j));
+      MPIC_UNROLL for (int k = 0; k < K; ++k) acc.mac(a(i, k), b(k, j));
       out(i, j) = acc.template result<TC>();
     }
   }
@@ -33,7 +33,7 @@ void matmul_at_b(const Mat<TA, K, R>& a, const Mat<TB, K, C>& b, Mat<TC, R, C>& 
   for (int i = 0; i < R; ++i) {
     for (int j = 0; j < C; ++j) {
       Dot<TA, TB> acc{};
-      for (int k = 0; k < K; ++k) acc.mac(a(k, i), b(k, j));
+      MPIC_UNROLL for (int k = 0; k < K; ++k) acc.mac(a(k, i), b(k, j));
       out(i, j) = acc.template result<TC>();
     }
   }
@@ -45,7 +45,7 @@ void matmul_a_bt(const Mat<TA, R, K>& a, const Mat<TB, C, K>& b, Mat<TC, R, C>& 
   for (int i = 0; i < R; ++i) {
     for (int j = 0; j < C; ++j) {
       Dot<TA, TB> acc{};
-      for (int k = 0; k < K; ++k) acc.mac(a(i, k), b(j, k));
+      MPIC_UNROLL for (int k = 0; k < K; ++k) acc.mac(a(i, k), b(j, k));
       out(i, j) = acc.template result<TC>();
     }
   }
@@ -78,7 +78,7 @@ void gram(const Mat<TA, R, C>& a, Mat<TC, C, C>& out) {
   for (int i = 0; i < C; ++i) {
     for (int j = i; j < C; ++j) {
       Dot<TA, TA> acc{};
-      for (int k = 0; k < R; ++k) acc.mac(a(k, i), a(k, j));
+      MPIC_UNROLL for (int k = 0; k < R; ++k) acc.mac(a(k, i), a(k, j));
       out(i, j) = acc.template result<TC>();
       out(j, i) = out(i, j);
     }
@@ -91,7 +91,7 @@ void gram_a_at(const Mat<TA, R, C>& a, Mat<TC, R, R>& out) {
   for (int i = 0; i < R; ++i) {
     for (int j = i; j < R; ++j) {
       Dot<TA, TA> acc{};
-      for (int k = 0; k < C; ++k) acc.mac(a(i, k), a(j, k));
+      MPIC_UNROLL for (int k = 0; k < C; ++k) acc.mac(a(i, k), a(j, k));
       out(i, j) = acc.template result<TC>();
       out(j, i) = out(i, j);
     }
@@ -109,7 +109,7 @@ void congruence(const Mat<TA, R, K>& a, const Mat<TS, K, K>& s, Mat<TC, R, R>& o
   for (int i = 0; i < R; ++i) {
     for (int j = i; j < R; ++j) {
       Dot<TA, TT> acc{};
-      for (int k = 0; k < K; ++k) acc.mac(a(i, k), t(k, j));
+      MPIC_UNROLL for (int k = 0; k < K; ++k) acc.mac(a(i, k), t(k, j));
       out(i, j) = acc.template result<TC>();
       out(j, i) = out(i, j);
     }
@@ -126,7 +126,7 @@ void congruence_t(const Mat<TA, K, C>& a, const Mat<TS, K, K>& s, Mat<TC, C, C>&
   for (int i = 0; i < C; ++i) {
     for (int j = i; j < C; ++j) {
       Dot<TA, TT> acc{};
-      for (int k = 0; k < K; ++k) acc.mac(a(k, i), t(k, j));
+      MPIC_UNROLL for (int k = 0; k < K; ++k) acc.mac(a(k, i), t(k, j));
       out(i, j) = acc.template result<TC>();
       out(j, i) = out(i, j);
     }

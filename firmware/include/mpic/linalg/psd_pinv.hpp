@@ -61,18 +61,18 @@ template <typename TY, typename TH, typename T, int K>
 int psd_pinv_factor(const Mat<T, K, K>& a, T rank_tol, Mat<TH, K, K>& h) {
   using Ops = ScalarOps<T>;
   Mat<T, K, K> r;  // the residual, symmetric
-  for (int i = 0; i < K; ++i)
-    for (int j = i; j < K; ++j) r(i, j) = r(j, i) = a(i, j);
+  MPIC_UNROLL for (int i = 0; i < K; ++i)
+    MPIC_UNROLL for (int j = i; j < K; ++j) r(i, j) = r(j, i) = a(i, j);
   Mat<T, K, K> f;  // column k written at step k
   bool taken[detail::extent(K)] = {};
   bool kept[detail::extent(K)] = {};
   int rank = 0;
-  for (int k = 0; k < K; ++k) {
+  MPIC_UNROLL for (int k = 0; k < K; ++k) {
     // The pivot: the largest diagonal among the rows not taken (the first of equal ones).
     T best = Ops::zero();
     bool found = false;
     int p = 0;
-    for (int j = 0; j < K; ++j) {
+    MPIC_UNROLL for (int j = 0; j < K; ++j) {
       const bool open = !taken[j];
       const bool first = !found;
       const bool better = open & (first | (best < r(j, j)));
@@ -85,26 +85,27 @@ int psd_pinv_factor(const Mat<T, K, K>& a, T rank_tol, Mat<TH, K, K>& h) {
     rank += static_cast<int>(keep);
     // Column p of the residual, without indexing by p (selects over the columns).
     T col[detail::extent(K)];
-    for (int i = 0; i < K; ++i) {
+    MPIC_UNROLL for (int i = 0; i < K; ++i) {
       T c = r(i, 0);
-      for (int j = 1; j < K; ++j) c = Ops::select(p == j, r(i, j), c);
+      MPIC_UNROLL for (int j = 1; j < K; ++j) c = Ops::select(p == j, r(i, j), c);
       col[i] = c;
     }
-    for (int j = 0; j < K; ++j) taken[j] |= p == j;
+    MPIC_UNROLL for (int j = 0; j < K; ++j) taken[j] |= p == j;
     // f_k = col / sqrt(d): each entry col times the stored 1/sqrt(d), rounded once (as the
     // Cholesky factor's entries, cholesky.hpp); a dropped pivot divides by 1 (its column is
     // discarded).
     Dot<T, T> d{};
     d.add(Ops::select(keep, best, Ops::one()));
-    const T inv_root = divide<T>(Ops::one(), d.template sqrt_result<T>());
-    for (int i = 0; i < K; ++i) {
+    T root, inv_root;  // root unused (only 1/sqrt(d) scales f_k)
+    detail::root_and_inverse(d, root, inv_root);
+    MPIC_UNROLL for (int i = 0; i < K; ++i) {
       Dot<T, T> c{};
       c.add(col[i]);
       f(i, k) = Ops::select(keep, c.template scaled_result<T>(inv_root), Ops::zero());
     }
     if (k == K - 1) break;  // the last residual is not needed (K is a compile-time size)
-    for (int i = 0; i < K; ++i) {
-      for (int j = i; j < K; ++j) {
+    MPIC_UNROLL for (int i = 0; i < K; ++i) {
+      MPIC_UNROLL for (int j = i; j < K; ++j) {
         Dot<T, T> acc{};
         acc.add(r(i, j));
         acc.msub(f(i, k), f(j, k));
@@ -115,10 +116,10 @@ int psd_pinv_factor(const Mat<T, K, K>& a, T rank_tol, Mat<TH, K, K>& h) {
   }
   // F^T F with the dropped rows and columns replaced by the identity; h^T = (F^T F)^-1 F^T.
   Mat<T, K, K> ftf;
-  for (int i = 0; i < K; ++i) {
-    for (int j = i; j < K; ++j) {
+  MPIC_UNROLL for (int i = 0; i < K; ++i) {
+    MPIC_UNROLL for (int j = i; j < K; ++j) {
       Dot<T, T> acc{};
-      for (int m = 0; m < K; ++m) acc.mac(f(m, i), f(m, j));
+      MPIC_UNROLL for (int m = 0; m < K; ++m) acc.mac(f(m, i), f(m, j));
       const T eye = i == j ? Ops::one() : Ops::zero();
       ftf(i, j) = Ops::select(kept[i] & kept[j], acc.template result<T>(), eye);
       ftf(j, i) = ftf(i, j);
