@@ -79,6 +79,23 @@ bool finite_value(T x) {
   }
 }
 
+/// sum += x y for floating point.
+template <typename TS, typename TX, typename TY,
+          std::enable_if_t<std::is_floating_point_v<TS>, int> = 0>
+void mac_into(linalg::Dot<TS, TS>& sum, TX x, TY y) {
+  sum.add(x * y);
+}
+/// sum += x y for Fixed, the sum in a format no finer than the product's: the exact product
+/// rounded once to the sum's format (half up) joins the exact sum. Lets products of different
+/// formats share one sum, so that a combination of them is rounded once at the end.
+template <int Fa, int Fb, int Fx, int Fy>
+void mac_into(linalg::Dot<fx::Fixed<Fa>, fx::Fixed<Fb>>& sum, fx::Fixed<Fx> x,
+              fx::Fixed<Fy> y) noexcept {
+  constexpr int kShift = Fx + Fy - (Fa + Fb);
+  static_assert(kShift >= 0, "the product must be at least as fine as the sum");
+  sum.acc.raw += fx::round_shift(std::int64_t{x.raw()} * y.raw(), kShift);
+}
+
 /// Trace of a square matrix, in its own type.
 template <typename T, int K>
 T trace(const Mat<T, K, K>& a) {
@@ -179,6 +196,7 @@ class Controller {
  private:
   using Ops = linalg::ScalarOps<Scalar>;
   using Precise = PreciseDeviation<Scalar, N, kPoints>;  ///< floating point: step 5's deviation
+  using Period = typename Types::period_type;
   using GainM = typename Types::gain_m_type;
   using GainB = typename Types::gain_b_type;
   using GainK = typename Types::gain_k_type;
@@ -541,13 +559,17 @@ class Controller {
         for (int k = 0; k < N; ++k) J(2, k) = Ops::zero();
       }
       for (int r = 0; r < 3; ++r) {
-        // Rows without a task axis (l = 2: the third) are zero.
-        const bool row_used = pp.row_used[r];
-        x_[3 * j + r] = Ops::select(row_used, X(r), Ops::zero());
-        jdq_(3 * j + r) = linalg::ScalarOps<TaskAccel>::select(
-            row_used, TaskAccel(linalg::multiply<TaskAccel>(jdq(r), one_unit())),
-            linalg::ScalarOps<TaskAccel>::zero());
-        for (int k = 0; k < N; ++k) jc_(3 * j + r, k) = Ops::select(row_used, J(r, k), Ops::zero());
+        // Rows without a task axis (l = 2: the third) are zero. A branch on the configuration,
+        // not on the data: every step of a configuration takes the same path.
+        if (pp.row_used[r]) {
+          x_[3 * j + r] = X(r);
+          jdq_(3 * j + r) = linalg::multiply<TaskAccel>(jdq(r), one_unit());
+          for (int k = 0; k < N; ++k) jc_(3 * j + r, k) = J(r, k);
+        } else {
+          x_[3 * j + r] = Ops::zero();
+          jdq_(3 * j + r) = linalg::ScalarOps<TaskAccel>::zero();
+          for (int k = 0; k < N; ++k) jc_(3 * j + r, k) = Ops::zero();
+        }
       }
     }
     // 2. Dynamics, M^-1 J_c^T, S = J_c M^-1 J_c^T.
@@ -692,12 +714,23 @@ class Controller {
         dev = dev - linalg::multiply<Scalar>(d01, half_unit());
         if (pp.angular[r]) dev = AngleOps<Scalar>::wrap(dev);
         if constexpr (Precise::kEnabled) dev = precise_dev[r];  // the same, compensated
-        const bool used = pp.row_used[r];
-        // dX_avg = X - X^d_avg + dt/2 Xd
-        dx(i) = Ops::select(used, dev + linalg::multiply<Scalar>(p.half_dt_s, v(i)), Ops::zero());
-        const TaskVel vd_avg = linalg::multiply<TaskVel>(v0(r) + v1(r), half_unit());
-        dxd(i) = v(i) - vd_avg;
-        add(i) = linalg::multiply<TaskAccel>(a0(r) + a1(r), half_unit());
+        // dX_avg = X - X^d_avg + dt/2 Xd (rows without a task axis: 0; a branch on the
+        // configuration). Each of the three below is one rounding of an exact sum.
+        linalg::Dot<Period, TaskVel> dxa{};
+        dxa.add(dev);
+        dxa.mac(p.half_dt_s, v(i));
+        dx(i) = pp.row_used[r] ? dxa.template result<Scalar>() : Ops::zero();
+        // dXd = Xd - Xd^d_avg, Xd^d_avg = (Xd^d(t) + Xd^d(t + dt)) / 2
+        linalg::Dot<TaskVel, Unit> dva{};
+        dva.mac(v(i), one_unit());
+        dva.msub(v0(r), half_unit());
+        dva.msub(v1(r), half_unit());
+        dxd(i) = dva.template result<TaskVel>();
+        // Xdd^d_avg = (Xdd^d(t) + Xdd^d(t + dt)) / 2
+        linalg::Dot<TaskAccel, Unit> aa{};
+        aa.mac(a0(r), half_unit());
+        aa.mac(a1(r), half_unit());
+        add(i) = aa.template result<TaskAccel>();
       }
     }
     Vec<TaskForce, kRows> f_task;
@@ -787,21 +820,21 @@ class Controller {
                     const Vec<TaskVel, kRows>& dxd, const Vec<TaskAccel, kRows>& add,
                     const Vec<Force, kRows>& f_c, Vec<TaskAccel, kRows>& a) const {
     for (int r = 0; r < 3; ++r) {
-      linalg::Dot<GainM, TaskAccel> am{};
-      linalg::Dot<GainB, TaskVel> ab{};
-      linalg::Dot<GainK, Scalar> ak{};
-      linalg::Dot<InvMass, Force> af{};
-      for (int c = 0; c < 3; ++c) {
-        am.mac(pp.gain_m(r, c), add(3 * j + c));
-        ab.mac(pp.gain_b(r, c), dxd(3 * j + c));
-        ak.mac(pp.gain_k(r, c), dx(3 * j + c));
-        af.mac(pp.inv_m_eff(r, c), f_c(3 * j + c));
+      // One sum in the coarsest of the four product formats (M_eff^-1 K_t dX's), rounded once:
+      // the finer products join it rounded to its format (2^-39 in fixed point, far below the
+      // result's LSB).
+      linalg::Dot<GainK, Scalar> sum{};
+      MPIC_UNROLL for (int c = 0; c < 3; ++c) {
+        detail::mac_into(sum, pp.gain_m(r, c), add(3 * j + c));
+        detail::mac_into(sum, -pp.gain_b(r, c), dxd(3 * j + c));
+        sum.msub(pp.gain_k(r, c), dx(3 * j + c));
+        detail::mac_into(sum, pp.inv_m_eff(r, c), f_c(3 * j + c));
       }
-      a(3 * j + r) = am.template result<TaskAccel>() - ab.template result<TaskAccel>() -
-                     ak.template result<TaskAccel>() + af.template result<TaskAccel>() -
-                     jdq_(3 * j + r);
+      sum.sub(jdq_(3 * j + r));
+      a(3 * j + r) = sum.template result<TaskAccel>();
     }
   }
+
 
   /// Conventional and second approach: the end-effector level, then (second approach) the
   /// virtual end-points in what it leaves free (step 6); rank_v gets the virtual end-points'
