@@ -246,6 +246,7 @@ class Controller {
     Mat<GainK, 3, 3> gain_k;           ///< M_eff^-1 K_t [1/s^2]
     Mat<InvMass, 3, 3> inv_m_eff;      ///< M_eff^-1 (0 on free axes)
     Mat<SqrtMass, 3, 3> c;             ///< C: C^T C = M_eff (rows of free axes 0)
+    Mat<TaskInertia, 3, 3> m_eff;      ///< M_eff on the used axes (0 elsewhere) [kg]: C^T C
   };
 
   struct Params {
@@ -418,6 +419,7 @@ class Controller {
         cv(u ? inv[r][s] : 0.0, pp.inv_m_eff(r, s));
         // C = l^T restricted to the used axes: row r of C is column r of l.
         cv((used[r] && used[s]) ? l[s][r] : 0.0, pp.c(r, s));
+        cv(u ? eff[r][s] : 0.0, pp.m_eff(r, s));
       }
     }
     return ok;
@@ -649,9 +651,10 @@ class Controller {
         Vec<Momentum, kVRows> kcoef;
         linalg::matvec(h, hu, kcoef);
         for (int k = 0; k < N; ++k) {
-          linalg::Dot<Mobility, Momentum> acc{};
-          MPIC_UNROLL for (int c = 0; c < kVRows; ++c) acc.mac(y(k, c), kcoef(c));
-          w(k) = s.qd_radps(k) - acc.template result<Rate>();
+          linalg::Dot<Mobility, Momentum> acc{};  // qd - Pi qd, rounded once
+          acc.add(s.qd_radps(k));
+          MPIC_UNROLL for (int c = 0; c < kVRows; ++c) acc.msub(y(k, c), kcoef(c));
+          w(k) = acc.template result<Rate>();
         }
       }
     }
@@ -666,9 +669,10 @@ class Controller {
       Vec<Momentum, 3> pe;
       linalg::matvec(lambda, se, pe);
       for (int k = 0; k < N; ++k) {
-        linalg::Dot<Scalar, Momentum> acc{};
-        MPIC_UNROLL for (int r = 0; r < 3; ++r) acc.mac(jc_(kE + r, k), pe(r));
-        const Rate pw = w(k) - acc.template result<Rate>();
+        linalg::Dot<Scalar, Momentum> acc{};  // P w, rounded once
+        acc.add(w(k));
+        MPIC_UNROLL for (int r = 0; r < 3; ++r) acc.msub(jc_(kE + r, k), pe(r));
+        const Rate pw = acc.template result<Rate>();
         tau_d(k) = -linalg::multiply<Torque>(p.d_Nms, pw);
       }
     }
@@ -681,11 +685,12 @@ class Controller {
     }
     Vec<TaskAccel, kRows> nu;
     for (int i = 0; i < kRows; ++i) {
-      linalg::Dot<TaskMobility, Force> a1{};
-      MPIC_UNROLL for (int c = 0; c < kRows; ++c) a1.mac(s_(i, c), f_c(c));
-      linalg::Dot<Mobility, Torque> a2{};
-      MPIC_UNROLL for (int k = 0; k < N; ++k) a2.mac(xm_(k, i), tau_d(k));
-      nu(i) = a1.template result<TaskAccel>() + a2.template result<TaskAccel>();
+      // One sum in the coarser product format, rounded once (S F_c's finer products join it
+      // rounded to that format).
+      linalg::Dot<Mobility, Torque> acc{};
+      MPIC_UNROLL for (int k = 0; k < N; ++k) acc.mac(xm_(k, i), tau_d(k));
+      MPIC_UNROLL for (int c = 0; c < kRows; ++c) detail::mac_into(acc, s_(i, c), f_c(c));
+      nu(i) = acc.template result<TaskAccel>();
     }
 
     // 5. Period-average deviations and the targets' task accelerations.
@@ -745,10 +750,11 @@ class Controller {
 
     // 7. tau = h + tau_d + J_c^T f.
     for (int k = 0; k < N; ++k) {
-      linalg::Dot<Scalar, TaskForce> acc{};
+      linalg::Dot<Scalar, TaskForce> acc{};  // rounded once
+      acc.add(dyn.bias(k));
+      acc.add(tau_d(k));
       MPIC_UNROLL for (int i = 0; i < kRows; ++i) acc.mac(jc_(i, k), f_task(i));
-      out.tau_Nm(k) = linalg::multiply<Torque>(dyn.bias(k), one_unit()) + tau_d(k) +
-                      acc.template result<Torque>();
+      out.tau_Nm(k) = acc.template result<Torque>();
     }
     out.status |= flag(!m_ok | (rank_e < rank_of_end_effector()), kStatusNearSingular);
 
@@ -857,9 +863,11 @@ class Controller {
       // nu_v after level 1: nu_v + S_ve z1; dv = a_v - that.
       Vec<TaskAccel, kVRows> dv;
       for (int i = 0; i < kVRows; ++i) {
-        linalg::Dot<TaskMobility, TaskForce> acc{};
-        MPIC_UNROLL for (int r = 0; r < 3; ++r) acc.mac(s_ve(i, r), z1(r));
-        dv(i) = a(i) - nu(i) - acc.template result<TaskAccel>();
+        linalg::Dot<TaskMobility, TaskForce> acc{};  // rounded once
+        acc.add(a(i));
+        acc.sub(nu(i));
+        MPIC_UNROLL for (int r = 0; r < 3; ++r) acc.msub(s_ve(i, r), z1(r));
+        dv(i) = acc.template result<TaskAccel>();
       }
       // T = S_vv - S_ve P1 S_ev (J_v M^-1 J_v^T in the end-effector's null space);
       // G2 = C_v T C_v^T, its rank judged against C_v S_vv C_v^T.
@@ -875,12 +883,17 @@ class Controller {
           t(j, i) = t(i, j);
         }
       }
-      Mat<GramWork, kVRows, kVRows> g2, h2;
+      Mat<GramWork, kVRows, kVRows> g2;
       linalg::congruence<TaskMobility>(p.c_v, t, g2);
-      linalg::congruence<TaskMobility>(p.c_v, s_vv, h2);
+      // The rank scale trace(C_v S_vv C_v^T) = sum_j <S_vv,jj, C_j^T C_j>_F with C_j^T C_j =
+      // M_eff,j (C_v is block-diagonal): one exact sum, no congruence.
+      linalg::Dot<TaskMobility, TaskInertia> tr{};
+      for (int j = 0; j < NV; ++j)
+        for (int r = 0; r < 3; ++r)
+          MPIC_UNROLL for (int c = 0; c < 3; ++c) tr.mac(s_vv(3 * j + r, 3 * j + c), p.pts[j].m_eff(c, r));
       // z2 = P2 dv, P2 = C_v^T G2^+ C_v.
       Mat<TaskInertia, kVRows, kVRows> p2;
-      rank_v = task_inertia(p.c_v, g2, threshold(Tol::kEigen, detail::trace(h2)), p2);
+      rank_v = task_inertia(p.c_v, g2, threshold(Tol::kEigen, tr.template result<GramWork>()), p2);
       Vec<TaskForce, kVRows> z2;
       linalg::matvec(p2, dv, z2);
       // f_v = z2, f_e = z1 - P1 S_ev z2.

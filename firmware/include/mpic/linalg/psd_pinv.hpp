@@ -91,17 +91,15 @@ int psd_pinv_factor(const Mat<T, K, K>& a, T rank_tol, Mat<TH, K, K>& h) {
       col[i] = c;
     }
     MPIC_UNROLL for (int j = 0; j < K; ++j) taken[j] |= p == j;
-    // f_k = col / sqrt(d): each entry col times the stored 1/sqrt(d), rounded once (as the
-    // Cholesky factor's entries, cholesky.hpp); a dropped pivot divides by 1 (its column is
-    // discarded).
+    // f_k = col / sqrt(d): each entry col times 1/sqrt(d) (rounded once, from the square
+    // root's estimate: detail::root_and_inverse), the product rounded once; a dropped pivot
+    // divides by 1 (its column is discarded).
     Dot<T, T> d{};
     d.add(Ops::select(keep, best, Ops::one()));
     T root, inv_root;  // root unused (only 1/sqrt(d) scales f_k)
     detail::root_and_inverse(d, root, inv_root);
     MPIC_UNROLL for (int i = 0; i < K; ++i) {
-      Dot<T, T> c{};
-      c.add(col[i]);
-      f(i, k) = Ops::select(keep, c.template scaled_result<T>(inv_root), Ops::zero());
+      f(i, k) = Ops::select(keep, multiply<T>(col[i], inv_root), Ops::zero());
     }
     if (k == K - 1) break;  // the last residual is not needed (K is a compile-time size)
     MPIC_UNROLL for (int i = 0; i < K; ++i) {
