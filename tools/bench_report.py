@@ -12,6 +12,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+# Issue 4, section 8: one control step of six joints with one virtual end-point under the second
+# approach within 42,000 instructions (4 kHz at 168 MHz), goal 16,800 (10 kHz). Shared by
+# `./tools/mpic target count` (the report) and tests/target/target_checks.py (the test).
+STEP_CLOCK_HZ = 168_000_000
+STEP_BAR_RATE_HZ = 4_000
+STEP_GOAL_RATE_HZ = 10_000
+STEP_BAR_CASE = {"law": "second", "joints": 6, "virtual_points": 1}
+STEP_BAR_INSTRUCTIONS = STEP_CLOCK_HZ // STEP_BAR_RATE_HZ    # 42,000
+STEP_GOAL_INSTRUCTIONS = STEP_CLOCK_HZ // STEP_GOAL_RATE_HZ  # 16,800
+
 
 @dataclass(frozen=True)
 class StepCase:

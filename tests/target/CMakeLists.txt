@@ -17,6 +17,8 @@
 #                                       for every probe state of a scenario
 #   target.<preset>.step.symbols        as symbols, rooted at the controllers' step()
 #                                       (configure() may use soft double)
+#   target.<preset>.step.budget         the six-joint second-approach scenarios within the
+#                                       issue's 42,000 instructions per step (4 kHz at 168 MHz)
 set(MPIC_TARGET_PRESETS cortex-m4 cortex-m3 CACHE STRING
     "Cross presets whose images the host tests run under QEMU")
 set(MPIC_TARGET_BUILD_ROOT "${PROJECT_SOURCE_DIR}/build" CACHE PATH
@@ -38,7 +40,7 @@ foreach(preset IN LISTS MPIC_TARGET_PRESETS)
     set_tests_properties(${name} PROPERTIES TIMEOUT ${MPIC_TARGET_TEST_TIMEOUT_S}
                                             LABELS target)
   endforeach()
-  foreach(check IN ITEMS bit_exact deterministic symbols)
+  foreach(check IN ITEMS bit_exact deterministic symbols budget)
     set(name "target.${preset}.step.${check}")
     add_test(NAME ${name}
              COMMAND "${Python3_EXECUTABLE}" "${MPIC_TARGET_CHECKS}" ${check}

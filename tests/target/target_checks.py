@@ -20,6 +20,10 @@ CHECK:
                  their configure() may use double and is not a root)
   calibration    5 instructions x 1000 iterations read 125 SysTick ticks; count_instructions
                  of M nops reads M (also across a forced counter wrap); kernel image only
+  budget         every scenario of the bar's case (second approach, six joints, one virtual
+                 end-point) takes at most bench_report.STEP_BAR_INSTRUCTIONS (42,000) in one
+                 step, for every probe state (issue 4, section 8); step image only. Instruction
+                 counts under QEMU -icount are deterministic: this asserts no wall-clock time.
 """
 from __future__ import annotations
 
@@ -196,6 +200,34 @@ def check_deterministic(manifest: dict, args: argparse.Namespace) -> None:
     say(f"deterministic: two runs print the same {len(first.splitlines())} lines")
 
 
+def check_budget(manifest: dict, args: argparse.Namespace) -> None:
+    if manifest["image"] != "step":
+        raise CheckFailed("the budget is the control step's: use --image step")
+    _, report = run_image(manifest, args.timeout)
+    bar = bench_report.STEP_BAR_INSTRUCTIONS
+    case = tuple(bench_report.STEP_BAR_CASE.values())
+    measured = [k for k, c in report.cases.items()
+                if (c.law, c.joints, c.virtual_points) == case]
+    if not measured:
+        raise CheckFailed(f"the image measures no scenario of the bar's case {case}")
+    bad = []
+    for kernel in measured:
+        counts = [n for (k, _), n in report.counts.items() if k == kernel]
+        if not counts:
+            bad.append(f"{kernel}: no `count` line")
+            continue
+        worst = max(counts)
+        scenario = report.cases[kernel].scenario
+        if worst > bar:
+            bad.append(f"{scenario}: {worst:,} instructions per step > the bar {bar:,} "
+                       f"(docs/target_step.md: tools/step_profile.py shows where they go)")
+        else:
+            say(f"{scenario}: {worst:,} instructions per step <= the bar {bar:,} "
+                f"({len(counts)} probe states)")
+    if bad:
+        raise CheckFailed("\n".join(bad))
+
+
 def nm_symbols(nm: str, path: str, *flags: str) -> list[tuple[str, str]]:
     """(type, name) of the symbols of an object or ELF."""
     proc = subprocess.run([nm, *flags, path], capture_output=True, text=True, check=True)
@@ -318,6 +350,7 @@ CHECKS = {
     "deterministic": check_deterministic,
     "symbols": check_symbols,
     "calibration": check_calibration,
+    "budget": check_budget,
 }
 
 
