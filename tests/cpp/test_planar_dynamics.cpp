@@ -307,6 +307,99 @@ TEST(PlanarDynamics, KineticEnergyMatchesLinkCentreVelocities) {
   for (int i = 0; i < N; ++i) EXPECT_EQ(d.bias(i), 0.0);
 }
 
+// The helpers of the fixed-point recursions against 128-bit integer arithmetic: add_scaled is
+// ONE rounding (half up) of the exact product of a Fixed and an exact 64-bit sum, and
+// add_product joins a product coarser than the sum exactly.
+__extension__ typedef __int128 Int128;  // GCC/Clang, for the exact reference products
+
+TEST(PlanarDynamics, AddScaledIsOneRoundingOfTheExactProduct) {
+  using Sum = mpic::linalg::Dot<fx::Fixed<22>, fx::Fixed<18>>;  // Q40: forces, moments
+  std::uint64_t state = 0x9E3779B97F4A7C15u;
+  const auto next = [&state] {  // splitmix64
+    state += 0x9E3779B97F4A7C15u;
+    std::uint64_t z = state;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9u;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBu;
+    return z ^ (z >> 31);
+  };
+  for (int n = 0; n < 20000; ++n) {
+    // |f| < 2^58 (a sum of six products of 29-bit raws), |l| < 2^29, |start| < 2^60.
+    const int f_bits = 1 + static_cast<int>(next() % 58);
+    const std::int64_t f_raw = static_cast<std::int64_t>(next()) >> (64 - f_bits);
+    const std::int32_t l_raw = static_cast<std::int32_t>(static_cast<std::int64_t>(next()) >> 35);
+    const std::int64_t start = static_cast<std::int64_t>(next()) >> 4;
+    Sum f{};
+    f.acc.raw = f_raw;
+    Sum sum{};
+    sum.acc.raw = start;
+    mm::detail::add_scaled(sum, fx::Fixed<25>::from_raw(l_raw), f);  // Q25 x Q40 -> Q40
+    const Int128 exact = static_cast<Int128>(f_raw) * l_raw;  // Q65
+    const Int128 expected = static_cast<Int128>(start) + ((exact + (Int128{1} << 24)) >> 25);
+    ASSERT_EQ(sum.acc.raw, static_cast<std::int64_t>(expected)) << "f " << f_raw << " l " << l_raw;
+  }
+  // A product coarser than the sum (friction Q22 x Q22 = Q44 into h's Q46) joins exactly.
+  mpic::linalg::Dot<fx::Fixed<28>, fx::Fixed<18>> h_sum{};
+  mm::detail::add_product(h_sum, fx::Fixed<22>::from_raw(-123457), fx::Fixed<22>::from_raw(98765));
+  EXPECT_EQ(h_sum.acc.raw, std::int64_t{-123457} * 98765 * 4);
+}
+
+// The straight six-joint Table I arm (at 0.3 rad) spinning fast (link rates up to 24 rad/s, centre
+// accelerations up to 1.3e3 m/s^2, the outboard forces up to 7.6e3 N): the link moments
+// G_j = l_j F_{j+1} + a_j m_j A_j reach 3e3 N m, beyond the torque format (Q18, +-2048 N m),
+// while h itself is small (the centripetal forces are radial: h = b qd). The recursion keeps
+// G as an exact sum, so nothing saturates and h and M match the double build.
+TEST(PlanarDynamics, FixedStraightArmSpinningFastKeepsItsRange) {
+  constexpr int N = 6;
+  using Fixed = fx::Fixed<25>;
+  using Types = mm::ModelTypes<Fixed>;
+  mm::DynamicsParams<Fixed, N> pf{};
+  mm::DynamicsParams<double, N> pd{};
+  mm::Vec<Fixed, N> qf = mm::Vec<Fixed, N>::zero();
+  mm::Vec<double, N> q_d = mm::Vec<double, N>::zero();
+  q_d(0) = 0.3;  // straight, but along neither axis
+  qf(0) = to_scalar<Fixed>(q_d(0));
+  mm::Vec<typename Types::rate_type, N> qdf{};
+  mm::Vec<double, N> qd_d = mm::Vec<double, N>::zero();
+  for (int k = 0; k < N; ++k) {
+    pd.geometry.length_m[k] = 0.4;
+    pd.com_m[k] = 0.2;
+    pd.mass_kg[k] = 3.0;
+    pd.inertia_kgm2[k] = 0.32;
+    pd.friction_Nms[k] = 0.5;
+    qd_d(k) = 4.0;
+    pf.geometry.length_m[k] = to_scalar<Fixed>(0.4);
+    pf.com_m[k] = to_scalar<Fixed>(0.2);
+    pf.mass_kg[k] = to_scalar<typename Types::mass_type>(3.0);
+    pf.inertia_kgm2[k] = to_scalar<typename Types::inertia_type>(0.32);
+    pf.friction_Nms[k] = to_scalar<typename Types::damping_type>(0.5);
+    qdf(k) = to_scalar<typename Types::rate_type>(4.0);
+  }
+  pf.gravity_mps2 = to_scalar<typename Types::accel_type>(0.0);
+  // Worst-case bounds (measured when written: 1 LSB of h, 1.9 LSB of M).
+  // h (Q18 LSB): each centre acceleration A_k carries its rounding to Q18 (2^-19 m/s^2) and
+  // up to six centripetal terms rounded to Q20 (2^-21 each): |dA| <= 2.5 sqrt(2) 2^-19; times
+  // sum_k m_k |c_k - p_i| <= 3 kg * 7.2 m: 76 2^-19 = 38 LSB. The unit vectors (Q28, 2^-29 per
+  // component) times |G_j| <= 3.1e3 N m over six links: 13 LSB. The sums are exact (2^-34).
+  constexpr double kBiasBoundLsb = 52.0;
+  // M (Q22 LSB): w_j rounded to Q27 (2^-28 per component) times |s| <= 21.6 kg m in up to 15
+  // products w.s: 7 LSB; s_j (up to seven roundings of 2^-23 per component) times the levers
+  // sum |w| <= 4.8 m: 24 LSB; m a and M+ l (2^-23) times levers <= 0.4 m, twelve: 2.4 LSB.
+  constexpr double kMassBoundLsb = 34.0;
+  fx::clear_overflow();
+  const auto df = mm::dynamics(pf, qf, qdf);
+  EXPECT_FALSE(fx::overflowed()) << "a fixed-point value saturated";
+  const auto dd = mm::dynamics(pd, q_d, qd_d);
+  const double h_lsb = std::ldexp(1.0, -Types::torque_type::kFracBits);
+  const double m_lsb = std::ldexp(1.0, -Types::inertia_type::kFracBits);
+  for (int i = 0; i < N; ++i) {
+    EXPECT_NEAR(dd.bias(i), 0.5 * 4.0, 1e-9);  // h = b qd on the straight arm
+    EXPECT_NEAR(to_real(df.bias(i)), dd.bias(i), kBiasBoundLsb * h_lsb) << "i=" << i;
+    for (int j = 0; j < N; ++j)
+      EXPECT_NEAR(to_real(df.mass_matrix(i, j)), dd.mass_matrix(i, j), kMassBoundLsb * m_lsb)
+          << "i=" << i << " j=" << j;
+  }
+}
+
 TEST(PlanarDynamics, FixedPathCompilesWithRealNumberTypesPoisoned) {
   // planar_model_no_float.cpp includes the model after #pragma GCC poison float double.
   EXPECT_EQ(planar_model_no_float_probe(), 1u);
