@@ -154,6 +154,9 @@ TEST(ControllerConfig, RejectsWithSpecificCodesAndKeepsThePrevious) {
       {"more joints than compiled", [](Config& c) { c.num_joints = 7; }, ConfigError::kSize},
       {"virtual points differ", [](Config& c) { c.num_virtual = 2; }, ConfigError::kSize},
       {"stiffness out of Q range", [](Config& c) { c.end_effector.K[1][1] = 1e9; }, ConfigError::kRange},
+      // Fixed point holds a link as a Q27 vector in the dynamics (+-4 m): 5 m is out of range
+      // there although it fits the lengths' Q25 (+-16 m).
+      {"link beyond the dynamics' range", [](Config& c) { c.length_m[5] = 5.0; }, ConfigError::kRange},
       {"rate 0", [](Config& c) { c.rate_hz = 0.0; }, ConfigError::kRate},
       {"unknown law", [](Config& c) { c.law = static_cast<control::Law>(7); }, ConfigError::kLaw},
       {"polar with dim 3", [](Config& c) { c.end_effector.coords = control::Coords::kPolar; }, ConfigError::kTask},

@@ -278,6 +278,11 @@ class Controller {
     const auto cv = [&ok](double x, auto& out) { ok &= convert(x, out); };
     for (int k = 0; k < N; ++k) {
       cv(c.length_m[k], p.dyn.geometry.length_m[k]);
+      // The dynamics hold each link as a vector in their own, finer format
+      // (model::DynamicsTypes: fixed point +-4 m): a longer link is a range error here, not a
+      // saturation in every step.
+      typename model::DynamicsTypes<Scalar>::link_vector_type link_vector;
+      cv(c.length_m[k], link_vector);
       cv(c.com_m[k], p.dyn.com_m[k]);
       cv(c.mass_kg[k], p.dyn.mass_kg[k]);
       cv(c.inertia_kgm2[k], p.dyn.inertia_kgm2[k]);

@@ -215,10 +215,10 @@ template <typename Scalar, int N>
 void dynamics_constants(const DynamicsParams<Scalar, N>& p, DynamicsConstants<Scalar, N>& c) {
   using Types = ModelTypes<Scalar>;
   using MassLength = typename Types::mass_length_type;
-  for (int j = 0; j < N; ++j) {
+  MPIC_UNROLL for (int j = 0; j < N; ++j) {
     c.mass_com[j] = linalg::multiply<MassLength>(p.mass_kg[j], p.com_m[j]);
     linalg::Dot<typename Types::mass_type, Scalar> moment{};
-    for (int k = j + 1; k < N; ++k) moment.mac(p.mass_kg[k], p.geometry.length_m[j]);
+    MPIC_UNROLL for (int k = j + 1; k < N; ++k) moment.mac(p.mass_kg[k], p.geometry.length_m[j]);
     c.mass_len[j] = moment.template result<MassLength>();
     moment.mac(p.mass_kg[j], p.com_m[j]);
     c.mu[j] = moment.template result<MassLength>();
@@ -245,7 +245,7 @@ void mass_matrix_from(const DynamicsParams<Scalar, N>& p, const DynamicsConstant
   // w_j = l_j u_j [m], one rounding each.
   LinkVector wx_m[extent(N)];
   LinkVector wy_m[extent(N)];
-  for (int j = 0; j < N; ++j) {
+  MPIC_UNROLL for (int j = 0; j < N; ++j) {
     wx_m[j] = linalg::multiply<LinkVector>(p.geometry.length_m[j], t.cos_phi[j]);
     wy_m[j] = linalg::multiply<LinkVector>(p.geometry.length_m[j], t.sin_phi[j]);
   }
@@ -258,7 +258,7 @@ void mass_matrix_from(const DynamicsParams<Scalar, N>& p, const DynamicsConstant
   // (Fixed: every sum below is exact, so their grouping changes no bit; floating point: each
   // step of Ibar and each (p_j - p_i) . s_j is summed on its own before it joins the larger
   // Ibar_j, which keeps float's M as accurate as the Jacobian form's: docs/model.md.)
-  for (int j = N - 1; j >= 0; --j) {
+  MPIC_UNROLL for (int j = N - 1; j >= 0; --j) {
     // Ibar_j = Ibar_{j+1} + [I_j + m_j a_j^2 + M+_j l_j^2 + 2 w_j . s_{j+1}].
     MomentSum step{};
     step.add(p.inertia_kgm2[j]);
@@ -276,7 +276,7 @@ void mass_matrix_from(const DynamicsParams<Scalar, N>& p, const DynamicsConstant
     // Column j: M_ij = Ibar_j + (p_j - p_i) . s_j, (p_j - p_i) . s_j = sum_{m=i}^{j-1} w_m . s_j.
     m(j, j) = ibar.template result<Inertia>();
     MomentSum offset{};
-    for (int i = j - 1; i >= 0; --i) {
+    MPIC_UNROLL for (int i = j - 1; i >= 0; --i) {
       offset.mac(sx_kgm, wx_m[i]);
       offset.mac(sy_kgm, wy_m[i]);
       MomentSum element = ibar;
@@ -312,7 +312,7 @@ void bias_from(const DynamicsParams<Scalar, N>& p, const LinkTrig<Scalar, N>& t,
   Accel ay_mps2[extent(N)];
   linalg::Dot<Centripetal, Unit> joint_ax{};  // acceleration of joint k, exact
   linalg::Dot<Centripetal, Unit> joint_ay{};
-  for (int k = 0; k < N; ++k) {
+  MPIC_UNROLL for (int k = 0; k < N; ++k) {
     const Centripetal to_centre_mps2 = linalg::multiply<Centripetal>(omega_sq[k], p.com_m[k]);
     linalg::Dot<Centripetal, Unit> centre_ax = joint_ax;
     linalg::Dot<Centripetal, Unit> centre_ay = joint_ay;
@@ -330,7 +330,7 @@ void bias_from(const DynamicsParams<Scalar, N>& p, const LinkTrig<Scalar, N>& t,
   ForceSum fx_out{};  // F_{j+1} = sum_{k>j} m_k A_k [N], exact
   ForceSum fy_out{};
   TorqueSum moment{};  // sum_{j'>=j} u_j' x G_j' [N m]
-  for (int j = N - 1; j >= 0; --j) {
+  MPIC_UNROLL for (int j = N - 1; j >= 0; --j) {
     ForceSum fx_own{};  // m_j A_j [N], exact
     ForceSum fy_own{};
     fx_own.mac(p.mass_kg[j], ax_mps2[j]);
