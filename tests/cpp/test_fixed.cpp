@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <limits>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "mpic/fixed/fixed.hpp"
@@ -301,6 +302,221 @@ TEST_F(FixedTest, ScalarLayerProductsSumsQuotientsAndRootsAreTheScalars) {
     fx::clear_overflow();
     ASSERT_EQ(sq.sqrt_result<Q22>().raw(), static_cast<std::int64_t>(ref_sat(static_cast<std::int64_t>(r))));
     ASSERT_EQ(fx::overflowed(), r > static_cast<std::uint64_t>(fx::kRawMax));
+  }
+}
+
+/// Runs check.template operator()<S>() for S = 0..63.
+template <typename Check, int... S>
+void for_each_shift(Check& check, std::integer_sequence<int, S...>) {
+  (check.template operator()<S>(), ...);
+}
+
+/// The checks of ScalarLayerShiftSaturationsAreTheScalarsBitForBit for one shift S.
+struct ShiftCheck {
+  const std::vector<std::int64_t>& vs;
+  template <int S>
+  void operator()() const {
+    for (std::size_t i = 0; i < vs.size(); i += (S % 7 == 0 ? 1 : 13)) {
+      const std::int64_t w = vs[i];
+      fx::clear_overflow();
+      const std::int32_t want = fx::saturate(w >> S);
+      const bool want_flag = fx::overflowed();
+      fx::clear_overflow();
+      ASSERT_EQ(fx::detail::saturate_shift_right_by<S>(w, fx::detail::PortableSsat{}), want) << w << " >> " << S;
+      ASSERT_EQ(fx::overflowed(), want_flag) << w << " >> " << S;
+      fx::clear_overflow();
+      ASSERT_EQ(fx::detail::saturate_shift_right<S>(w), want) << w << " >> " << S;
+      ASSERT_EQ(fx::overflowed(), want_flag) << w << " >> " << S;
+      // Rounded: |v| < 2^62 keeps v + 2^(S-1) exact.
+      const std::int64_t v = w / 2;
+      fx::clear_overflow();
+      const std::int32_t want_r = fx::saturate(fx::round_shift(v, S));
+      const bool want_r_flag = fx::overflowed();
+      fx::clear_overflow();
+      ASSERT_EQ(fx::detail::round_saturate_shift<S>(v), want_r) << v << " >> " << S;
+      ASSERT_EQ(fx::overflowed(), want_r_flag) << v << " >> " << S;
+    }
+    // The edges of the high-word clamp: w = (+-2^(S-2) + d) 2^32 + l for small d.
+    if constexpr (S >= 3 && S <= 31) {
+      for (const std::int64_t hi : {(std::int64_t{1} << (S - 2)), -(std::int64_t{1} << (S - 2)),
+                                    (std::int64_t{1} << (S - 3)), -(std::int64_t{1} << (S - 3))}) {
+        for (std::int64_t d = -2; d <= 2; ++d) {
+          for (const std::uint32_t l : {0u, 1u, 0x7FFFFFFFu, 0x80000000u, 0xFFFFFFFFu}) {
+            const std::int64_t w = static_cast<std::int64_t>(
+                (static_cast<std::uint64_t>(hi + d) << 32) | l);
+            fx::clear_overflow();
+            const std::int32_t want = fx::saturate(w >> S);
+            const bool want_flag = fx::overflowed();
+            fx::clear_overflow();
+            ASSERT_EQ(fx::detail::saturate_shift_right_by<S>(w, fx::detail::PortableSsat{}), want) << w;
+            ASSERT_EQ(fx::overflowed(), want_flag) << w;
+          }
+        }
+      }
+    }
+  }
+};
+
+TEST_F(FixedTest, ScalarLayerShiftSaturationsAreTheScalarsBitForBit) {
+  // saturate(w >> S) by the high-word clamp (SSAT #(S-1), emulated: the target's algorithm)
+  // and by the build's form, and the rounded version, against fx::saturate / fx::round_shift,
+  // flag included, for every shift S = 0..63 and values of every magnitude.
+  const std::vector<std::int64_t> vs = wide_values(11);
+  ShiftCheck check{vs};
+  for_each_shift(check, std::make_integer_sequence<int, 64>{});
+}
+
+TEST_F(FixedTest, SsatPortableIsTheSignedClamp) {
+  for (const std::int64_t v : wide_values(12)) {
+    const auto x = static_cast<std::int32_t>(v >> 20);
+    const auto clamp = [x](int n) {
+      const std::int64_t hi = (std::int64_t{1} << (n - 1)) - 1;
+      return static_cast<std::int32_t>(x > hi ? hi : (x < -hi - 1 ? -hi - 1 : x));
+    };
+    ASSERT_EQ(fx::detail::ssat_portable<1>(x), clamp(1));
+    ASSERT_EQ(fx::detail::ssat_portable<11>(x), clamp(11));
+    ASSERT_EQ(fx::detail::ssat_portable<30>(x), clamp(30));
+    ASSERT_EQ(fx::detail::ssat_portable<31>(x), clamp(31));
+    ASSERT_EQ(fx::detail::ssat<17>(x), clamp(17));
+  }
+}
+
+TEST_F(FixedTest, FixedOperationsAreTheGenericSaturationBitForBit) {
+  // operator+, -, *, from<G> and mul<Fo> by the SSAT forms against fx::saturate of the exact
+  // values (fx::rescale), flag included, at the edges and at random.
+  std::mt19937_64 rng(13);
+  std::vector<std::int32_t> raws = {0, 1, -1, fx::kRawMax, -fx::kRawMax, fx::kRawMax - 1, -fx::kRawMax + 1,
+                                    1 << 28, -(1 << 28), (1 << 28) - 1, -(1 << 28) + 1};
+  for (int i = 0; i < 20000; ++i) {
+    const auto v = static_cast<std::int32_t>(rng() >> 35) >> (rng() % 29);
+    raws.push_back((rng() & 1) ? -v : v);
+  }
+  int line = 0;
+  // op() against want(), the generic form (fx::saturate or fx::rescale), value and flag.
+  const auto expect_same = [&line](auto op, auto want) {
+    SCOPED_TRACE(line++);
+    fx::clear_overflow();
+    const std::int32_t want_raw = want();
+    const bool want_flag = fx::overflowed();
+    fx::clear_overflow();
+    ASSERT_EQ(op(), want_raw);
+    ASSERT_EQ(fx::overflowed(), want_flag);
+  };
+  for (std::size_t i = 0; i < raws.size(); ++i) {
+    const Q24 a = Q24::from_raw_unchecked(raws[i]);
+    const Q24 b = Q24::from_raw_unchecked(raws[(i * 7 + 3) % raws.size()]);
+    line = 0;
+    SCOPED_TRACE(::testing::Message() << a.raw() << ", " << b.raw());
+    expect_same([&] { return (a + b).raw(); },
+                [&] { return fx::saturate(std::int64_t{a.raw()} + b.raw()); });
+    expect_same([&] { return (a - b).raw(); },
+                [&] { return fx::saturate(std::int64_t{a.raw()} - b.raw()); });
+    expect_same([&] { return (a * b).raw(); },
+                [&] { return fx::saturate(fx::round_shift(std::int64_t{a.raw()} * b.raw(), 24)); });
+    using Q2 = fx::Fixed<2>;  // the narrow shifts (S < 3) of round_saturate_shift
+    expect_same([&] { return (Q2::from_raw_unchecked(a.raw()) * Q2::from_raw_unchecked(b.raw())).raw(); },
+                [&] { return fx::saturate(fx::round_shift(std::int64_t{a.raw()} * b.raw(), 2)); });
+    using Q0 = fx::Fixed<0>;  // S = 0
+    expect_same([&] { return (Q0::from_raw_unchecked(a.raw() >> 14) * Q0::from_raw_unchecked(b.raw() >> 14)).raw(); },
+                [&] { return fx::saturate(std::int64_t{a.raw() >> 14} * (b.raw() >> 14)); });
+    expect_same([&] { return fx::Fixed<27>::from(a).raw(); },
+                [&] { return fx::rescale(a.raw(), 24, 27); });
+    expect_same([&] { return fx::Fixed<29>::from(fx::Fixed<0>::from_raw_unchecked(a.raw())).raw(); },
+                [&] { return fx::rescale(a.raw(), 0, 29); });
+    expect_same([&] { return fx::Fixed<25>::from(fx::Fixed<24>::from_raw_unchecked(a.raw())).raw(); },
+                [&] { return fx::rescale(a.raw(), 24, 25); });
+    expect_same([&] { return fx::Fixed<16>::from(a).raw(); },
+                [&] { return fx::rescale(a.raw(), 24, 16); });
+    expect_same([&] { return fx::Fixed<0>::from(fx::Fixed<29>::from_raw_unchecked(a.raw())).raw(); },
+                [&] { return fx::rescale(a.raw(), 29, 0); });
+    expect_same([&] { return fx::mul<20>(a, fx::Fixed<27>::from_raw_unchecked(b.raw())).raw(); },
+                [&] { return fx::rescale(std::int64_t{a.raw()} * b.raw(), 51, 20); });
+    expect_same([&] { return fx::mul<29>(fx::Fixed<1>::from_raw_unchecked(a.raw()), fx::Fixed<1>::from_raw_unchecked(b.raw())).raw(); },
+                [&] { return fx::rescale(std::int64_t{a.raw()} * b.raw(), 2, 29); });
+    if (HasFatalFailure()) return;
+  }
+}
+
+TEST_F(FixedTest, AccumulatorMsubIsTheExactDifference) {
+  std::mt19937_64 rng(14);
+  for (int i = 0; i < 20000; ++i) {
+    fx::Accumulator<49> acc{};
+    i128 want = 0;
+    for (int k = 0; k < fx::kMaxDotTerms; ++k) {
+      const auto x = static_cast<std::int32_t>(static_cast<std::int64_t>(rng() % (2 * std::uint64_t{fx::kRawMax} + 1)) - fx::kRawMax);
+      const auto y = static_cast<std::int32_t>(static_cast<std::int64_t>(rng() % (2 * std::uint64_t{fx::kRawMax} + 1)) - fx::kRawMax);
+      const auto a = Q24::from_raw_unchecked(i % 3 == 0 ? fx::kRawMax : x);
+      const auto b = fx::Fixed<25>::from_raw_unchecked(i % 3 == 0 ? -fx::kRawMax : y);
+      if ((k & 1) != 0) {
+        acc.mac(a, b);
+        want += static_cast<i128>(a.raw()) * b.raw();
+      } else {
+        acc.msub(a, b);
+        want -= static_cast<i128>(a.raw()) * b.raw();
+      }
+    }
+    ASSERT_EQ(static_cast<i128>(acc.raw), want);
+  }
+}
+
+TEST_F(FixedTest, DotAddAndSubJoinTheSumExactly) {
+  // raw_in_format from its two words: x 2^d exactly, for d = 0, 1, 20, 29 and both signs.
+  std::mt19937_64 rng(16);
+  for (int i = 0; i < 20000; ++i) {
+    const auto v = static_cast<std::int32_t>(rng() % (2 * std::uint64_t{fx::kRawMax} + 1)) - fx::kRawMax;
+    const std::int32_t x = i == 0 ? fx::kRawMax : (i == 1 ? -fx::kRawMax : v);
+    const std::int64_t base = static_cast<std::int64_t>(rng() >> 8) - (std::int64_t{1} << 55);
+    la::Dot<fx::Fixed<20>, fx::Fixed<20>> d40{};
+    d40.acc.raw = base;
+    d40.add(fx::Fixed<11>::from_raw_unchecked(x));  // d = 29
+    ASSERT_EQ(d40.acc.raw, base + std::int64_t{x} * (std::int64_t{1} << 29)) << x;
+    d40.sub(fx::Fixed<20>::from_raw_unchecked(x));  // d = 20
+    ASSERT_EQ(d40.acc.raw, base + std::int64_t{x} * (std::int64_t{1} << 29) - std::int64_t{x} * (std::int64_t{1} << 20)) << x;
+    la::Dot<fx::Fixed<10>, fx::Fixed<11>> d21{};
+    d21.acc.raw = base;
+    d21.add(fx::Fixed<20>::from_raw_unchecked(x));  // d = 1
+    d21.add(fx::Fixed<21>::from_raw_unchecked(x));  // d = 0
+    ASSERT_EQ(d21.acc.raw, base + 3 * std::int64_t{x}) << x;
+    ASSERT_EQ(d21.greater(fx::Fixed<0>::from_raw_unchecked(x >> 9)), d21.acc.raw > std::int64_t{x >> 9} * (std::int64_t{1} << 21));
+  }
+}
+
+TEST_F(FixedTest, ScaledResultIsTheExactProductRoundedOnce) {
+  // Dot::scaled_result (the signed split of the sum, SMULL + SMLAL) against round(s f / 2^k)
+  // computed exactly in 128 bits (ties towards +infinity for every sign), saturated, flag
+  // included: sums of every magnitude up to kMaxDotTerms full-scale products, both signs of
+  // the factor, the word edges of the sum's low word.
+  using Q22 = fx::Fixed<22>;
+  using Q23 = fx::Fixed<23>;
+  std::mt19937_64 rng(15);
+  const std::int64_t kSumMax = std::int64_t{fx::kMaxDotTerms} * fx::kRawMax * fx::kRawMax;
+  std::vector<std::int64_t> sums = {0, 1, -1, kSumMax, -kSumMax, std::int64_t{1} << 32, -(std::int64_t{1} << 32),
+                                    (std::int64_t{1} << 32) - 1, -(std::int64_t{1} << 32) + 1,
+                                    (std::int64_t{1} << 31), -(std::int64_t{1} << 31),
+                                    (std::int64_t{1} << 31) - 1, -(std::int64_t{1} << 31) - 1};
+  for (int i = 0; i < 200000; ++i) {
+    const auto mag = static_cast<std::int64_t>((rng() >> 1) % static_cast<std::uint64_t>(kSumMax)) >> (rng() % 63);
+    sums.push_back((rng() & 1) ? -mag : mag);
+  }
+  std::size_t n = 0;
+  for (const std::int64_t s : sums) {
+    const auto fmag = static_cast<std::int32_t>(rng() % (std::uint64_t{fx::kRawMax} + 1)) >> (rng() % 29);
+    const std::int32_t f = (n++ % 2) ? -fmag : fmag;
+    const auto check = [&](auto dot, auto factor, auto out, int shift) {
+      dot.acc.raw = s;
+      fx::clear_overflow();
+      const auto got = dot.template scaled_result<decltype(out)>(factor).raw();
+      const bool flag = fx::overflowed();
+      const std::int64_t exact = ref_round_shift(static_cast<i128>(s) * f, shift);  // < 2^60
+      ASSERT_EQ(got, ref_sat(exact)) << s << " * " << f;
+      ASSERT_EQ(flag, exact != ref_sat(exact)) << s << " * " << f;
+    };
+    // forward_substitute's formats: (Q22 x Q23 sum) x Q22 factor -> Q23 (k = 44).
+    check(la::Dot<Q22, Q23>{}, Q22::from_raw_unchecked(f), Q23{}, 45 + 22 - 23);
+    // the extremes k = 33 and k = 63.
+    check(la::Dot<fx::Fixed<20>, fx::Fixed<20>>{}, fx::Fixed<13>::from_raw_unchecked(f), fx::Fixed<20>{}, 33);
+    check(la::Dot<fx::Fixed<25>, fx::Fixed<25>>{}, fx::Fixed<20>::from_raw_unchecked(f), fx::Fixed<7>{}, 63);
+    if (HasFatalFailure()) return;
   }
 }
 

@@ -48,100 +48,41 @@ using fx::detail::select_u64;
 
 /// Raw value of x (format Fx) in the format F >= Fx, exactly (|x| 2^(F - Fx) < 2^58 for
 /// F - Fx <= 29).
+/// Built from its two words (low: x << d, high: x >> (32 - d), arithmetic): two shifts, and
+/// a sum takes it with ADDS + ADC (shifted operand), where the 64-bit shift of the
+/// sign-extended x took four instructions.
 template <int F, int Fx>
 std::int64_t raw_in_format(fx::Fixed<Fx> x) noexcept {
   static_assert(Fx <= F && F - Fx <= 29, "a value joins a sum only in a finer format");
-  return std::int64_t{x.raw()} * (std::int64_t{1} << (F - Fx));
+  constexpr int kUp = F - Fx;
+  if constexpr (kUp == 0) {
+    return std::int64_t{x.raw()};
+  } else {
+    const std::uint32_t lo = static_cast<std::uint32_t>(x.raw()) << kUp;
+    const auto hi = static_cast<std::uint32_t>(x.raw() >> (32 - kUp));
+    return static_cast<std::int64_t>((std::uint64_t{hi} << 32) | lo);
+  }
 }
 
-/// The clamp of the SSAT #30 instruction: v to [-2^29, 2^29 - 1], without a branch (on the host
-/// and any target without SSAT; the tests run the SSAT form of the saturations with it).
-inline std::int32_t ssat30_portable(std::int32_t v) noexcept {
-  constexpr std::int32_t kHi = (std::int32_t{1} << 29) - 1;
-  constexpr std::int32_t kLo = -(std::int32_t{1} << 29);
-  return select_raw(v > kHi, kHi, select_raw(v < kLo, kLo, v));
-}
-
+// The SSAT forms of fx::saturate live with the scalar (mpic/fixed/fixed.hpp), which uses them
+// too.
+using fx::detail::saturate_narrow;
+using fx::detail::saturate_narrow_by;
+using fx::detail::saturate_shift_right;
+using fx::detail::saturate_shift_right_by;
+using fx::detail::saturate_wide;
+using fx::detail::saturate_wide_by;
+using fx::detail::ssat30_portable;
 #if defined(__ARM_FEATURE_SAT)
-/// SSAT #30: v clamped to [-2^29, 2^29 - 1] in one instruction (ARMv6 and later, Cortex-M3 and
-/// M4 alike; constant time). A plain asm statement rather than __builtin_arm_ssat: the builtin
-/// is modelled as having side effects (SSAT sets the sticky Q flag, which no compiled code
-/// reads), which kept GCC from holding the overflow flag in a register across it.
-inline std::int32_t ssat30(std::int32_t v) noexcept {
-  std::int32_t r;
-  __asm__("ssat %0, #30, %1" : "=r"(r) : "r"(v));
-  return r;
-}
+using fx::detail::ssat30;
 #endif
-
-/// fx::saturate of an int32, bit for bit, from a 30-bit signed clamp: the clamp of v, then the
-/// clamp of its negation (which maps -2^29 to -(2^29 - 1) and leaves the rest), negated back:
-/// the symmetric [-kRawMax, kRawMax] in two SSATs and two negations; the flag when it moved v.
-template <typename Ssat30>
-std::int32_t saturate_narrow_by(std::int32_t v, Ssat30 ssat) noexcept {
-  static_assert(fx::kRawMax == (std::int32_t{1} << 29) - 1, "kRawMax is the 30-bit clamp's");
-  const std::int32_t once = ssat(v);  // [-2^29, 2^29 - 1]: its negation cannot overflow
-  const std::int32_t twice = ssat(static_cast<std::int32_t>(0u - static_cast<std::uint32_t>(once)));
-  const std::int32_t r = -twice;  // [-kRawMax, kRawMax]
-  fx::note_overflow(r != v);
-  return r;
-}
-
-/// fx::saturate of an int64, bit for bit, by saturate_narrow_by: a value that does not fit an
-/// int32 (its upper word is not the sign of the lower) is first replaced by INT32_MAX or
-/// INT32_MIN, which saturate the same way.
-template <typename Ssat30>
-std::int32_t saturate_wide_by(std::int64_t v, Ssat30 ssat) noexcept {
-  const auto u = static_cast<std::uint64_t>(v);
-  const auto lo = static_cast<std::int32_t>(static_cast<std::uint32_t>(u));
-  const auto hi = static_cast<std::int32_t>(static_cast<std::uint32_t>(u >> 32));
-  const bool fits = hi == (lo >> 31);  // arithmetic shift: the sign word of lo
-  const auto limit = static_cast<std::int32_t>(static_cast<std::uint32_t>(hi >> 31) ^ 0x7FFFFFFFu);
-  return saturate_narrow_by(select_raw(fits, lo, limit), ssat);
-}
-
-/// v clamped to [-kRawMax, kRawMax], noting an overflow: fx::saturate for an int32 value
-/// (32-bit operations instead of 64-bit ones), bit for bit. On ARM: two SSAT instructions.
-inline std::int32_t saturate_narrow(std::int32_t v) noexcept {
-#if defined(__ARM_FEATURE_SAT)
-  // A lambda, not the function pointer: a call the compiler does not inline stays direct.
-  return saturate_narrow_by(v, [](std::int32_t x) noexcept { return ssat30(x); });
-#else
-  // On the magnitude, in unsigned arithmetic (|INT32_MIN| = 2^31 is fine).
-  const std::uint32_t neg = opaque_mask32(v < 0);
-  const std::uint32_t mag = (static_cast<std::uint32_t>(v) ^ neg) - neg;
-  const bool over = mag > static_cast<std::uint32_t>(fx::kRawMax);
-  fx::note_overflow(over);
-  const std::uint32_t clamped =
-      static_cast<std::uint32_t>(select_raw(over, fx::kRawMax, static_cast<std::int32_t>(mag)));
-  return static_cast<std::int32_t>((clamped ^ neg) - neg);
-#endif
-}
-
-/// v clamped to [-kRawMax, kRawMax], noting an overflow: fx::saturate, bit for bit. On ARM by
-/// saturate_wide_by (two SSATs); elsewhere with one unsigned range test (v + kRawMax <=
-/// 2 kRawMax, modulo 2^64) instead of two signed 64-bit compares.
-inline std::int32_t saturate_wide(std::int64_t v) noexcept {
-#if defined(__ARM_FEATURE_SAT)
-  return saturate_wide_by(v, [](std::int32_t x) noexcept { return ssat30(x); });
-#else
-  constexpr auto kMax = static_cast<std::uint64_t>(fx::kRawMax);
-  const auto u = static_cast<std::uint64_t>(v);
-  const bool in_range = u + kMax <= 2 * kMax;
-  fx::note_overflow(!in_range);
-  const std::uint32_t sign = opaque_mask32(v < 0);
-  const std::uint32_t limit = (static_cast<std::uint32_t>(fx::kRawMax) ^ sign) - sign;  // +-kRawMax
-  return select_raw(in_range, static_cast<std::int32_t>(static_cast<std::uint32_t>(u)),
-                    static_cast<std::int32_t>(limit));
-#endif
-}
 
 /// fx::rescale(v, Fi, Fo) (round to nearest, half up, then saturate), bit for bit, for an exact
 /// 64-bit value v in Q(Fi) -> Q(Fo), Fi >= Fo.
 template <int Fi, int Fo>
 std::int32_t round_saturate(std::int64_t v) noexcept {
   static_assert(Fi >= Fo, "round_saturate narrows a format");
-  return saturate_wide(fx::round_shift(v, Fi - Fo));
+  return fx::detail::round_saturate_shift<Fi - Fo>(v);
 }
 
 }  // namespace detail
@@ -191,27 +132,33 @@ struct Dot<fx::Fixed<Fa>, fx::Fixed<Fb>> {
       return acc.template result<TC::kFracBits>();
     }
   }
-  /// sum * factor rounded once (to nearest, half up; saturating) into Fixed<Fo>: the exact
-  /// 64 x 32-bit product (two 32 x 32 -> 64-bit multiplies; |sum| < 2^63, |f| < 2^29, so
-  /// the product < 2^92) shifted by s = kFrac + Ff - Fo >= 33 bits, the rounding constant
-  /// 2^(s-1) added in the high word, where it is exact.
+  /// sum * factor rounded once (to nearest, ties towards +infinity for every sign; saturating,
+  /// noting an overflow) into Fixed<Fo>, k = kFrac + Ff - Fo >= 33 bits below the product.
+  /// Signed form: the sum s = h 2^32 + l with l the low word read as SIGNED (l in [-2^31,
+  /// 2^31)) and h = (the high word) + (l < 0), so that floor(s f / 2^32) = h f + floor(l f /
+  /// 2^32) exactly (h is an integer); floor(l f / 2^32) is the high word of one signed 32 x 32
+  /// product (SMULL), h f + it one SMLAL. |l f| <= 2^31 2^29, so that high word plus the
+  /// rounding constant 2^(k-33) (<= 2^30 for k <= 63) fits an int32, and
+  ///   round(s f / 2^k) = floor((floor(s f / 2^32) + 2^(k-33)) / 2^(k-32)),
+  /// one rounding of the exact product (|s f| < 2^92). h cannot overflow: |s| <= 32 (2^29 -
+  /// 1)^2 < 2^63 - 2^34 (kMaxDotTerms), so the high word is <= 2^31 - 8 before the + 1.
   template <typename TC, int Ff>
   TC scaled_result(fx::Fixed<Ff> factor) const noexcept {
     constexpr int kShift = kFrac + Ff - TC::kFracBits;
-    static_assert(kShift >= 33 && kShift <= 32 + 63,
-                  "scaled_result needs kFrac + Ff - Fo >= 33 (formats of a solve or factor)");
+    static_assert(kShift >= 33 && kShift <= 63,
+                  "scaled_result needs 33 <= kFrac + Ff - Fo <= 63 (formats of a solve or factor)");
     constexpr int kWordBits = 32;
-    const bool negative = (acc.raw < 0) != (factor.raw() < 0);
-    const std::uint64_t s_mag = detail::magnitude64(acc.raw);
-    const std::uint64_t f_mag = detail::magnitude64(factor.raw());  // < 2^29
-    const std::uint64_t hi = (s_mag >> kWordBits) * f_mag;                  // < 2^60
-    const std::uint64_t lo = (s_mag & 0xFFFFFFFFu) * f_mag;                 // < 2^61
-    // floor((|s| |f| + 2^(s-1)) / 2^32) = hi + floor(lo / 2^32) + 2^(s-33), exactly.
-    const std::uint64_t q32 = hi + (lo >> kWordBits) + (std::uint64_t{1} << (kShift - 33));
-    const std::uint64_t mag = q32 >> (kShift - kWordBits);  // < 2^61
-    const std::int64_t value = static_cast<std::int64_t>(mag);
-    const std::int64_t sign_mask = static_cast<std::int64_t>(detail::opaque_mask64(negative));
-    return TC::from_raw_unchecked(detail::saturate_wide((value ^ sign_mask) - sign_mask));
+    const auto u = static_cast<std::uint64_t>(acc.raw);
+    const auto lo_u = static_cast<std::uint32_t>(u);
+    const auto l = static_cast<std::int32_t>(lo_u);  // the low word, signed
+    const auto h = static_cast<std::int32_t>(static_cast<std::uint32_t>(u >> kWordBits) + (lo_u >> 31));
+    const std::int32_t f = factor.raw();
+    // floor(l f / 2^32) + 2^(k-33): |.| <= 2^28 + 2^30, an int32.
+    const auto low_part = static_cast<std::int32_t>(
+        static_cast<std::uint32_t>(static_cast<std::uint64_t>(std::int64_t{l} * f) >> kWordBits) +
+        (std::uint32_t{1} << (kShift - 33)));
+    const std::int64_t q32 = std::int64_t{h} * f + low_part;  // floor((s f + 2^(k-1)) / 2^32)
+    return TC::from_raw_unchecked(detail::saturate_shift_right<kShift - kWordBits>(q32));
   }
   /// sqrt(sum) rounded once into Fixed<Fo>, Fo = kFrac / 2 (a negative sum gives 0 and
   /// notes an overflow).
