@@ -4,8 +4,9 @@
 //
 // Method: rotate pairs of columns of b = a (initially) until they are orthogonal,
 // accumulating the rotations in v, so that a v = b = U Sigma with sigma_j = |b_j|. Each pair
-// (p, q) takes one plane rotation (Rotation in scalar_ops.hpp: the angle from atan2 of the
-// exact sums of squares, no tan/cot quotient, no convergence test); the pairs are visited in cyclic
+// (p, q) takes one plane rotation (Rotation in scalar_ops.hpp: cos and sin of the half angle
+// from the exact sums of squares, without forming the angle -- intmath::half_angle_sin_cos in
+// fixed point --, no tan/cot quotient, no convergence test); the pairs are visited in cyclic
 // row order, a FIXED number of sweeps (jacobi_sweeps(), measured: docs/linalg.md), so the work
 // does not depend on the values. One-sided Jacobi works on a itself, not on a^T a, so the
 // condition number is not squared (which a Q-format with ~29 bits could not afford).
