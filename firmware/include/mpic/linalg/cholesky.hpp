@@ -15,7 +15,8 @@
 // Fixed point: every entry of L, of l^-1 b and of the solution is one exact 64-bit sum times
 // the stored reciprocal 1/L_jj, rounded once (Dot::scaled_result: the exact sum never passes
 // through a format, so its size -- L_ii y_i, which can exceed y's range -- does not matter);
-// N divisions per factorisation (the reciprocals), none per solve.
+// per factorisation N square roots, each with its reciprocal from the same estimate
+// (detail::root_and_inverse), and no division; none per solve.
 #pragma once
 
 #include <cstdint>
