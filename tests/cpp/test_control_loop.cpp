@@ -75,9 +75,9 @@ constexpr double kCenterX = 0.35, kCenterY = 0.45;  // the circle of Fig. 10 [m]
 constexpr double kSafeDamping = 2.0;                 // [N m s/rad]
 constexpr double kSafeTauMax = 5.0;                  // [N m]
 
-/// The circle's start posture (tools/mpic_ref/scenarios.py, circle_start_posture).
-void circle_q0(double (&q)[kN]) {
-  const double jx = kCenterX + 0.25 - kLinkM, jy = kCenterY;
+/// Joint angles putting the tip (link 3 end) at (px, py) with link 3 along world x.
+void q_for_tip(double px, double py, double (&q)[kN]) {
+  const double jx = px - kLinkM, jy = py;
   const double d2 = jx * jx + jy * jy;
   const double q2 = -std::acos((d2 - 2 * kLinkM * kLinkM) / (2 * kLinkM * kLinkM));
   const double q1 = std::atan2(jy, jx) - std::atan2(kLinkM * std::sin(q2), kLinkM + kLinkM * std::cos(q2));
@@ -85,6 +85,10 @@ void circle_q0(double (&q)[kN]) {
   q[1] = q2;
   q[2] = -q1 - q2;
 }
+
+/// The circle's start posture (tools/mpic_ref/scenarios.py, circle_start_posture): the tip
+/// 0.25 m along +x from the centre.
+void circle_q0(double (&q)[kN]) { q_for_tip(kCenterX + 0.25, kCenterY, q); }
 
 /// fig12: Table I three-joint arm, second approach, polar end-effector on the circle,
 /// joint 3 held in y (x free); loop settings: 3 periods, 2 N m s/rad, 5 N m.
@@ -316,17 +320,6 @@ TYPED_TEST(ControlLoopTyped, PolarTaskForceBeyondRangeIsRejected) {
   w.fe[1] = 0.0;
   w.fe[0] = 99.0;  // F_x: F_phi = -d_y F_x, d_y = -1.2 - 0.45 = -1.65 m
   expect_rejected_and_unused<TypeParam>(w, Reject::kRange, "polar F_phi out of range");
-}
-
-/// Joint angles putting the tip (link 3 end) at (px, py) with link 3 along world x.
-void q_for_tip(double px, double py, double (&q)[kN]) {
-  const double jx = px - kLinkM, jy = py;
-  const double d2 = jx * jx + jy * jy;
-  const double q2 = -std::acos((d2 - 2 * kLinkM * kLinkM) / (2 * kLinkM * kLinkM));
-  const double q1 = std::atan2(jy, jx) - std::atan2(kLinkM * std::sin(q2), kLinkM + kLinkM * std::cos(q2));
-  q[0] = q1;
-  q[1] = q2;
-  q[2] = -q1 - q2;
 }
 
 TYPED_TEST(ControlLoopTyped, PolarRadialForceBeyondRangeIsRejected) {

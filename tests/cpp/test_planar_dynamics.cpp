@@ -309,7 +309,7 @@ TEST(PlanarDynamics, KineticEnergyMatchesLinkCentreVelocities) {
 
 // The helpers of the fixed-point recursions against 128-bit integer arithmetic: add_scaled is
 // ONE rounding (half up) of the exact product of a Fixed and an exact 64-bit sum, and
-// add_product joins a product coarser than the sum exactly.
+// linalg::mac_rounded joins a product coarser than the sum exactly.
 __extension__ typedef __int128 Int128;  // GCC/Clang, for the exact reference products
 
 TEST(PlanarDynamics, AddScaledIsOneRoundingOfTheExactProduct) {
@@ -339,7 +339,7 @@ TEST(PlanarDynamics, AddScaledIsOneRoundingOfTheExactProduct) {
   }
   // A product coarser than the sum (friction Q22 x Q22 = Q44 into h's Q46) joins exactly.
   mpic::linalg::Dot<fx::Fixed<28>, fx::Fixed<18>> h_sum{};
-  mm::detail::add_product(h_sum, fx::Fixed<22>::from_raw(-123457), fx::Fixed<22>::from_raw(98765));
+  mpic::linalg::mac_rounded(h_sum, fx::Fixed<22>::from_raw(-123457), fx::Fixed<22>::from_raw(98765));
   EXPECT_EQ(h_sum.acc.raw, std::int64_t{-123457} * 98765 * 4);
 }
 

@@ -79,23 +79,6 @@ bool finite_value(T x) {
   }
 }
 
-/// sum += x y for floating point.
-template <typename TS, typename TX, typename TY,
-          std::enable_if_t<std::is_floating_point_v<TS>, int> = 0>
-void mac_into(linalg::Dot<TS, TS>& sum, TX x, TY y) {
-  sum.add(x * y);
-}
-/// sum += x y for Fixed, the sum in a format no finer than the product's: the exact product
-/// rounded once to the sum's format (half up) joins the exact sum. Lets products of different
-/// formats share one sum, so that a combination of them is rounded once at the end.
-template <int Fa, int Fb, int Fx, int Fy>
-void mac_into(linalg::Dot<fx::Fixed<Fa>, fx::Fixed<Fb>>& sum, fx::Fixed<Fx> x,
-              fx::Fixed<Fy> y) noexcept {
-  constexpr int kShift = Fx + Fy - (Fa + Fb);
-  static_assert(kShift >= 0, "the product must be at least as fine as the sum");
-  sum.acc.raw += fx::round_shift(std::int64_t{x.raw()} * y.raw(), kShift);
-}
-
 /// Trace of a square matrix, in its own type.
 template <typename T, int K>
 T trace(const Mat<T, K, K>& a) {
@@ -251,6 +234,7 @@ class Controller {
 
   struct Params {
     model::DynamicsParams<Scalar, N> dyn;
+    model::DynamicsConstants<Scalar, N> dyn_constants;  ///< dynamics_constants(dyn), at set-up
     Law law;
     bool use_52;                       ///< dissipation (52) rather than (51)
     Damping d_Nms;
@@ -289,6 +273,7 @@ class Controller {
       cv(c.friction_Nms[k], p.dyn.friction_Nms[k]);
     }
     cv(c.gravity_mps2, p.dyn.gravity_mps2);
+    model::dynamics_constants(p.dyn, p.dyn_constants);
     p.law = c.law;
     p.use_52 = c.law != Law::kConventional && NV > 0;
     cv(c.d_Nms, p.d_Nms);
@@ -580,7 +565,7 @@ class Controller {
       }
     }
     // 2. Dynamics, M^-1 J_c^T, S = J_c M^-1 J_c^T.
-    const auto dyn = model::dynamics(p.dyn, motion, s.qd_radps);
+    const auto dyn = model::dynamics(p.dyn, p.dyn_constants, motion, s.qd_radps);
     constexpr Inertia kMinPivot = detail::konst<Inertia>(1e-4);
     linalg::CholeskyFactor<Inertia, N> chol;
     const bool m_ok = linalg::cholesky_factor(dyn.mass_matrix, kMinPivot, chol) == linalg::Status::kOk;
@@ -694,7 +679,7 @@ class Controller {
       // rounded to that format).
       linalg::Dot<Mobility, Torque> acc{};
       MPIC_UNROLL for (int k = 0; k < N; ++k) acc.mac(xm_(k, i), tau_d(k));
-      MPIC_UNROLL for (int c = 0; c < kRows; ++c) detail::mac_into(acc, s_(i, c), f_c(c));
+      MPIC_UNROLL for (int c = 0; c < kRows; ++c) linalg::mac_rounded(acc, s_(i, c), f_c(c));
       nu(i) = acc.template result<TaskAccel>();
     }
 
@@ -836,10 +821,10 @@ class Controller {
       // result's LSB).
       linalg::Dot<GainK, Scalar> sum{};
       MPIC_UNROLL for (int c = 0; c < 3; ++c) {
-        detail::mac_into(sum, pp.gain_m(r, c), add(3 * j + c));
-        detail::mac_into(sum, -pp.gain_b(r, c), dxd(3 * j + c));
+        linalg::mac_rounded(sum, pp.gain_m(r, c), add(3 * j + c));
+        linalg::mac_rounded(sum, -pp.gain_b(r, c), dxd(3 * j + c));
         sum.msub(pp.gain_k(r, c), dx(3 * j + c));
-        detail::mac_into(sum, pp.inv_m_eff(r, c), f_c(3 * j + c));
+        linalg::mac_rounded(sum, pp.inv_m_eff(r, c), f_c(3 * j + c));
       }
       sum.sub(jdq_(3 * j + r));
       a(3 * j + r) = sum.template result<TaskAccel>();

@@ -10,6 +10,9 @@
 //                         Fa + Fb), rounded ONCE by result<TC>() (or scaled_result<TC>(f):
 //                         sum * f, one rounding; sqrt_result: sqrt(sum), one rounding);
 //                         add(x) adds a value exactly
+//   mac_rounded(sum, x, y) sum += x y for a product of other formats than the sum's (Fixed:
+//                         the exact product rounded once to the sum's format): products of
+//                         several formats share one sum, rounded once at the end
 //   multiply<TO>(a, b)    one product, rounded once into TO (mixed formats for Fixed)
 //   divide<TO>(n, d)      one quotient, rounded once into TO (both through Arith<TO, TA, TB>)
 //   reciprocal(dot)       1 / (an exact sum), .times<TO>(n) = n / sum with relative precision
@@ -120,6 +123,13 @@ struct Reciprocal {
 template <typename TDot>
 Reciprocal<TDot> reciprocal(const TDot& den) {
   return Reciprocal<TDot>::of(den);
+}
+
+/// sum += x y for floating point (the Fixed overload is in scalar_ops_fixed.hpp).
+template <typename TS, typename TX, typename TY,
+          std::enable_if_t<std::is_floating_point_v<TS>, int> = 0>
+void mac_rounded(Dot<TS, TS>& sum, TX x, TY y) {
+  sum.add(x * y);
 }
 
 /// a * b rounded once into TO.

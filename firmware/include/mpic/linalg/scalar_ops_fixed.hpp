@@ -196,6 +196,22 @@ struct Dot<fx::Fixed<Fa>, fx::Fixed<Fb>> {
   }
 };
 
+/// sum += x y for Fixed, x y in a format other than the sum's: the exact product (format
+/// Fx + Fy) joins the exact sum rounded once (half up) to the sum's format if it is finer,
+/// exactly if it is coarser (by at most 29 bits: |x y| 2^shift < 2^63).
+template <int Fa, int Fb, int Fx, int Fy>
+void mac_rounded(Dot<fx::Fixed<Fa>, fx::Fixed<Fb>>& sum, fx::Fixed<Fx> x,
+                 fx::Fixed<Fy> y) noexcept {
+  constexpr int kShift = Fx + Fy - (Fa + Fb);
+  const std::int64_t product = std::int64_t{x.raw()} * y.raw();
+  if constexpr (kShift >= 0) {
+    sum.acc.raw += fx::round_shift(product, kShift);
+  } else {
+    static_assert(-kShift <= 29, "the product is far coarser than the sum");
+    sum.acc.raw += product * (std::int64_t{1} << -kShift);
+  }
+}
+
 /// Products and quotients of Fixed formats, rounded once into Fixed<Fo>.
 template <int Fo, int Fa, int Fb>
 struct Arith<fx::Fixed<Fo>, fx::Fixed<Fa>, fx::Fixed<Fb>> {

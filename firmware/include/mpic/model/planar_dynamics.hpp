@@ -115,29 +115,35 @@ struct DynamicsTypes<fx::Fixed<F>> {
   using torque_sum_type = SumOf<kTorqueFrac>;
 };
 
-namespace detail {
+/// The configuration constants of the recursions, per link j (0-based), with
+/// M+_j = sum_{k>j} m_k [kg]: mass_com[j] = m_j a_j (one rounding), mass_len[j] = M+_j l_j
+/// and mu[j] = m_j a_j + M+_j l_j (each one rounding of the exact sum of the products m_k l_j,
+/// m_j a_j) [kg m]. They depend on DynamicsParams alone (N (N + 3) / 2 products): a caller
+/// that evaluates one arm every period computes them once, at set-up (the controller's
+/// configure()), and passes them to dynamics().
+template <typename Scalar, int N>
+struct DynamicsConstants {
+  using Types = ModelTypes<Scalar>;
+  typename Types::mass_length_type mass_com[detail::extent(N)];
+  typename Types::mass_length_type mass_len[detail::extent(N)];
+  typename Types::mass_length_type mu[detail::extent(N)];
+};
 
-/// sum += b r for floating point.
-template <typename TR, std::enable_if_t<std::is_floating_point_v<TR>, int> = 0>
-void add_product(linalg::Dot<TR, TR>& sum, TR b, TR r) {
-  sum.add(b * r);
-}
-
-/// sum += b r for Fixed: the exact product (format Fb + Fr) joins the exact sum, rounded once
-/// to the sum's format if it is finer (Fb + Fr > the sum's fraction bits), exactly otherwise
-/// (at most 29 bits coarser: |b r| 2^shift < 2^63).
-template <int Fa, int Fb, int Fx, int Fy>
-void add_product(linalg::Dot<fx::Fixed<Fa>, fx::Fixed<Fb>>& sum, fx::Fixed<Fx> b,
-                 fx::Fixed<Fy> r) noexcept {
-  constexpr int kShift = Fx + Fy - (Fa + Fb);
-  const std::int64_t product = std::int64_t{b.raw()} * r.raw();
-  if constexpr (kShift >= 0) {
-    sum.acc.raw += fx::round_shift(product, kShift);
-  } else {
-    static_assert(-kShift <= 29, "the product is far coarser than the sum");
-    sum.acc.raw += product * (std::int64_t{1} << -kShift);
+template <typename Scalar, int N>
+void dynamics_constants(const DynamicsParams<Scalar, N>& p, DynamicsConstants<Scalar, N>& c) {
+  using Types = ModelTypes<Scalar>;
+  using MassLength = typename Types::mass_length_type;
+  MPIC_UNROLL for (int j = 0; j < N; ++j) {
+    c.mass_com[j] = linalg::multiply<MassLength>(p.mass_kg[j], p.com_m[j]);
+    linalg::Dot<typename Types::mass_type, Scalar> moment{};
+    MPIC_UNROLL for (int k = j + 1; k < N; ++k) moment.mac(p.mass_kg[k], p.geometry.length_m[j]);
+    c.mass_len[j] = moment.template result<MassLength>();
+    moment.mac(p.mass_kg[j], p.com_m[j]);
+    c.mu[j] = moment.template result<MassLength>();
   }
 }
+
+namespace detail {
 
 /// sum += l f for floating point (f a sum).
 template <typename TR, std::enable_if_t<std::is_floating_point_v<TR>, int> = 0>
@@ -199,32 +205,6 @@ void add_twice(linalg::Dot<fx::Fixed<Fa>, fx::Fixed<Fb>>& into,
   into.acc.raw += from.acc.raw * 2;
 }
 
-/// The configuration constants of the recursions, per link j (0-based), with
-/// M+_j = sum_{k>j} m_k [kg]: mass_com[j] = m_j a_j (one rounding), mass_len[j] = M+_j l_j
-/// and mu[j] = m_j a_j + M+_j l_j (each one rounding of the exact sum of the products m_k l_j,
-/// m_j a_j) [kg m]. Computed per call from DynamicsParams (N (N + 3) / 2 products).
-template <typename Scalar, int N>
-struct DynamicsConstants {
-  using Types = ModelTypes<Scalar>;
-  typename Types::mass_length_type mass_com[extent(N)];
-  typename Types::mass_length_type mass_len[extent(N)];
-  typename Types::mass_length_type mu[extent(N)];
-};
-
-template <typename Scalar, int N>
-void dynamics_constants(const DynamicsParams<Scalar, N>& p, DynamicsConstants<Scalar, N>& c) {
-  using Types = ModelTypes<Scalar>;
-  using MassLength = typename Types::mass_length_type;
-  MPIC_UNROLL for (int j = 0; j < N; ++j) {
-    c.mass_com[j] = linalg::multiply<MassLength>(p.mass_kg[j], p.com_m[j]);
-    linalg::Dot<typename Types::mass_type, Scalar> moment{};
-    MPIC_UNROLL for (int k = j + 1; k < N; ++k) moment.mac(p.mass_kg[k], p.geometry.length_m[j]);
-    c.mass_len[j] = moment.template result<MassLength>();
-    moment.mac(p.mass_kg[j], p.com_m[j]);
-    c.mu[j] = moment.template result<MassLength>();
-  }
-}
-
 /// M(q) by the composite-rigid-body recursion from the tip (header comment): per j (N-1 .. 0)
 /// s_j, Ibar_j as a running exact sum, then column j of M from Ibar_j by adding w_i . s_j for
 /// i = j-1 .. 0. Every element one rounding of an exact sum (format mass_length x link_vector,
@@ -262,8 +242,8 @@ void mass_matrix_from(const DynamicsParams<Scalar, N>& p, const DynamicsConstant
     // Ibar_j = Ibar_{j+1} + [I_j + m_j a_j^2 + M+_j l_j^2 + 2 w_j . s_{j+1}].
     MomentSum step{};
     step.add(p.inertia_kgm2[j]);
-    add_product(step, c.mass_com[j], p.com_m[j]);
-    add_product(step, c.mass_len[j], p.geometry.length_m[j]);
+    linalg::mac_rounded(step, c.mass_com[j], p.com_m[j]);
+    linalg::mac_rounded(step, c.mass_len[j], p.geometry.length_m[j]);
     MomentSum lever{};  // w_j . s_{j+1}
     lever.mac(sx_kgm, wx_m[j]);
     lever.mac(sy_kgm, wy_m[j]);
@@ -318,7 +298,7 @@ void bias_from(const DynamicsParams<Scalar, N>& p, const LinkTrig<Scalar, N>& t,
     linalg::Dot<Centripetal, Unit> centre_ay = joint_ay;
     centre_ax.msub(to_centre_mps2, t.cos_phi[k]);
     centre_ay.msub(to_centre_mps2, t.sin_phi[k]);
-    add_product(centre_ay, p.gravity_mps2, linalg::ScalarOps<Unit>::one());  // - g_world_y
+    linalg::mac_rounded(centre_ay, p.gravity_mps2, linalg::ScalarOps<Unit>::one());  // - g_world_y
     ax_mps2[k] = centre_ax.template result<Accel>();
     ay_mps2[k] = centre_ay.template result<Accel>();
     const Centripetal to_joint_mps2 =
@@ -348,7 +328,7 @@ void bias_from(const DynamicsParams<Scalar, N>& p, const LinkTrig<Scalar, N>& t,
     add_scaled(moment, t.cos_phi[j], gy);  // u_j x G_j = cos G_y - sin G_x
     add_scaled(moment, -t.sin_phi[j], gx);
     TorqueSum h_sum = moment;
-    add_product(h_sum, p.friction_Nms[j], qd_radps(j));  // b_j qd_j (Q44 -> Q29)
+    linalg::mac_rounded(h_sum, p.friction_Nms[j], qd_radps(j));  // b_j qd_j (Q44 -> Q29)
     h(j) = h_sum.template result<Torque>();
   }
 }
@@ -356,16 +336,25 @@ void bias_from(const DynamicsParams<Scalar, N>& p, const LinkTrig<Scalar, N>& t,
 }  // namespace detail
 
 /// M(q) [kg m^2] and h(q, qd) [N m] from a shared ArmMotion of (q, qd) (bit for bit the same
-/// as from q and qd); qd_radps [rad/s] for the friction term.
+/// as from q and qd) and the arm's constants c = dynamics_constants(p), computed once at
+/// set-up; qd_radps [rad/s] for the friction term.
 template <typename Scalar, int N>
-Dynamics<Scalar, N> dynamics(const DynamicsParams<Scalar, N>& p, const ArmMotion<Scalar, N>& motion,
+Dynamics<Scalar, N> dynamics(const DynamicsParams<Scalar, N>& p, const DynamicsConstants<Scalar, N>& c,
+                             const ArmMotion<Scalar, N>& motion,
                              const Vec<typename ModelTypes<Scalar>::rate_type, N>& qd_radps) {
-  detail::DynamicsConstants<Scalar, N> c;
-  detail::dynamics_constants(p, c);
   Dynamics<Scalar, N> out;
   detail::mass_matrix_from(p, c, motion.trig, out.mass_matrix);
   detail::bias_from(p, motion.trig, motion.omega_sq, qd_radps, out.bias);
   return out;
+}
+
+/// The same, the constants computed on the way.
+template <typename Scalar, int N>
+Dynamics<Scalar, N> dynamics(const DynamicsParams<Scalar, N>& p, const ArmMotion<Scalar, N>& motion,
+                             const Vec<typename ModelTypes<Scalar>::rate_type, N>& qd_radps) {
+  DynamicsConstants<Scalar, N> c;
+  dynamics_constants(p, c);
+  return dynamics(p, c, motion, qd_radps);
 }
 
 /// M(q) [kg m^2] and h(q, qd) [N m] at joint angles q_rad [rad] and joint velocities
@@ -380,8 +369,8 @@ Dynamics<Scalar, N> dynamics(const DynamicsParams<Scalar, N>& p, const Vec<Scala
 template <typename Scalar, int N>
 Mat<typename ModelTypes<Scalar>::inertia_type, N, N> mass_matrix(
     const DynamicsParams<Scalar, N>& p, const Vec<Scalar, N>& q_rad) {
-  detail::DynamicsConstants<Scalar, N> c;
-  detail::dynamics_constants(p, c);
+  DynamicsConstants<Scalar, N> c;
+  dynamics_constants(p, c);
   Mat<typename ModelTypes<Scalar>::inertia_type, N, N> m{};
   detail::mass_matrix_from(p, c, detail::link_trig(q_rad), m);
   return m;

@@ -98,8 +98,8 @@ PolarKinematics<Scalar, N> polar_kinematics(
   linalg::Dot<InvLength, Accel> a_phi{};
   a_phi.mac(wx_pm, point.jdot_qdot(kAxisX));
   a_phi.mac(wy_pm, point.jdot_qdot(kAxisY));
-  detail::add_product(a_phi, -phidot_radps, rdot_over_r_ps);
-  detail::add_product(a_phi, -phidot_radps, rdot_over_r_ps);
+  linalg::mac_rounded(a_phi, -phidot_radps, rdot_over_r_ps);
+  linalg::mac_rounded(a_phi, -phidot_radps, rdot_over_r_ps);
   out.jdot_qdot(kPolarPhi) = a_phi.template result<Accel>();
 
   // (J̇q̇)_r = u . a_p + r phidot^2 (two roundings: the sum, and r phidot^2).
