@@ -29,6 +29,7 @@
 #include "mpic/control/types.hpp"
 #include "mpic/linalg/scalar_ops.hpp"
 #include "mpic/linalg/scalar_ops_fixed.hpp"
+#include "mpic/loop/schedule.hpp"
 #include "mpic/model/planar_kinematics.hpp"
 
 namespace mpic::loop {
@@ -576,9 +577,9 @@ class ControlLoop {
     if (have_tick_) {
       note_interval(now_us - last_tick_us_);
       if (deadlines && active_valid_) {
-        const std::int64_t release = next_release_us_;
-        overrun = now_us > release + active_.period_us;
-        next_release_us_ = overrun ? now_us + active_.period_us : release + active_.period_us;
+        const Release r = next_release(next_release_us_, active_.period_us, now_us);
+        overrun = r.missed;
+        next_release_us_ = r.next;
       }
     } else {
       next_release_us_ = now_us + (active_valid_ ? active_.period_us : 0);
