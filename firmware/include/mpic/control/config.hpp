@@ -2,8 +2,8 @@
 // end-points, limits, trajectory), and its validation.
 //
 // The configuration arrives from outside (a host, a message) in SI units as double, is
-// checked by validate_config() and only then converted to the controller's scalar
-// (Controller::configure, controller.hpp). Validation and conversion run outside the control
+// checked by validate_config() and only then compiled into the controller's scalar
+// (compile_params, params.hpp). Validation and compilation run outside the control
 // step; the step itself never touches a double in the fixed-point build.
 //
 // Task axes of a point (Sec. II-B; the float64 reference is tools/mpic_ref/tasks.py):
@@ -17,7 +17,9 @@
 #include <cstdint>
 #include <initializer_list>
 
+#include "mpic/control/block3.hpp"
 #include "mpic/model/planar_kinematics.hpp"
+#include "mpic/model/polar_task.hpp"
 
 namespace mpic::control {
 
@@ -116,42 +118,37 @@ struct Config {
   double slew_max_Nm_per_s[model::kMaxJoints];  ///< |d tau_k / dt| limit [N m/s], 0 = none
 };
 
-namespace detail {
+/// What a point's task axes are, from its configuration (the one place they are derived).
+struct PointAxes {
+  bool polar;                 ///< polar task coordinates (phi, r) about center_m
+  bool angular[kPointRows];   ///< rows whose deviation is an angle (wrapped to [-pi, pi))
+  bool row_used[kPointRows];  ///< rows that are task axes (the first dim)
+  bool target[kPointRows];    ///< task axes with a target: a non-zero row/column of M, B or K
+  bool all_targeted;          ///< no free axis among the dim task axes
+};
 
-inline bool finite(double x) { return std::isfinite(x); }
-
-/// Cholesky test of positive (semi)definiteness of the dim x dim block of a, in double.
-/// strict: every pivot > 0 (PD). Otherwise PSD: the axes with zero row and column are free
-/// and skipped, the rest must be PD (a PSD matrix that is singular otherwise is rejected).
-inline bool positive_block(const double (&a)[3][3], int dim, const bool (&used)[3]) {
-  double l[3][3] = {};
-  for (int j = 0; j < dim; ++j) {
-    if (!used[j]) continue;
-    double d = a[j][j];
-    for (int k = 0; k < j; ++k) d -= used[k] ? l[j][k] * l[j][k] : 0.0;
-    if (!(d > 1e-12 * (1.0 + std::fabs(a[j][j])))) return false;
-    l[j][j] = std::sqrt(d);
-    for (int i = j + 1; i < dim; ++i) {
-      if (!used[i]) continue;
-      double s = a[i][j];
-      for (int k = 0; k < j; ++k) s -= used[k] ? l[i][k] * l[j][k] : 0.0;
-      l[i][j] = s / l[j][j];
-    }
-  }
-  return true;
-}
-
-/// Which axes of a point carry a target: those whose row/column is non-zero in M, B or K.
-inline void used_axes(const PointConfig& p, bool (&used)[3]) {
-  for (int i = 0; i < 3; ++i) {
+/// The axes of point p (dims and coords as validated: cartesian 2 or 3, polar 2).
+inline PointAxes point_axes(const PointConfig& p) {
+  PointAxes a{};
+  a.polar = p.coords == Coords::kPolar;
+  a.all_targeted = true;
+  for (int i = 0; i < kPointRows; ++i) {
+    a.angular[i] = a.polar ? (i == model::kPolarPhi) : (i == model::kAxisPhi && p.dim == 3);
+    a.row_used[i] = i < p.dim;
     bool any = false;
-    for (int j = 0; j < 3; ++j) {
+    for (int j = 0; j < kPointRows; ++j) {
       any |= p.M[i][j] != 0.0 || p.B[i][j] != 0.0 || p.K[i][j] != 0.0;
       any |= p.M[j][i] != 0.0 || p.B[j][i] != 0.0 || p.K[j][i] != 0.0;
     }
-    used[i] = any && i < p.dim;
+    a.target[i] = any && i < p.dim;
+    if (i < p.dim) a.all_targeted &= a.target[i];
   }
+  return a;
 }
+
+namespace detail {
+
+inline bool finite(double x) { return std::isfinite(x); }
 
 inline ConfigError validate_point(const Config& c, const PointConfig& p, bool need_pd,
                                   double dt_s) {
@@ -174,10 +171,8 @@ inline ConfigError validate_point(const Config& c, const PointConfig& p, bool ne
     }
     if (p.M[i][i] < 0.0 || p.B[i][i] < 0.0 || p.K[i][i] < 0.0) return ConfigError::kNegative;
   }
-  bool used[3];
-  used_axes(p, used);
-  const bool all[3] = {true, true, true};
-  const bool (&check)[3] = need_pd ? all : used;
+  const PointAxes axes = point_axes(p);
+  const bool (&used)[3] = axes.target;
   int n_used = 0;
   for (int i = 0; i < p.dim; ++i) n_used += used[i];
   if (need_pd && n_used != p.dim) return ConfigError::kNotPositive;
@@ -186,11 +181,12 @@ inline ConfigError validate_point(const Config& c, const PointConfig& p, bool ne
   // approach needs each of M, B, K PD ((19)-(33) invert them).
   double eff[3][3] = {};
   for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j)
-      eff[i][j] = p.M[i][j] + 0.5 * dt_s * p.B[i][j] + 0.25 * dt_s * dt_s * p.K[i][j];
+    for (int j = 0; j < 3; ++j) eff[i][j] = block3::effective_inertia(p.M, p.B, p.K, dt_s, i, j);
   if (need_pd) {
-    if (!positive_block(p.M, p.dim, check) || !positive_block(p.B, p.dim, check) ||
-        !positive_block(p.K, p.dim, check))
+    bool dims[3];
+    block3::first_axes(p.dim, dims);
+    if (!block3::positive_definite(p.M, dims) || !block3::positive_definite(p.B, dims) ||
+        !block3::positive_definite(p.K, dims))
       return ConfigError::kNotPositive;
   } else {
     // PSD of M, B, K: PD of (A + eps I) on the used block is a sufficient practical test;
@@ -202,10 +198,10 @@ inline ConfigError validate_point(const Config& c, const PointConfig& p, bool ne
       for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j)
           shifted[i][j] = (*a)[i][j] + (i == j ? 1e-9 * (1.0 + scale) : 0.0);
-      if (!positive_block(shifted, p.dim, used)) return ConfigError::kNotPositive;
+      if (!block3::positive_definite(shifted, used)) return ConfigError::kNotPositive;
     }
   }
-  if (n_used > 0 && !positive_block(eff, p.dim, used)) return ConfigError::kNotPositive;
+  if (n_used > 0 && !block3::positive_definite(eff, used)) return ConfigError::kNotPositive;
   if (p.trajectory == TrajectoryKind::kHold) {
     for (int i = 0; i < 3; ++i)
       if (!finite(p.hold_X[i])) return ConfigError::kNotFinite;
@@ -223,7 +219,7 @@ inline ConfigError validate_point(const Config& c, const PointConfig& p, bool ne
 }  // namespace detail
 
 /// Checks of a configuration that do not depend on the scalar type (the fixed-point range
-/// checks are Controller::configure's). N and NV are the compile-time sizes.
+/// checks are compile_params'). N and NV are the compile-time sizes.
 inline ConfigError validate_config(const Config& c, int joints, int virtual_points) {
   if (c.num_joints != joints || c.num_virtual != virtual_points) return ConfigError::kSize;
   if (joints < model::kMinJoints || joints > model::kMaxJoints || virtual_points < 0 ||

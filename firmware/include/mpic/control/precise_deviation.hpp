@@ -22,6 +22,7 @@
 #include <type_traits>
 
 #include "mpic/control/config.hpp"
+#include "mpic/control/trajectory.hpp"
 #include "mpic/linalg/mat.hpp"
 #include "mpic/model/compensated.hpp"
 #include "mpic/model/planar_kinematics.hpp"
@@ -84,11 +85,12 @@ struct PreciseDeviation<Scalar, N, NP, std::enable_if_t<std::is_floating_point_v
 
   static void configure_point(const PointConfig& pc, Point& p) {
     using model::compensated::from_double;
+    const PointAxes axes = point_axes(pc);
     p.point.link = pc.link;
     p.point.s_m = from_double<Scalar>(pc.s_m);
-    p.polar = pc.coords == Coords::kPolar;
+    p.polar = axes.polar;
     for (int r = 0; r < model::kPoseDim; ++r) {
-      p.angular[r] = p.polar ? (r == model::kPolarPhi) : (r == model::kAxisPhi && pc.dim == 3);
+      p.angular[r] = axes.angular[r];
       p.hold_X[r] = from_double<Scalar>(r < pc.dim ? pc.hold_X[r] : 0.0);
     }
     p.quintic = pc.trajectory == TrajectoryKind::kPolarQuintic;
@@ -98,24 +100,45 @@ struct PreciseDeviation<Scalar, N, NP, std::enable_if_t<std::is_floating_point_v
     p.inv_tf = from_double<Scalar>(p.quintic ? 1.0 / pc.quintic_tf_s : 1.0);
   }
 
-  /// X^d(t) of the point (rows as the controller's x_: Cartesian (x, y, phi), polar
-  /// (phi, r, 0)); (55) phi^d = phi0 + pi s^3 (20 - 30 s + 12 s^2), s = t / tf in [0, 1].
+  /// Compensated hi + lo arithmetic as an arithmetic of (55) (trajectory.hpp).
+  struct SplitArith {
+    using Phase = S;
+    using Frac = S;
+    using Angle = S;
+    static S scaled_time(S t_s, S inv_tf) { return model::compensated::mul(inv_tf, t_s); }
+    static bool positive(S s) { return Scalar(0) < s.hi; }
+    static bool below_one(S s) { return s.hi < Scalar(1); }
+    static S zero() { return model::compensated::exact(Scalar(0)); }
+    static S one() { return model::compensated::exact(Scalar(1)); }
+    static S select(bool c, S a, S b) { return c ? a : b; }
+    static S mul_phase(S a, S b) { return model::compensated::mul(a, b); }
+    template <int C>
+    static S times(S s) {
+      return model::compensated::mul(s, static_cast<Scalar>(C));  // the integer C is exact
+    }
+    static S neg(S a) { return model::compensated::neg(a); }
+    static S add(S a, S b) { return model::compensated::add(a, b); }
+    template <int C>
+    static S add_constant(S a) {
+      return model::compensated::add(a, static_cast<Scalar>(C));
+    }
+    static S mul_frac(S a, S s) { return model::compensated::mul(a, s); }
+    static S turn(S phi0_rad, S f) {
+      constexpr double kPi = 3.14159265358979323846264338327950;
+      const S pi{static_cast<Scalar>(kPi),
+                 static_cast<Scalar>(kPi - static_cast<double>(static_cast<Scalar>(kPi)))};
+      return model::compensated::add(phi0_rad, model::compensated::mul(pi, f));
+    }
+  };
+
+  /// X^d(t) of the point (rows as the controller's task rows: Cartesian (x, y, phi), polar
+  /// (phi, r, 0)): the hold pose, or (55) (trajectory.hpp) in compensated arithmetic.
   static void desired(const Point& p, S t_s, S (&x)[model::kPoseDim]) {
     using namespace model::compensated;
     for (int r = 0; r < model::kPoseDim; ++r) x[r] = p.hold_X[r];
     if (!p.quintic) return;
-    S sv = mul(p.inv_tf, t_s);
-    const bool before = !(Scalar(0) < sv.hi);
-    const bool after = !(sv.hi < Scalar(1));
-    sv = before ? exact(Scalar(0)) : (after ? exact(Scalar(1)) : sv);
-    constexpr double kPi = 3.14159265358979323846264338327950;
-    const S pi{static_cast<Scalar>(kPi), static_cast<Scalar>(kPi - static_cast<double>(static_cast<Scalar>(kPi)))};
-    const S s2 = mul(sv, sv);
-    const S s3 = mul(s2, sv);
-    // 20 - 30 s + 12 s^2 (the integer coefficients are exact in the scalar)
-    const S inner = add(add(mul(sv, Scalar(-30)), mul(s2, Scalar(12))), Scalar(20));
-    const S frac = mul(inner, s3);  // phi^d / pi, in [0, 2]
-    x[model::kPolarPhi] = add(p.quintic_phi0_rad, mul(pi, frac));
+    const QuinticPhase<SplitArith> ph = quintic_phase<SplitArith>(t_s, p.inv_tf);
+    x[model::kPolarPhi] = quintic_phi<SplitArith>(p.quintic_phi0_rad, ph);
     x[model::kPolarR] = p.quintic_r_m;
     x[2] = exact(Scalar(0));
   }

@@ -33,7 +33,6 @@ struct ControlTypes {
   using half_mobility_type = Scalar;  ///< L^-1 J^T (Cholesky intermediate) [1/(kg^1/2)]
   using task_mobility_type = Scalar;  ///< J M^-1 J^T [1/kg]
   using task_inertia_type = Scalar;   ///< Lambda, C^T G^+ C [kg]
-  using weighted_accel_type = Scalar; ///< C (a - J qdd) [kg^1/2 m/s^2]
   using task_force_type = Scalar;     ///< task-space forces of the levels [N]
   using torque_type = Scalar;         ///< joint torques [N m]
   using damping_type = Scalar;        ///< d [N m s/rad]
@@ -45,7 +44,6 @@ struct ControlTypes {
   using imp_b_type = Scalar;          ///< realised B~ [N s/m]
   using imp_k_type = Scalar;          ///< realised K~ [N/m]
   using weight_sq_type = Scalar;      ///< W^2 of (22)
-  using limit_rate_type = Scalar;     ///< slew limit per period [N m]
   using rel_tol_type = Scalar;        ///< relative rank thresholds
   using mob_rate_type = Scalar;       ///< J M^-1 qd [1/(kg m) rad/s]
   using momentum_type = Scalar;       ///< Lambda J M^-1 qd, (52)'s coefficients [kg m/s]
@@ -78,7 +76,6 @@ struct ControlTypes<fx::Fixed<F>> {
   using half_mobility_type = fx::Fixed<23>;  // +-64
   using task_mobility_type = fx::Fixed<21>;  // +-256 1/kg
   using task_inertia_type = fx::Fixed<18>;   // +-2048 kg
-  using weighted_accel_type = fx::Fixed<15>; // +-16384
   using task_force_type = fx::Fixed<16>;     // +-8192 N
   using torque_type = fx::Fixed<16>;         // +-8192 N m
   using damping_type = fx::Fixed<20>;        // +-512 N m s/rad
@@ -90,7 +87,6 @@ struct ControlTypes<fx::Fixed<F>> {
   using imp_b_type = fx::Fixed<20>;          // +-512
   using imp_k_type = fx::Fixed<16>;          // +-8192
   using weight_sq_type = fx::Fixed<24>;      // +-32
-  using limit_rate_type = fx::Fixed<16>;     // +-8192 N m
   using rel_tol_type = fx::Fixed<28>;        // +-2
   using mob_rate_type = fx::Fixed<18>;       // +-2048
   using momentum_type = fx::Fixed<16>;       // +-8192

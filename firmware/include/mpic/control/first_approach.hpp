@@ -1,0 +1,173 @@
+// The first approach (the paper's Sec. III): all task points in one level with the realised
+// impedance (35)-(37) of the optimal joint impedance (17)-(33).
+//
+// In the basis U_p of the range of J_c from its SVD (J_c = J_ca J_cb with J_ca = U_p, (17)):
+// with G = U_p^T W^2 U_p and H_A = U_p^T W^2 A^-1 W^2 U_p, the realised A~ = U_p (G H_A^-1 G)
+// U_p^T for A = M_c, B_c, K_c (the paper's (27), (30), (32) and (35)-(37) for that J_ca). The
+// level's p equations U_p^T (J_c qdd + J̇q̇) = E^-1 U_p^T g (E = U_p^T M~_eff U_p, g of (34)
+// with its term (M~ - M_c) J̇q̇) hold exactly; the remaining freedom is closest to the natural
+// motion in the metric M. Every inverse runs the same instructions for every rank (the
+// dropped columns are replaced by the identity).
+#pragma once
+
+#include "mpic/control/levels.hpp"
+#include "mpic/control/params.hpp"
+#include "mpic/control/step_data.hpp"
+#include "mpic/control/step_types.hpp"
+
+namespace mpic::control {
+
+namespace detail {
+
+/// The inverse of the SPD block of a on the kept rows and columns (zero elsewhere), by
+/// Cholesky with the dropped rows and columns replaced by the identity: the same
+/// instructions for every rank. A pivot at the floor (not SPD) gives a bounded result.
+template <typename S, typename TI, typename T, int N>
+void masked_spd_inverse(const Mat<T, N, N>& a, const bool (&keep)[linalg::detail::extent(N)],
+                        Mat<TI, N, N>& out) {
+  // In one working format for all: it must hold the entries and 1/sqrt of the pivots.
+  using W = SpdWork<S>;
+  using TOps = linalg::ScalarOps<W>;
+  Mat<W, N, N> m{};
+  Mat<W, N, N> id{};
+  for (int i = 0; i < N; ++i) {
+    for (int j = 0; j < N; ++j) {
+      const W eye = i == j ? TOps::one() : TOps::zero();
+      m(i, j) = TOps::select(keep[i] & keep[j], linalg::multiply<W>(a(i, j), one_unit<S>()), eye);
+      id(i, j) = eye;
+    }
+  }
+  linalg::CholeskyFactor<W, N> f{};
+  constexpr W kFloor = konst<W>(1e-6);
+  (void)linalg::cholesky_factor(m, kFloor, f);
+  Mat<TI, N, N> inv{};
+  linalg::cholesky_solve<CholTmp<S>>(f, id, inv);
+  using IOps = linalg::ScalarOps<TI>;
+  for (int i = 0; i < N; ++i)
+    for (int j = 0; j < N; ++j) out(i, j) = IOps::select(keep[i] & keep[j], inv(i, j), IOps::zero());
+}
+
+/// G H_A^-1 G with H_A = U^T Q_A U (Q_A = W^2 A^-1 W^2), inverted on the kept columns.
+template <typename S, typename TQ, typename TE, int R, int N>
+void realised(const Mat<Unit<Svd<S>>, R, N>& u, const Mat<TQ, R, R>& q, const Mat<WeightSq<S>, N, N>& g,
+              const bool (&keep)[linalg::detail::extent(N)], Mat<TE, N, N>& out) {
+  Mat<TQ, N, N> h{};
+  linalg::congruence_t<TQ>(u, q, h);
+  Mat<TE, N, N> h_inv{};
+  masked_spd_inverse<S>(h, keep, h_inv);
+  linalg::congruence<TE>(g, h_inv, out);
+}
+
+}  // namespace detail
+
+/// d.f_task of the first approach (reads d.jc, d.jdq, d.s, d.dx, d.dxd, d.add, d.f_c, d.nu).
+template <typename S, int N, int NV>
+LevelRanks first_approach(const Params<S, N, NV>& p, StepData<S, N, NV>& d) {
+  constexpr int kRows = kTaskRows<NV>;
+  using SvdT = Svd<S>;
+  using SOps = linalg::ScalarOps<SvdT>;
+  using UnitS = linalg::UnitOf<SvdT>;
+  // SVD of J_c: b = J_c V = U Sigma; U_p = the columns with sigma_j above the threshold.
+  Mat<SvdT, kRows, N> jc{};
+  for (int i = 0; i < kRows; ++i)
+    for (int k = 0; k < N; ++k) jc(i, k) = linalg::multiply<SvdT>(d.jc(i, k), one_unit<S>());
+  Mat<SvdT, kRows, N> b{};
+  Mat<UnitS, N, N> vmat{};
+  Vec<SvdT, N> sigma{};
+  linalg::jacobi_svd(jc, b, vmat, sigma);
+  const SvdT tol = threshold<S>(Tol::kSigma, frobenius(jc));
+  Mat<UnitS, kRows, N> u{};
+  int rank = 0;
+  bool keep[linalg::detail::extent(N)] = {};
+  for (int j = 0; j < N; ++j) {
+    keep[j] = tol < sigma(j);
+    rank += static_cast<int>(keep[j]);
+    const SvdT sj = SOps::select(keep[j], sigma(j), SOps::one());
+    for (int i = 0; i < kRows; ++i) {
+      const UnitS uij = linalg::divide<UnitS>(b(i, j), sj);
+      u(i, j) = linalg::ScalarOps<UnitS>::select(keep[j], uij, linalg::ScalarOps<UnitS>::zero());
+    }
+  }
+  // G = U^T W^2 U; H_A = U^T (W^2 A^-1 W^2) U; A~ (in the basis) = G H_A^+ G.
+  Mat<WeightSq<S>, N, N> g{};
+  {
+    Mat<WeightSq<S>, kRows, kRows> wd = Mat<WeightSq<S>, kRows, kRows>::zero();
+    for (int i = 0; i < kRows; ++i) wd(i, i) = p.w_sq(i);
+    linalg::congruence_t<WeightSq<S>>(u, wd, g);
+  }
+  Mat<ImpM<S>, N, N> e_m{};
+  Mat<ImpB<S>, N, N> e_b{};
+  Mat<ImpK<S>, N, N> e_k{};
+  detail::realised<S>(u, p.q_m, g, keep, e_m);
+  detail::realised<S>(u, p.q_b, g, keep, e_b);
+  detail::realised<S>(u, p.q_k, g, keep, e_k);
+  // E = E_M + dt/2 E_B + dt^2/4 E_K = E_M + h (E_B + h E_K), h = dt/2, and its inverse.
+  Mat<ImpM<S>, N, N> e_eff{};
+  for (int i = 0; i < N; ++i)
+    for (int j = 0; j < N; ++j)
+      e_eff(i, j) = e_m(i, j) + linalg::multiply<ImpM<S>>(
+                                    p.half_dt_s, e_b(i, j) + linalg::multiply<ImpB<S>>(
+                                                                 p.half_dt_s, e_k(i, j)));
+  Mat<InvMass<S>, N, N> e_inv{};
+  detail::masked_spd_inverse<S>(e_eff, keep, e_inv);
+  // U^T g = E_M U^T (Xdd^d + J̇q̇) - E_B U^T dXd - E_K U^T dX + U^T F - U^T M_c J̇q̇
+  // (g of (34) with its term (M~ - M_c) J̇q̇).
+  Vec<Force<S>, kRows> mc_jdq{};
+  linalg::matvec(p.m_c, d.jdq, mc_jdq);
+  Vec<TaskAccel<S>, N> u_acc{}, u_jdq{}, u_nu{};
+  Vec<TaskVel<S>, N> u_vel{};
+  Vec<S, N> u_dx{};
+  Vec<Force<S>, N> u_f{};
+  for (int j = 0; j < N; ++j) {
+    linalg::Dot<UnitS, TaskAccel<S>> a1{}, a2{}, a3{};
+    linalg::Dot<UnitS, TaskVel<S>> a4{};
+    linalg::Dot<UnitS, S> a5{};
+    linalg::Dot<UnitS, Force<S>> a6{};
+    for (int i = 0; i < kRows; ++i) {
+      a1.mac(u(i, j), d.add(i));
+      a2.mac(u(i, j), d.jdq(i));
+      a3.mac(u(i, j), d.nu(i));
+      a4.mac(u(i, j), d.dxd(i));
+      a5.mac(u(i, j), d.dx(i));
+      a6.mac(u(i, j), d.f_c(i));
+      a6.msub(u(i, j), mc_jdq(i));
+    }
+    u_acc(j) = a1.template result<TaskAccel<S>>() + a2.template result<TaskAccel<S>>();
+    u_jdq(j) = a2.template result<TaskAccel<S>>();
+    u_nu(j) = a3.template result<TaskAccel<S>>();
+    u_vel(j) = a4.template result<TaskVel<S>>();
+    u_dx(j) = a5.template result<S>();
+    u_f(j) = a6.template result<Force<S>>();
+  }
+  Vec<Force<S>, N> ug{};
+  for (int i = 0; i < N; ++i) {
+    linalg::Dot<ImpM<S>, TaskAccel<S>> am{};
+    linalg::Dot<ImpB<S>, TaskVel<S>> ab{};
+    linalg::Dot<ImpK<S>, S> ak{};
+    for (int j = 0; j < N; ++j) {
+      am.mac(e_m(i, j), u_acc(j));
+      ab.mac(e_b(i, j), u_vel(j));
+      ak.mac(e_k(i, j), u_dx(j));
+    }
+    ug(i) = am.template result<Force<S>>() - ab.template result<Force<S>>() -
+            ak.template result<Force<S>>() + u_f(i);
+  }
+  // a_p = E^+ U^T g - U^T J̇q̇; the level: U^T J_c qdd = a_p, solved in the metric M:
+  // z = (U^T S U)^+ (a_p - U^T nu), f = U z.
+  Vec<TaskAccel<S>, N> c{};
+  for (int i = 0; i < N; ++i) {
+    linalg::Dot<InvMass<S>, Force<S>> acc{};
+    for (int j = 0; j < N; ++j) acc.mac(e_inv(i, j), ug(j));
+    c(i) = acc.template result<TaskAccel<S>>() - u_jdq(i) - u_nu(i);
+  }
+  Mat<TaskMobility<S>, N, N> gp{};
+  linalg::congruence_t<TaskMobility<S>>(u, d.s, gp);
+  Mat<TaskInertia<S>, N, N> gp_inv{};
+  detail::masked_spd_inverse<S>(gp, keep, gp_inv);
+  Vec<TaskForce<S>, N> z{};
+  linalg::matvec(gp_inv, c, z);
+  linalg::matvec(u, z, d.f_task);
+  return LevelRanks{{rank, 0}};
+}
+
+}  // namespace mpic::control
