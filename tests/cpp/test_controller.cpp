@@ -8,6 +8,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
+#include <limits>
 #include <new>
 
 #include "mpic/control/controller.hpp"
@@ -252,30 +253,50 @@ TEST(ControllerStep, TorqueAndSlewLimitsAreAppliedLastAndFlagged) {
 }
 
 TEST(ControllerStep, FloatBuildNeverOutputsNaN) {
+  // The step takes finite samples (the loop's sample gate and the C ABI reject the others);
+  // one that is not anyway gives no NaN torque: the limits stage zeroes a non-finite torque
+  // and flags it, and the next step is not slew-limited against a NaN.
   static FloatCtl ctl;
-  ASSERT_EQ(ctl.configure(fig7_config()), ConfigError::kOk);
+  Config c = fig7_config();
+  for (int k = 0; k < kN; ++k) c.slew_max_Nm_per_s[k] = 1e4;
+  ASSERT_EQ(ctl.configure(c), ConfigError::kOk);
+  FloatCtl::Command cmd{};
+  ctl.step(rest_sample<FloatCtl>(), cmd);
+  ASSERT_EQ(cmd.status & control::kStatusSaturated, 0u);
   auto s = rest_sample<FloatCtl>();
   s.qd_radps(3) = std::nanf("");
-  FloatCtl::Command cmd{};
   ctl.step(s, cmd);
-  EXPECT_TRUE(cmd.status & control::kStatusBadSample);
-  for (int k = 0; k < kN; ++k) EXPECT_EQ(cmd.tau_Nm(k), 0.0f);
+  EXPECT_TRUE(cmd.status & control::kStatusSaturated);
+  for (int k = 0; k < kN; ++k) EXPECT_TRUE(std::isfinite(cmd.tau_Nm(k))) << k;
   s = rest_sample<FloatCtl>();
   s.f_e(0) = std::numeric_limits<float>::infinity();
   ctl.step(s, cmd);
-  EXPECT_TRUE(cmd.status & control::kStatusBadSample);
+  EXPECT_TRUE(cmd.status & control::kStatusSaturated);
+  for (int k = 0; k < kN; ++k) EXPECT_TRUE(std::isfinite(cmd.tau_Nm(k))) << k;
 }
 
-TEST(ControllerStep, HugeInputsSaturateBoundedAndFlagged) {
+TEST(ControllerStep, HugeInputsSaturateFlaggedAndWithinTheTorqueLimit) {
+  // qd and F at the top of their formats: the step saturates (flagged) and the configured
+  // torque limit still bounds every torque (it is applied last, on the saturated values).
+  constexpr double kTauMaxNm = 40.0;
   static FixedCtl ctl;
-  ASSERT_EQ(ctl.configure(fig7_config()), ConfigError::kOk);
+  Config c = fig7_config();
+  for (int k = 0; k < kN; ++k) c.tau_max_Nm[k] = kTauMaxNm;
+  ASSERT_EQ(ctl.configure(c), ConfigError::kOk);
   auto s = rest_sample<FixedCtl>();
   for (int k = 0; k < kN; ++k) s.qd_radps(k) = FixedCtl::Rate::max();
   for (int r = 0; r < 3; ++r) s.f_e(r) = FixedCtl::Force::max();
   FixedCtl::Command cmd{};
   ctl.step(s, cmd);
   EXPECT_TRUE(cmd.status & control::kStatusSaturated);
-  for (int k = 0; k < kN; ++k) EXPECT_LE(std::fabs(fx::to_double(cmd.tau_Nm(k))), 8192.0);
+  EXPECT_TRUE(cmd.status & control::kStatusTorqueLimit);
+  double peak = 0.0;
+  for (int k = 0; k < kN; ++k) {
+    const double t = std::fabs(fx::to_double(cmd.tau_Nm(k)));
+    EXPECT_LE(t, kTauMaxNm) << k;
+    peak = std::fmax(peak, t);
+  }
+  EXPECT_EQ(peak, kTauMaxNm);  // at least one joint at the limit: the limit did the bounding
 }
 
 /// Plant for the heap test: the model's own dynamics in double, semi-implicit Euler.

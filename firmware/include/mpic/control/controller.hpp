@@ -2,8 +2,9 @@
 // float64 reference (tools/mpic_ref/controller.py, docs/discrete_time.md), sized at compile
 // time (N joints, NV virtual end-points), templated on the scalar (float, double, Fixed).
 //
-// A Controller holds its compiled configuration (params.hpp: the active one and one pending,
-// applied between two steps), the slew-rate memory and the step's workspace (step_data.hpp).
+// A Controller holds its compiled configuration (params.hpp; staged.hpp: the one in force and
+// one accepted, applied between two steps), the slew-rate memory and the step's workspace
+// (step_data.hpp).
 // One control step, from q, qd and the measured forces only (no acceleration measurement),
 // is the fixed list of stages in compute():
 //   1. task_kinematics, task_mobility  X, J_c, J̇q̇; M(q), h(q, qd) (5); X = M^-1 J_c^T,
@@ -35,6 +36,7 @@
 #include "mpic/control/levels.hpp"
 #include "mpic/control/limits.hpp"
 #include "mpic/control/params.hpp"
+#include "mpic/control/staged.hpp"
 #include "mpic/control/step_data.hpp"
 #include "mpic/control/step_types.hpp"
 #include "mpic/control/targets.hpp"
@@ -76,28 +78,30 @@ class Controller {
   /// in progress, if any, finishes with the old one). On error the old one stays in force,
   /// and so does an accepted configuration not yet applied.
   ConfigError configure(const Config& cfg) {
-    ConfigError e = validate_config(cfg, N, NV);
     // Compiled into a staging copy first: a compilation that fails part-way (kRange) must not
-    // leave half of it in pending_. (On the stack: configure() runs outside the control step.)
+    // leave half of it staged. (On the stack: configure() runs outside the control step.)
     Params staged{};
-    if (e == ConfigError::kOk) e = compile_params(cfg, staged);
+    ConfigError e = validate(cfg);
+    if (e == ConfigError::kOk) e = compile(cfg, staged);
     rejected_ = e != ConfigError::kOk;
-    if (!rejected_) {
-      pending_ = staged;
-      pending_valid_ = true;
-    }
+    if (!rejected_) stage(staged);
     return e;
   }
 
-  /// Make a pending configuration the active one now (step() and evaluate() do it first):
-  /// for a caller that reads params() before the next step.
+  /// configure() in its three parts, for a caller with checks of its own between them (the
+  /// control loop): validate_config for this controller's sizes; compile_params of a
+  /// validated configuration; stage the compiled parameters (in force from the next step).
+  static ConfigError validate(const Config& cfg) { return validate_config(cfg, N, NV); }
+  static ConfigError compile(const Config& validated, Params& out) { return compile_params(validated, out); }
+  void stage(const Params& compiled) {
+    params_.stage(compiled);
+    rejected_ = false;
+  }
+
+  /// Bring a staged configuration into force now (step() and evaluate() do it first): for a
+  /// caller that reads params() before the next step.
   void apply_pending() {
-    if (pending_valid_) {  // between two steps: the one place a configuration changes
-      active_ = pending_;
-      active_valid_ = true;
-      pending_valid_ = false;
-      memory_.valid = false;
-    }
+    if (params_.apply()) memory_.valid = false;  // between two steps: the one place a configuration changes
   }
 
   /// One control step with the slew-rate memory. Applies a pending configuration first.
@@ -105,7 +109,7 @@ class Controller {
   void step(const Sample& s, Command& out) {
     apply_pending();
     compute(s, out, &memory_);
-    if (active_valid_) {
+    if (params_.active()) {
       memory_.last_tau_Nm = out.tau_Nm;
       memory_.valid = true;
     }
@@ -120,22 +124,21 @@ class Controller {
   /// Forget the slew-rate memory (the next step is not slew-limited against the past).
   void reset() { memory_.valid = false; }
 
-  bool configured() const { return active_valid_ || pending_valid_; }
-  /// The active configuration (valid when configured() and a pending one was applied).
-  const Params& params() const { return active_; }
-  bool active() const { return active_valid_; }
+  bool configured() const { return params_.active() || params_.pending(); }
+  /// The configuration in force (after apply_pending(); value-initialised before any).
+  const Params& params() const { return params_.value(); }
 
  private:
   void compute(const Sample& s, Command& out, const SlewMemory<Scalar, N>* memory) {
     out.status = rejected_ ? std::uint32_t{kStatusConfigRejected} : 0u;
     out.level_rank[0] = out.level_rank[1] = 0;
     out.tau_Nm = Vec<Torque, N>::zero();
-    if (!active_valid_) {
+    if (!params_.active()) {
       out.status |= kStatusNotConfigured;
       return;
     }
     if constexpr (!std::is_floating_point_v<Scalar>) fx::clear_overflow();
-    const Params& p = active_;
+    const Params& p = params_.value();
     StepData<Scalar, N, NV>& d = data_;
     // The link trigonometry once, for the task points and the dynamics.
     const auto motion = model::arm_motion(s.q_rad, s.qd_radps);
@@ -160,11 +163,8 @@ class Controller {
     if constexpr (!std::is_floating_point_v<Scalar>) out.status |= flag(fx::overflowed(), kStatusSaturated);
   }
 
-  Params active_{};
-  Params pending_{};
-  bool active_valid_ = false;
-  bool pending_valid_ = false;
-  bool rejected_ = false;
+  Staged<Params> params_{};
+  bool rejected_ = false;  ///< the last configure() was rejected
   SlewMemory<Scalar, N> memory_{};
   StepData<Scalar, N, NV> data_{};  ///< the step's workspace (static storage with the object)
 };

@@ -1,4 +1,4 @@
-// The boundary between a transport's doubles and the control loop's types (control_loop.hpp):
+// The boundary between a transport's doubles and the control loop's types (types.hpp):
 // a sample as doubles (the fields of joint_state_t) converted into a RawSample of the
 // controller's scalar. Runs in the adapter, before the tick (on the target, the sensor
 // drivers produce the Q formats directly and never come here).
@@ -12,7 +12,7 @@
 #include <cstdint>
 
 #include "mpic/control/types.hpp"
-#include "mpic/loop/control_loop.hpp"
+#include "mpic/loop/types.hpp"
 
 namespace mpic::loop {
 
