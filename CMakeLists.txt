@@ -37,7 +37,7 @@ if(NOT CMAKE_CROSSCOMPILING AND NOT MPIC_SANITIZE)
   add_subdirectory(host/ctl_abi)
 endif()
 
-# Host-in-the-loop (issue 5): the LCM messages (lcm-gen into the build tree, lcmtypes/), the
+# Host-in-the-loop: the LCM messages (lcm-gen into the build tree, lcmtypes/), the
 # plant simulator and the firmware's host process (host_sim/).
 if(NOT CMAKE_CROSSCOMPILING)
   add_subdirectory(lcmtypes)

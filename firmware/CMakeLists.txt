@@ -1,5 +1,5 @@
-# The control core: header-only, templated on the scalar type, no heap, fixed sizes.
-# Later issues add the fixed-point math, the controllers and the control loop here.
+# The control core: header-only (include/mpic/: fixed, linalg, model, control, loop), templated
+# on the scalar type, no heap, fixed sizes.
 add_library(mpic_model INTERFACE)
 add_library(mpic::model ALIAS mpic_model)
 target_include_directories(mpic_model INTERFACE "${CMAKE_CURRENT_SOURCE_DIR}/include")

@@ -10,10 +10,11 @@ between two marker calls) under qemu-system-arm with one instruction per transla
 the execution log (-singlestep -d exec,nochain; no -icount: the log then has no re-executed
 blocks), reads the log through a FIFO, and attributes every instruction between the markers:
 
-  * by section of Controller::compute (the `// N.` comments of controller.hpp), the cost of the
-    Controller member functions it calls (hierarchical, first_approach, target_accel, ...)
-    shown as rows of their own; inclusive (a callee's instructions count at its caller);
-  * by source line of the Controller member functions (inclusive), the heaviest first;
+  * by stage: the function Controller::compute calls that the instruction runs under (the
+    stages of controller.hpp: task_kinematics, task_mobility, ..., apply_limits), inlined or
+    not, through the inline frames of addr2line -i and the calls seen between symbols;
+    inclusive (a stage's callees count at the stage);
+  * by source line of the stages (inclusive), the heaviest first;
   * by function of the image (its symbols: what was not inlined), exclusive;
   * by innermost function, inlined ones included (addr2line -i: intmath::div_q,
     Accumulator::mac, ...), exclusive.
@@ -42,8 +43,8 @@ import qemu_run  # noqa: E402
 
 BEGIN_MARKER = "mpic_profile_begin"
 END_MARKER = "mpic_profile_end"
-CONTROLLER = "mpic::control::Controller<"
-SECTION = re.compile(r"^\s*// (\d+)\. (.*)$")
+COMPUTE = "mpic::control::Controller::compute"
+AROUND = "(call of run() and step())"
 DEFAULT_TOP = 12
 TIMEOUT_S = 300.0
 
@@ -157,65 +158,48 @@ def resolve(addr2line: str, elf: str, pcs: list[int]) -> dict[int, list[tuple[st
     return out
 
 
-def sections_of(source: Path) -> list[tuple[int, str]]:
-    """(line, 'N. text') of the `// N.` section comments of a source file."""
-    if not source.is_file():
-        return []
-    out = []
-    for n, line in enumerate(source.read_text().splitlines(), 1):
-        m = SECTION.match(line)
-        if m:
-            text = m.group(2)
-            out.append((n, f"{m.group(1)}. {text[:60] + ('...' if len(text) > 60 else '')}"))
-    return out
-
-
 def profile(pcs: array, starts: list[int], syms: list[tuple[int, int, str]],
             frames: dict[int, list[tuple[str, str, int]]]):
-    """Inclusive counts per (Controller function, line), per compute section or callee, and
-    exclusive counts per innermost function."""
+    """Inclusive counts per stage and per (stage, file, line), exclusive counts per symbol and
+    per innermost function, and the stages in the order they first ran."""
     def function_of(pc: int) -> str:
         k = bisect.bisect_right(starts, pc) - 1
         if k >= 0 and syms[k][0] <= pc < syms[k][1]:
             return syms[k][2]
         return "?"
 
+    by_stage: Counter = Counter()
     by_line: Counter = Counter()
-    by_callee: Counter = Counter()  # (compute line or callee name) -> count
     by_symbol: Counter = Counter()
     innermost: Counter = Counter()
-    stack: list[str] = []
-    last_line: dict[str, int] = {}
-    compute_file = None
+    order: list[str] = []
+    stack: list[str] = []  # the symbols called and not yet returned from, outermost first
+    last_loc: dict[str, tuple[str, int]] = {}  # symbol -> (file, line) it last ran at
     for pc in pcs:
         fn = function_of(pc)
         by_symbol[short_name(fn)] += 1
-        fr = frames.get(pc) or [("?", "?", 0)]
+        fr = frames.get(pc) or [(fn, "?", 0)]
         innermost[short_name(fr[0][0])] += 1
-        if fn.startswith(CONTROLLER):
-            if stack and stack[-1] == fn:
-                pass
-            elif fn in stack:
+        if not (stack and stack[-1] == fn):
+            if fn in stack:
                 while stack[-1] != fn:
                     stack.pop()
             else:
                 stack.append(fn)
-            last_line[fn] = fr[-1][2]
-            if "::compute(" in fn:
-                compute_file = fr[-1][1]
-        if not stack:
-            by_line["(around the step)", 0] += 1
-            by_callee["(call of run() and step())"] += 1
+        last_loc[fn] = (fr[-1][1], fr[-1][2])
+        # The call chain, outermost first: the calling symbols, then the inline frames of pc.
+        chain = [(f, *last_loc.get(f, ("?", 0))) for f in stack[:-1]] + list(reversed(fr))
+        k = next((i for i, f in enumerate(chain) if short_name(f[0]) == COMPUTE), None)
+        if k is None:
+            by_stage[AROUND] += 1
             continue
-        top = stack[-1]
-        by_line[short_name(top), last_line.get(top, 0)] += 1
-        if "::compute(" in stack[0] and len(stack) == 1:
-            by_callee["compute", last_line.get(stack[0], 0)] += 1
-        elif "::compute(" in stack[0]:
-            by_callee[short_name(stack[1]).rsplit("::", 1)[-1] + "()"] += 1
-        else:
-            by_callee[short_name(stack[0]).rsplit("::", 1)[-1] + "()"] += 1
-    return by_line, by_callee, by_symbol, innermost, compute_file
+        func, path, line = chain[k + 1] if k + 1 < len(chain) else chain[k]
+        stage = short_name(func).rsplit("::", 1)[-1]
+        if stage not in order:
+            order.append(stage)
+        by_stage[stage] += 1
+        by_line[stage, path, line] += 1
+    return by_stage, by_line, by_symbol, innermost, order
 
 
 def lines_in_file(pcs: array, frames, name: str) -> Counter:
@@ -229,39 +213,32 @@ def lines_in_file(pcs: array, frames, name: str) -> Counter:
     return out
 
 
+def source_line(path: str, line: int) -> str:
+    """The source text of path:line, shortened for a table cell."""
+    text = Path(path).read_text().splitlines() if path and Path(path).is_file() else []
+    code = text[line - 1].strip() if 0 < line <= len(text) else ""
+    code = code.replace("|", "\\|")
+    return code if len(code) <= 70 else code[:67] + "..."
+
+
 def report(name: str, case, pcs: array, starts, syms, frames, top: int,
            files: list[str] | None = None) -> None:
-    by_line, by_callee, by_symbol, innermost, compute_file = profile(pcs, starts, syms, frames)
+    by_stage, by_line, by_symbol, innermost, order = profile(pcs, starts, syms, frames)
     total = len(pcs)
     what = (f"{case.scenario}, {case.law}, N = {case.joints}, NV = {case.virtual_points}"
             if case else name)
     print(f"\n## {name} ({what}): {total:,} instructions traced between the markers")
-    sections = sections_of(Path(compute_file)) if compute_file else []
-    source = Path(compute_file).read_text().splitlines() if compute_file else []
-    rows: Counter = Counter()
-    for key, n in by_callee.items():
-        if isinstance(key, tuple):
-            line = key[1]
-            title = "compute: before 1."
-            for start, text in sections:
-                if start <= line:
-                    title = f"compute {text}"
-            rows[title] += n
-        else:
-            rows[key] += n
-    print("\nby section of Controller::compute (inclusive; Controller callees on rows of their own):\n")
-    print("| part | instructions | share |")
+    print("\nby stage of Controller::compute, in the order they run (inclusive):\n")
+    print("| stage | instructions | share |")
     print("|---|---:|---:|")
-    for title, n in sorted(rows.items(), key=lambda kv: -kv[1]):
-        print(f"| {title} | {n:,} | {100 * n / total:.1f} % |")
-    print(f"\nheaviest source lines of the Controller functions (inclusive, top {top}):\n")
-    print("| function:line | code | instructions | share |")
+    for stage in order + [AROUND]:
+        n = by_stage.get(stage, 0)
+        print(f"| {stage} | {n:,} | {100 * n / total:.1f} % |")
+    print(f"\nheaviest source lines of the stages (inclusive, top {top}):\n")
+    print("| stage:line | code | instructions | share |")
     print("|---|---|---:|---:|")
-    for (fn, line), n in by_line.most_common(top):
-        code = source[line - 1].strip() if 0 < line <= len(source) else ""
-        code = code.replace("|", "\\|")
-        code = code if len(code) <= 70 else code[:67] + "..."
-        print(f"| {fn.rsplit('::', 1)[-1]}:{line} | `{code}` | {n:,} | {100 * n / total:.1f} % |")
+    for (stage, path, line), n in by_line.most_common(top):
+        print(f"| {stage}:{line} | `{source_line(path, line)}` | {n:,} | {100 * n / total:.1f} % |")
     print(f"\nfunctions of the image (not inlined; exclusive, top {top}):\n")
     print("| function | instructions | share |")
     print("|---|---:|---:|")
@@ -278,11 +255,7 @@ def report(name: str, case, pcs: array, starts, syms, frames, top: int,
         print("| line | code | instructions | share |")
         print("|---|---|---:|---:|")
         for (path, line), n in counts.most_common(top):
-            text = Path(path).read_text().splitlines() if Path(path).exists() else []
-            code = text[line - 1].strip() if 0 < line <= len(text) else ""
-            code = code.replace("|", "\\|")
-            code = code if len(code) <= 70 else code[:67] + "..."
-            print(f"| {line} | `{code}` | {n:,} | {100 * n / total:.1f} % |")
+            print(f"| {line} | `{source_line(path, line)}` | {n:,} | {100 * n / total:.1f} % |")
 
 
 def main(argv: list[str]) -> int:

@@ -4,7 +4,7 @@
 // (__aeabi_f*, __aeabi_d*) and no FP instruction is reachable: inputs are made from integers
 // too (xorshift32 values, integer sin/cos, compile-time rounded constants).
 //
-// The kernels are the fixed-point core of issue 3 (firmware/include/mpic/fixed/, .../linalg/)
+// The kernels are the fixed-point core (firmware/include/mpic/fixed/, .../linalg/)
 // in the formats of the host tests (docs/linalg.md, "Q formats of the tests"):
 //
 //   kernel            call                                                       output words
@@ -89,7 +89,7 @@ constexpr std::uint32_t turn_from_degrees(std::int32_t deg) {
 constexpr std::int64_t kMilli = 1000;
 constexpr std::int64_t kPerNano = 1'000'000'000;
 constexpr std::int64_t kPer100Mega = 100'000'000;
-/// Cholesky pivot floor: 1e-3 kg m^2 (the smallest inertia of the issue's range), Q22.
+/// Cholesky pivot floor: 1e-3 kg m^2 (the smallest inertia of the golden data's range), Q22.
 constexpr QMass kMinPivot = QMass::from_raw_unchecked(q_raw(1, kMilli, QMass::kFracBits));
 static_assert(kMinPivot.raw() == 4194, "1e-3 kg m^2 in Q22");
 /// |det S| floor of the 3 x 3 inverse: 1e-9 1/kg^3, which Q29 rounds to 1 LSB (1.86e-9).

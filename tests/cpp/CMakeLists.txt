@@ -73,7 +73,7 @@ mpic_host_test(test_intmath PREFIX "intmath." SOURCES test_intmath.cpp intmath_n
 # The header's constants and polynomial coefficients must be what the script derives.
 add_test(NAME intmath_coeffs_match
          COMMAND "${Python3_EXECUTABLE}" "${PROJECT_SOURCE_DIR}/tools/gen_intmath_coeffs.py"
-                 --check "${PROJECT_SOURCE_DIR}/firmware/include/mpic/fixed/intmath.hpp")
+                 --check "${PROJECT_SOURCE_DIR}/firmware/include/mpic/fixed/intmath_tables.hpp")
 
 # The Q-format scalar (mpic/fixed/fixed.hpp): rounding, saturation, flag, formats, accumulator,
 # against exact __int128 / long double references in the test itself.

@@ -42,8 +42,8 @@ constexpr long double kSinCosBoundLsb = 0.58L;
 /// atan2_turn: 0.5 LSB rounding + 0.04 LSB from the ratio in Q0.33 + 0.011 LSB from t^2 +
 /// < 2e-4 LSB polynomial [turn LSB].
 constexpr long double kAtan2BoundLsb = 0.56L;
-/// The issue's bound for sin/cos including the angle conversion [1].
-constexpr long double kIssueSinCosBound = 1e-8L;
+/// The bound for sin/cos including the angle conversion [1] (docs/intmath.md).
+constexpr long double kSinCosBound = 1e-8L;
 /// CMSIS-DSP arm_sin_cos_q31, the published mark to compare with [1].
 constexpr long double kCmsisSinCosError = 1.9e-9L;
 
@@ -287,7 +287,7 @@ TEST(SinCos, EndToEndFromQRadiansWithinBound) {
                              "." + std::to_string(f) + " radians";
     report(what.c_str(), worst, "");
     EXPECT_LE(worst, bound) << "f " << f;
-    EXPECT_LE(worst, kIssueSinCosBound) << "f " << f;
+    EXPECT_LE(worst, kSinCosBound) << "f " << f;
   }
 }
 

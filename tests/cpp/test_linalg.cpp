@@ -41,12 +41,12 @@ namespace la = mpic::linalg;
 namespace fx = mpic::fx;
 
 // ------------------------------------------------------------------------------ bars
-constexpr double kProductSnrBar_dB = 100.0;  // products (issue 3, section 4)
+constexpr double kProductSnrBar_dB = 100.0;  // products (docs/linalg.md)
 constexpr double kSolveSnrBar_dB = 80.0;     // solves, inverses, pseudo-inverses
 // Rank threshold [units of J] and Tikhonov dampings: the generator's RANK_TOL, DAMPINGS.
 constexpr double kRankTol = 1e-3;
 // Pivot floor of the SPD solves [kg m^2]: the smallest inertia the MPIC computation meets
-// (issue 3: inertia 1e-3 .. 20 kg m^2); real mass matrices have pivots >= 0.17 here.
+// (the golden data's inertias: 1e-3 .. 20 kg m^2); real mass matrices have pivots >= 0.17.
 constexpr double kMinPivot_kgm2 = 1e-3;
 // Determinant floors of Lambda^-1 = J M^-1 J^T [1/kg^l]: far below the smallest determinant
 // of a well-conditioned one (>= (2.7e-3)^(l-1) 2.7 for cond <= 1e3), far above zero.

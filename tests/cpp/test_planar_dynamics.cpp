@@ -215,7 +215,7 @@ void run_golden(ErrorStats& m_stats, ErrorStats& h_stats) {
 // per angle and the angles sum up to N inputs: first order, (c N + c') eps with small c.
 // The bound below is 16 eps; the measured maximum is printed (2.7 eps when written).
 constexpr double kFloatBoundEps = 16.0;
-constexpr double kDoubleBoundRel = 1e-12;  // the "within ~1e-12 relative"
+constexpr double kDoubleBoundRel = 1e-12;  // double: within ~1e-12 relative of the reference
 
 TEST(PlanarDynamicsGolden, DoubleMatchesFloat64Reference) {
   ErrorStats m, h;
@@ -241,7 +241,7 @@ TEST(PlanarDynamicsGolden, FloatMatchesFloat64Reference) {
 }
 
 // Fixed point: positions, angles and Jacobians in Fixed<25>, the rest in the formats of
-// ModelTypes<Fixed<F>> (M in Q22, h in Q18). The bar for products is 100 dB.
+// ModelTypes<Fixed<F>> (M in Q22, h in Q18). The bar for products is 100 dB (docs/model.md).
 using FixedScalar = fx::Fixed<25>;
 constexpr double kFixedSnrBarDb = 100.0;
 

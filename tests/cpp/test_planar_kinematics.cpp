@@ -253,7 +253,7 @@ struct ErrorStats {
 
 using FixedScalar = mpic::fx::Fixed<25>;  // angles [rad], lengths [m], Jacobians
 using FixedTypes = mm::ModelTypes<FixedScalar>;
-constexpr double kFixedSnrBarDb = 100.0;  // the bar for products and trigonometry
+constexpr double kFixedSnrBarDb = 100.0;  // the bar for products and trigonometry (docs/model.md)
 
 TEST(PlanarKinematicsFixed, SnrAgainstFloat64ReferenceAbove100dB) {
   namespace fx = mpic::fx;

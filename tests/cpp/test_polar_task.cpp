@@ -177,7 +177,7 @@ void report(const char* build, const PolarStats& s) {
 }
 
 // Bars: double within its rounding (>= 240 dB, ~1e-12 relative), float >= 100 dB (its SNR
-// floor is ~140 dB; polar J̇q̇ divides by r twice), fixed point >= 100 dB (the bar for
+// floor is ~140 dB; polar J̇q̇ divides by r twice), fixed point >= 100 dB (the bar for
 // products and trigonometry).
 constexpr double kDoubleBarDb = 240.0;
 constexpr double kFloatBarDb = 100.0;

@@ -18,7 +18,7 @@
 #   target.<preset>.step.symbols        as symbols, rooted at the controllers' step()
 #                                       (configure() may use soft double)
 #   target.<preset>.step.budget         the six-joint second-approach scenarios within the
-#                                       issue's 42,000 instructions per step (4 kHz at 168 MHz)
+#                                       bar of 42,000 instructions per step (4 kHz at 168 MHz)
 set(MPIC_TARGET_PRESETS cortex-m4 cortex-m3 CACHE STRING
     "Cross presets whose images the host tests run under QEMU")
 set(MPIC_TARGET_BUILD_ROOT "${PROJECT_SOURCE_DIR}/build" CACHE PATH

@@ -22,7 +22,7 @@ CHECK:
                  of M nops reads M (also across a forced counter wrap); kernel image only
   budget         every scenario of the bar's case (second approach, six joints, one virtual
                  end-point) takes at most bench_report.STEP_BAR_INSTRUCTIONS (42,000) in one
-                 step, for every probe state (issue 4, section 8); step image only. Instruction
+                 step, for every probe state (tools/bench_report.py); step image only. Instruction
                  counts under QEMU -icount are deterministic: this asserts no wall-clock time.
 """
 from __future__ import annotations
@@ -45,7 +45,7 @@ NS_PER_INSTRUCTION = 1            # QEMU -icount shift=0
 INSTRUCTIONS_PER_TICK = 1_000_000_000 // PROCESSOR_CLOCK_HZ // NS_PER_INSTRUCTION  # 40
 CALIBRATION_LOOP_INSTRUCTIONS = 5  # nop, nop, nop, subs, bne
 CALIBRATION_LOOP_ITERATIONS = 1000
-# The issue's claim and what we measure: 5000 instructions = 125 ticks.
+# The calibration's claim and what we measure: 5000 instructions = 125 ticks.
 EXPECTED_LOOP_TICKS = CALIBRATION_LOOP_INSTRUCTIONS * CALIBRATION_LOOP_ITERATIONS \
     // INSTRUCTIONS_PER_TICK
 MIN_CALIBRATION_POINTS = 10       # nops sizes the image reports (it has 15)

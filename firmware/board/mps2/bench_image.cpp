@@ -22,7 +22,8 @@ namespace systick = mpic::board::systick;
 constexpr std::uint32_t kRepetitions = systick::kInstructionsPerTick;
 
 // ---- calibration ------------------------------------------------------------------------------
-/// The calibration loop: 1000 passes of a 5-instruction loop (3 nop, subs, bne).
+/// The calibration loop: 1000 passes of a 5-instruction loop (3 nop, subs, bne), 5000
+/// instructions that the SysTick count must reproduce (docs/target.md, "Calibration").
 constexpr std::uint32_t kCalibrationIterations = 1000;
 
 std::uint32_t calibration_loop_ticks() {

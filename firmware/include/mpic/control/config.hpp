@@ -44,7 +44,7 @@ enum class TrajectoryKind : std::int32_t {
 };
 
 /// Why a configuration was rejected (the previous one stays in force). Values are part of
-/// the C ABI (host/ctl_abi/mpic_ctl.h) and the messages of the host-in-the-loop issue.
+/// the C ABI (host/ctl_abi/mpic_ctl.h) and of config_ack_t (lcmtypes/).
 enum class ConfigError : std::int32_t {
   kOk = 0,
   kSize = 1,             ///< num_joints / num_virtual differ from the compile-time sizes

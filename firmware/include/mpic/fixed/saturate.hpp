@@ -1,0 +1,284 @@
+// The raw int32 arithmetic under Fixed<F> (fixed.hpp): the range (two guard bits), the sticky
+// overflow flag, saturation to the range (the SSAT forms of Cortex-M3/M4 and a portable
+// twin, bit for bit the same), rounding shifts and rescaling between formats.
+#pragma once
+
+#include <cstdint>
+#include <limits>
+#include <type_traits>
+
+#include "mpic/fixed/select.hpp"
+
+namespace mpic::fx {
+
+/// Largest raw magnitude of every Fixed<F>: 2^29 - 1 (two guard bits below int32's sign bit).
+inline constexpr std::int32_t kRawMax = (std::int32_t{1} << 29) - 1;
+/// Longest dot product the 64-bit accumulator takes without overflow: 32 * (2^29)^2 = 2^63.
+inline constexpr int kMaxDotTerms = 32;
+
+namespace detail {
+/// The sticky overflow flag (one per program; the control step is single-threaded): a word,
+/// nonzero once any operation saturated. A word rather than a bool so that a saturation can
+/// note itself by OR-ing in (result ^ input), nonzero exactly when it moved the value (two
+/// instructions, EOR and ORR, instead of a compare, an IT block and an ORR). `unsigned int`,
+/// not std::uint32_t: on arm-none-eabi std::int32_t (Fixed's raw word) is `long`, and a flag
+/// of the same type up to sign could be aliased by every store of a result, so the compiler
+/// would reload and store the flag around each one instead of holding it in a register.
+using overflow_word = unsigned int;
+static_assert(sizeof(overflow_word) * 8 >= 32, "the flag word takes any 32-bit difference");
+inline overflow_word& overflow_flag() noexcept {
+  static overflow_word flag = 0;
+  return flag;
+}
+}  // namespace detail
+
+/// True if any fixed-point operation saturated since the last clear_overflow().
+inline bool overflowed() noexcept { return detail::overflow_flag() != 0; }
+/// Clear the sticky overflow flag.
+inline void clear_overflow() noexcept { detail::overflow_flag() = 0; }
+/// Set the sticky overflow flag if `hit` (branch-free: an OR).
+inline void note_overflow(bool hit) noexcept { detail::overflow_flag() |= static_cast<detail::overflow_word>(hit); }
+/// Set the sticky overflow flag if `bits` is nonzero (branch-free: an OR), e.g. result ^ input
+/// of a clamp.
+inline void note_overflow_bits(std::uint32_t bits) noexcept {
+  detail::overflow_flag() |= static_cast<detail::overflow_word>(bits);
+}
+
+namespace detail {
+
+// ---- 32-bit saturations (the SSAT forms; fx::saturate bit for bit, tested against it)
+
+/// v clamped to the N-bit signed range [-2^(N-1), 2^(N-1) - 1], without a branch (on the host
+/// and any target without SSAT; the tests run the SSAT forms of the saturations with it).
+template <int N>
+std::int32_t ssat_portable(std::int32_t v) noexcept {
+  static_assert(1 <= N && N <= 31, "SSAT saturates to 1..32 bits (32: no clamp)");
+  constexpr std::int32_t kHi = static_cast<std::int32_t>((std::uint32_t{1} << (N - 1)) - 1u);
+  constexpr std::int32_t kLo = -kHi - 1;
+  return select_raw(v > kHi, kHi, select_raw(v < kLo, kLo, v));
+}
+/// The clamp of the SSAT #30 instruction: v to [-2^29, 2^29 - 1] (portable form).
+inline std::int32_t ssat30_portable(std::int32_t v) noexcept { return ssat_portable<30>(v); }
+
+#if defined(__ARM_FEATURE_SAT)
+/// SSAT #N: v clamped to [-2^(N-1), 2^(N-1) - 1] in one instruction (ARMv6 and later,
+/// Cortex-M3 and M4 alike; constant time). A plain asm statement rather than
+/// __builtin_arm_ssat: the builtin is modelled as having side effects (SSAT sets the sticky Q
+/// flag, which no compiled code reads), which kept GCC from holding the overflow flag in a
+/// register across it.
+template <int N>
+std::int32_t ssat(std::int32_t v) noexcept {
+  static_assert(1 <= N && N <= 31, "SSAT saturates to 1..32 bits (32: no clamp)");
+  std::int32_t r;
+  __asm__("ssat %0, %1, %2" : "=r"(r) : "I"(N), "r"(v));
+  return r;
+}
+/// SSAT #30.
+inline std::int32_t ssat30(std::int32_t v) noexcept { return ssat<30>(v); }
+#else
+/// SSAT #N, portable form.
+template <int N>
+std::int32_t ssat(std::int32_t v) noexcept {
+  return ssat_portable<N>(v);
+}
+#endif
+
+/// fx::saturate of an int32, bit for bit, from a 30-bit signed clamp: the clamp of v, then the
+/// clamp of its negation (which maps -2^29 to -(2^29 - 1) and leaves the rest), negated back:
+/// the symmetric [-kRawMax, kRawMax] in two SSATs and two negations; the flag when it moved v
+/// (r ^ v OR-ed into the flag word).
+template <typename Ssat30>
+std::int32_t saturate_narrow_by(std::int32_t v, Ssat30 ssat30_fn) noexcept {
+  static_assert(kRawMax == (std::int32_t{1} << 29) - 1, "kRawMax is the 30-bit clamp's");
+  const std::int32_t once = ssat30_fn(v);  // [-2^29, 2^29 - 1]: its negation cannot overflow
+  const std::int32_t twice = ssat30_fn(static_cast<std::int32_t>(0u - static_cast<std::uint32_t>(once)));
+  const std::int32_t r = static_cast<std::int32_t>(0u - static_cast<std::uint32_t>(twice));  // [-kRawMax, kRawMax]
+  note_overflow_bits(static_cast<std::uint32_t>(r) ^ static_cast<std::uint32_t>(v));
+  return r;
+}
+
+/// fx::saturate of an int64, bit for bit, by saturate_narrow_by: a value that does not fit an
+/// int32 (its upper word is not the sign of the lower) is first replaced by INT32_MAX or
+/// INT32_MIN, which saturate the same way.
+template <typename Ssat30>
+std::int32_t saturate_wide_by(std::int64_t v, Ssat30 ssat30_fn) noexcept {
+  const auto u = static_cast<std::uint64_t>(v);
+  const auto lo = static_cast<std::int32_t>(static_cast<std::uint32_t>(u));
+  const auto hi = static_cast<std::int32_t>(static_cast<std::uint32_t>(u >> 32));
+  const bool fits = hi == (lo >> 31);  // arithmetic shift: the sign word of lo
+  const auto limit = static_cast<std::int32_t>(static_cast<std::uint32_t>(hi >> 31) ^ 0x7FFFFFFFu);
+  return saturate_narrow_by(select_raw(fits, lo, limit), ssat30_fn);
+}
+
+/// v clamped to [-kRawMax, kRawMax], noting an overflow: fx::saturate for an int32 value
+/// (32-bit operations instead of 64-bit ones), bit for bit. On ARM: two SSAT instructions.
+inline std::int32_t saturate_narrow(std::int32_t v) noexcept {
+#if defined(__ARM_FEATURE_SAT)
+  // A lambda, not the function pointer: a call the compiler does not inline stays direct.
+  return saturate_narrow_by(v, [](std::int32_t x) noexcept { return ssat30(x); });
+#else
+  // On the magnitude, in unsigned arithmetic (|INT32_MIN| = 2^31 is fine).
+  const std::uint32_t neg = opaque_mask32(v < 0);
+  const std::uint32_t mag = (static_cast<std::uint32_t>(v) ^ neg) - neg;
+  const bool over = mag > static_cast<std::uint32_t>(kRawMax);
+  note_overflow(over);
+  const std::uint32_t clamped =
+      static_cast<std::uint32_t>(select_raw(over, kRawMax, static_cast<std::int32_t>(mag)));
+  return static_cast<std::int32_t>((clamped ^ neg) - neg);
+#endif
+}
+
+/// v clamped to [-kRawMax, kRawMax], noting an overflow: fx::saturate, bit for bit. On ARM by
+/// saturate_wide_by (two SSATs); elsewhere with one unsigned range test (v + kRawMax <=
+/// 2 kRawMax, modulo 2^64) instead of two signed 64-bit compares.
+inline std::int32_t saturate_wide(std::int64_t v) noexcept {
+#if defined(__ARM_FEATURE_SAT)
+  return saturate_wide_by(v, [](std::int32_t x) noexcept { return ssat30(x); });
+#else
+  constexpr auto kMax = static_cast<std::uint64_t>(kRawMax);
+  const auto u = static_cast<std::uint64_t>(v);
+  const bool in_range = u + kMax <= 2 * kMax;
+  note_overflow(!in_range);
+  const std::uint32_t sign = opaque_mask32(v < 0);
+  const std::uint32_t limit = (static_cast<std::uint32_t>(kRawMax) ^ sign) - sign;  // +-kRawMax
+  return select_raw(in_range, static_cast<std::int32_t>(static_cast<std::uint32_t>(u)),
+                    static_cast<std::int32_t>(limit));
+#endif
+}
+
+/// fx::saturate(w >> S) (arithmetic shift: floor(w / 2^S)), bit for bit, for 0 <= S <= 63,
+/// with the clamp and the flag of saturate_narrow_by (`ssat_fn<N>` is the N-bit clamp, SSAT #N
+/// or ssat_portable<N>). For 3 <= S <= 31, w = h 2^32 + l (h the signed high word, l the
+/// unsigned low word) and floor(w / 2^S) = h 2^(32-S) + floor(l / 2^S); the high word is first
+/// clamped to S - 1 bits, hs in [-2^(S-2), 2^(S-2) - 1], and z = hs 2^(32-S) + floor(l / 2^S)
+/// (one shift and one OR; |z| <= 2^30, an int32) saturates as floor(w / 2^S) does:
+///   hs = h: z = floor(w / 2^S) exactly;
+///   h > 2^(S-2) - 1: floor(w / 2^S) >= 2^30 and z >= 2^30 - 2^(32-S) >= 2^29: both +kRawMax;
+///   h < -2^(S-2): floor(w / 2^S) < -2^30 and z < -2^30 + 2^(32-S) <= -2^29: both -kRawMax;
+/// and z moves under the clamp iff floor(w / 2^S) does (the flag). One SSAT, one shift and one
+/// OR instead of a 64-bit shift and a 64-bit fit test with a select. S >= 32: the high word
+/// shifted, an int32. S < 3: saturate_wide_by of the 64-bit shift.
+template <int S, typename SsatFn>
+std::int32_t saturate_shift_right_by(std::int64_t w, SsatFn ssat_fn) noexcept {
+  static_assert(0 <= S && S <= 63, "shift of a 64-bit value");
+  const auto u = static_cast<std::uint64_t>(w);
+  const auto l = static_cast<std::uint32_t>(u);
+  const auto h = static_cast<std::int32_t>(static_cast<std::uint32_t>(u >> 32));
+  const auto ssat30_fn = [&ssat_fn](std::int32_t x) noexcept { return ssat_fn.template operator()<30>(x); };
+  if constexpr (S >= 32) {
+    return saturate_narrow_by(h >> (S - 32), ssat30_fn);
+  } else if constexpr (S >= 3) {
+    const std::int32_t hs = ssat_fn.template operator()<S - 1>(h);
+    const std::uint32_t z = (static_cast<std::uint32_t>(hs) << (32 - S)) | (l >> S);
+    return saturate_narrow_by(static_cast<std::int32_t>(z), ssat30_fn);
+  } else {
+    return saturate_wide_by(w >> S, ssat30_fn);
+  }
+}
+
+/// The N-bit clamps of the build: SSAT on ARM, ssat_portable elsewhere.
+struct BuildSsat {
+  template <int N>
+  std::int32_t operator()(std::int32_t v) const noexcept {
+    return ssat<N>(v);
+  }
+};
+/// The portable N-bit clamps (tests: the ARM algorithm on the host).
+struct PortableSsat {
+  template <int N>
+  std::int32_t operator()(std::int32_t v) const noexcept {
+    return ssat_portable<N>(v);
+  }
+};
+
+/// fx::saturate(w >> S), bit for bit (saturate_shift_right_by with the build's clamps; on a
+/// host without SSAT the 64-bit shift and saturate_wide).
+template <int S>
+std::int32_t saturate_shift_right(std::int64_t w) noexcept {
+#if defined(__ARM_FEATURE_SAT)
+  return saturate_shift_right_by<S>(w, BuildSsat{});
+#else
+  return saturate_wide(w >> S);
+#endif
+}
+
+/// fx::saturate(fx::round_shift(v, S)) (round to nearest, half up, then saturate), bit for
+/// bit, for an exact 64-bit v with |v| < 2^63 - 2^(S-1).
+template <int S>
+std::int32_t round_saturate_shift(std::int64_t v) noexcept {
+  static_assert(0 <= S && S <= 63, "shift of a 64-bit value");
+  if constexpr (S == 0) {
+    return saturate_wide(v);
+  } else {
+    return saturate_shift_right<S>(v + (std::int64_t{1} << (S - 1)));
+  }
+}
+
+}  // namespace detail
+
+/// Saturate a 64-bit value to [-kRawMax, kRawMax], noting an overflow (branch-free).
+inline std::int32_t saturate(std::int64_t v) noexcept {
+  const bool hi = v > kRawMax;
+  const bool lo = v < -std::int64_t{kRawMax};
+  note_overflow(hi | lo);
+  // Select on 32-bit words (cheaper than 64-bit selects on a 32-bit core): the low word of an
+  // out-of-range v (modular conversion) is discarded by the select.
+  const auto low = static_cast<std::int32_t>(static_cast<std::uint32_t>(static_cast<std::uint64_t>(v)));
+  return detail::select_raw(hi, kRawMax, detail::select_raw(lo, -kRawMax, low));
+}
+
+/// round(v / 2^shift) for shift >= 0 (half towards +infinity), v an exact 64-bit value.
+/// Right shift of a negative int64 is arithmetic on every compiler we use (and C++20).
+constexpr std::int64_t round_shift(std::int64_t v, int shift) noexcept {
+  return shift <= 0 ? v : (v + (std::int64_t{1} << (shift - 1))) >> shift;
+}
+
+/// v * 2^shift for shift >= 0, saturated to the 64-bit range first so the shift cannot
+/// overflow (callers saturate the result to kRawMax).
+inline std::int64_t saturating_left_shift(std::int64_t v, int shift) noexcept {
+  if (shift <= 0) return v;  // shift is a compile-time format difference at every call site
+  const std::int64_t lim = std::numeric_limits<std::int64_t>::max() >> shift;
+  const std::int64_t c = detail::select_raw64(v > lim, lim, detail::select_raw64(v < -lim, -lim, v));
+  return c * (std::int64_t{1} << shift);
+}
+
+/// Rescale a raw value from `from_frac` to `to_frac` fractional bits, rounding and saturating.
+inline std::int32_t rescale(std::int64_t raw, int from_frac, int to_frac) noexcept {
+  return from_frac >= to_frac ? saturate(round_shift(raw, from_frac - to_frac))
+                              : saturate(saturating_left_shift(raw, to_frac - from_frac));
+}
+
+namespace detail {
+/// rescale(raw, From, To) for compile-time formats, bit for bit, by the SSAT forms
+/// (round_saturate_shift; saturate_wide of the saturating left shift).
+template <int From, int To>
+std::int32_t rescale_to(std::int64_t raw) noexcept {
+  if constexpr (From >= To) {
+    return round_saturate_shift<From - To>(raw);
+  } else {
+    return saturate_wide(saturating_left_shift(raw, To - From));
+  }
+}
+/// rescale(raw, From, To) of an in-range raw word (|raw| <= kRawMax), bit for bit, in 32-bit
+/// operations: to a coarser format, (raw + 2^(d-1)) >> d (< 2^29 + 2^28: no overflow; the
+/// result is at most round(kRawMax / 2) in magnitude, so it never saturates); to a finer one,
+/// raw clamped to 31 - d bits first (SSAT), then shifted: t 2^d in [-2^30, 2^30 - 2^d] fits
+/// an int32, is exact when the clamp did not move raw, and is beyond +-2^29 (saturating, with
+/// the flag, as raw 2^d does) when it did.
+template <int From, int To>
+std::int32_t rescale_raw32(std::int32_t raw) noexcept {
+  if constexpr (From > To) {
+    constexpr int kDown = From - To;
+    return (raw + (std::int32_t{1} << (kDown - 1))) >> kDown;
+  } else if constexpr (From == To) {
+    return raw;
+  } else {
+    constexpr int kUp = To - From;
+    static_assert(kUp <= 29, "formats of Fixed differ by at most 29 bits");
+    const std::int32_t t = ssat<31 - kUp>(raw);
+    return saturate_narrow(static_cast<std::int32_t>(static_cast<std::uint32_t>(t) << kUp));
+  }
+}
+}  // namespace detail
+
+}  // namespace mpic::fx
