@@ -47,7 +47,7 @@ namespace mpic::control {
 
 /// tau = h + tau_d + J_c^T f_c, each joint one rounding of an exact sum.
 template <typename S, int N, int NV>
-void joint_torque(const StepData<S, N, NV>& d, Vec<Torque<S>, N>& tau) {
+MPIC_STAGE void joint_torque(const StepData<S, N, NV>& d, Vec<Torque<S>, N>& tau) {
   for (int k = 0; k < N; ++k) {
     linalg::Dot<S, TaskForce<S>> acc{};
     acc.add(d.dyn.bias(k));

@@ -16,7 +16,7 @@ namespace mpic::control {
 
 /// tau_d of (51) or (52) at joint velocities qd_radps (reads d.xm, d.s, d.jc, d.lambda).
 template <typename S, int N, int NV>
-void dissipation(const Params<S, N, NV>& p, const Vec<Rate<S>, N>& qd_radps, StepData<S, N, NV>& d) {
+MPIC_STAGE void dissipation(const Params<S, N, NV>& p, const Vec<Rate<S>, N>& qd_radps, StepData<S, N, NV>& d) {
   constexpr int kE = kVirtualRows<NV>;
   Vec<Rate<S>, N> w = qd_radps;
   if constexpr (NV > 0) {

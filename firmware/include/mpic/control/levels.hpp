@@ -47,7 +47,7 @@ int full_rank_of(const PointParams<S>& e) {
 
 /// d.p1, d.lambda and d.rank_e (reads d.s).
 template <typename S, int N, int NV>
-void end_effector_inertia(const Params<S, N, NV>& p, StepData<S, N, NV>& d) {
+MPIC_STAGE void end_effector_inertia(const Params<S, N, NV>& p, StepData<S, N, NV>& d) {
   constexpr int kE = kVirtualRows<NV>;
   const PointParams<S>& e = p.pts[kEndEffector<NV>];
   const auto s_ee = block<kE, kE, 3, 3>(d.s);

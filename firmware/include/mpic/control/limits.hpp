@@ -40,7 +40,7 @@ struct SlewMemory {
 /// Limits of the configuration on tau (in place), status bits OR-ed into status; memory
 /// null: no slew-rate limit (evaluate()).
 template <typename S, int N, int NV>
-void apply_limits(const Params<S, N, NV>& p, const SlewMemory<S, N>* memory,
+MPIC_STAGE void apply_limits(const Params<S, N, NV>& p, const SlewMemory<S, N>* memory,
                   Vec<Torque<S>, N>& tau, std::uint32_t& status) {
   using T = Torque<S>;
   using TOps = linalg::ScalarOps<T>;

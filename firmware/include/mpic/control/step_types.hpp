@@ -18,6 +18,15 @@
 #include "mpic/linalg/linalg.hpp"
 #include "mpic/model/planar_kinematics.hpp"
 
+/// A stage of the control step, inlined into Controller::compute: on the target the step is
+/// one function, as a hand-written one would be (no call per stage, and the compiler sees that
+/// the parameters and the workspace are distinct objects).
+#if defined(__GNUC__)
+#define MPIC_STAGE inline __attribute__((always_inline))
+#else
+#define MPIC_STAGE inline
+#endif
+
 namespace mpic::control {
 
 using linalg::Mat;

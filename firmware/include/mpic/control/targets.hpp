@@ -44,7 +44,7 @@ void desired(const PointParams<S>& pp, Time<S> t_s, Vec<S, 3>& x, Vec<TaskVel<S>
 
 /// dX_avg, dXd_avg and Xdd^d_avg of every task row at the sample's time (reads d.x, d.v).
 template <typename S, int N, int NV>
-void task_deviation(const Params<S, N, NV>& p, const Sample<S, N, NV>& in, StepData<S, N, NV>& d) {
+MPIC_STAGE void task_deviation(const Params<S, N, NV>& p, const Sample<S, N, NV>& in, StepData<S, N, NV>& d) {
   using Ops = linalg::ScalarOps<S>;
   using Precise = PreciseDeviation<S, N, kPoints<NV>>;
   constexpr bool kFormatPose = !Precise::kEnabled;  // X^d in the step's formats (fixed point)
@@ -91,7 +91,7 @@ void task_deviation(const Params<S, N, NV>& p, const Sample<S, N, NV>& in, StepD
 
 /// a = M_eff^-1 g - J̇q̇ of every point (reads d.dx, d.dxd, d.add, d.f_c, d.jdq).
 template <typename S, int N, int NV>
-void target_accel(const Params<S, N, NV>& p, StepData<S, N, NV>& d) {
+MPIC_STAGE void target_accel(const Params<S, N, NV>& p, StepData<S, N, NV>& d) {
   for (int j = 0; j < kPoints<NV>; ++j) {
     const PointParams<S>& pp = p.pts[j];
     for (int r = 0; r < 3; ++r) {

@@ -23,7 +23,7 @@ namespace mpic::control {
 /// X, J_c, J̇q̇ and v = J_c qd of the task points, in J_c order [v1; v2; e], from the link
 /// trigonometry of `motion` (shared with the dynamics).
 template <typename S, int N, int NV>
-void task_kinematics(const Params<S, N, NV>& p, const model::ArmMotion<S, N>& motion,
+MPIC_STAGE void task_kinematics(const Params<S, N, NV>& p, const model::ArmMotion<S, N>& motion,
                      const Vec<Rate<S>, N>& qd_radps, StepData<S, N, NV>& d) {
   using Ops = linalg::ScalarOps<S>;
   for (int j = 0; j < kPoints<NV>; ++j) {
@@ -66,10 +66,10 @@ void task_kinematics(const Params<S, N, NV>& p, const model::ArmMotion<S, N>& mo
 /// (reads d.jc): Y = L^-1 J_c^T with M = L L^T, S = Y^T Y (exactly symmetric; the factor's
 /// error enters once, cond(L) = sqrt(cond M)), X = L^-T Y.
 template <typename S, int N, int NV>
-void task_mobility(const Params<S, N, NV>& p, const model::ArmMotion<S, N>& motion,
+MPIC_STAGE void task_mobility(const Params<S, N, NV>& p, const model::ArmMotion<S, N>& motion,
                    const Vec<Rate<S>, N>& qd_radps, StepData<S, N, NV>& d) {
   constexpr int kRows = kTaskRows<NV>;
-  d.dyn = model::dynamics(p.dyn, p.dyn_constants, motion, qd_radps);
+  model::dynamics(p.dyn, p.dyn_constants, motion, qd_radps, d.dyn);
   constexpr Inertia<S> kMinPivot = detail::konst<Inertia<S>>(1e-4);  // [kg m^2]
   linalg::CholeskyFactor<Inertia<S>, N> chol;
   d.m_ok = linalg::cholesky_factor(d.dyn.mass_matrix, kMinPivot, chol) == linalg::Status::kOk;
@@ -83,7 +83,7 @@ void task_mobility(const Params<S, N, NV>& p, const model::ArmMotion<S, N>& moti
 
 /// F_c = [F_v; F_e] from the sample, and nu = S F_c + X^T tau_d (reads d.s, d.xm, d.tau_d).
 template <typename S, int N, int NV>
-void natural_acceleration(const Sample<S, N, NV>& in, StepData<S, N, NV>& d) {
+MPIC_STAGE void natural_acceleration(const Sample<S, N, NV>& in, StepData<S, N, NV>& d) {
   constexpr int kRows = kTaskRows<NV>;
   constexpr int kE = kVirtualRows<NV>;
   for (int r = 0; r < kPointRows; ++r) {

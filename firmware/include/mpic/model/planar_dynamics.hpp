@@ -335,16 +335,24 @@ void bias_from(const DynamicsParams<Scalar, N>& p, const LinkTrig<Scalar, N>& t,
 
 }  // namespace detail
 
-/// M(q) [kg m^2] and h(q, qd) [N m] from a shared ArmMotion of (q, qd) (bit for bit the same
-/// as from q and qd) and the arm's constants c = dynamics_constants(p), computed once at
-/// set-up; qd_radps [rad/s] for the friction term.
+/// M(q) [kg m^2] and h(q, qd) [N m] into out, from a shared ArmMotion of (q, qd) (bit for bit
+/// the same as from q and qd) and the arm's constants c = dynamics_constants(p), computed once
+/// at set-up; qd_radps [rad/s] for the friction term.
+template <typename Scalar, int N>
+void dynamics(const DynamicsParams<Scalar, N>& p, const DynamicsConstants<Scalar, N>& c,
+              const ArmMotion<Scalar, N>& motion,
+              const Vec<typename ModelTypes<Scalar>::rate_type, N>& qd_radps, Dynamics<Scalar, N>& out) {
+  detail::mass_matrix_from(p, c, motion.trig, out.mass_matrix);
+  detail::bias_from(p, motion.trig, motion.omega_sq, qd_radps, out.bias);
+}
+
+/// The same, returned.
 template <typename Scalar, int N>
 Dynamics<Scalar, N> dynamics(const DynamicsParams<Scalar, N>& p, const DynamicsConstants<Scalar, N>& c,
                              const ArmMotion<Scalar, N>& motion,
                              const Vec<typename ModelTypes<Scalar>::rate_type, N>& qd_radps) {
   Dynamics<Scalar, N> out;
-  detail::mass_matrix_from(p, c, motion.trig, out.mass_matrix);
-  detail::bias_from(p, motion.trig, motion.omega_sq, qd_radps, out.bias);
+  dynamics(p, c, motion, qd_radps, out);
   return out;
 }
 
