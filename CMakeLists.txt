@@ -30,16 +30,15 @@ include(Sanitizers) # applies MPIC_SANITIZE to the whole build
 # The pure, templated control core (no I/O, no heap); the benchmark kernels; in cross builds
 # the board port and its image (firmware/board/).
 add_subdirectory(firmware)
-# Host adapters of the core: the controller's C ABI for the host tools (probe, accuracy,
-# sim --engine firmware load it from the host preset). Not in the sanitizer build: nothing
-# there loads it, and the controller itself runs under the sanitizers in tests/cpp.
-if(NOT CMAKE_CROSSCOMPILING AND NOT MPIC_SANITIZE)
-  add_subdirectory(host/ctl_abi)
-endif()
-
-# Host-in-the-loop (issue 5): the LCM messages (lcm-gen into the build tree, lcmtypes/), the
-# plant simulator and the firmware's host process (host_sim/).
+# Host adapters of the core (host/): the shape dispatch and the command-line parser shared by
+# the host programs, and the controller's C ABI for the host tools (probe, accuracy,
+# sim --engine firmware load it from the host preset). The C ABI is not in the sanitizer
+# build: nothing there loads it, and the controller itself runs under the sanitizers in
+# tests/cpp.
+# Host-in-the-loop: the LCM messages (lcm-gen into the build tree, lcmtypes/), the plant
+# simulator and the firmware's host process (host_sim/).
 if(NOT CMAKE_CROSSCOMPILING)
+  add_subdirectory(host)
   add_subdirectory(lcmtypes)
   add_subdirectory(host_sim)
 endif()

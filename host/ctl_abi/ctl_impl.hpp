@@ -1,37 +1,24 @@
-// The C ABI's implementation behind mpic_ctl.h: one interface, one template over the
-// controller's (Scalar, N, NV), instantiated per scalar in its own translation unit
-// (ctl_fixed.cpp, ctl_float.cpp, ctl_double.cpp) to keep compile times parallel.
+// The C ABI's controller of one (Scalar, N, NV): ControllerImpl converts mpic_ctl.h's doubles
+// to and from the controller's scalar around mpic::control::Controller, and
+// make_controller<Scalar, N, NV>() (declared in ctl_base.hpp) makes one. Included only by the
+// translation units that instantiate it (ctl_fixed.cpp, ctl_float.cpp, ctl_double.cpp:
+// MPIC_CTL_ABI_INSTANTIATE_JOINTS below).
 #pragma once
 
 #include <cstdint>
 #include <memory>
 
+#include "ctl_base.hpp"
 #include "mpic/control/config_copy.hpp"
 #include "mpic/control/controller.hpp"
+#include "mpic/loop/wire.hpp"
 #include "mpic_ctl.h"
 
 namespace mpic::ctl_abi {
 
-class ControllerBase {
- public:
-  virtual ~ControllerBase() = default;
-  virtual std::int32_t configure(const mpic_ctl_config& c) = 0;
-  virtual std::uint32_t run(const mpic_ctl_sample& s, mpic_ctl_command& out, bool memory) = 0;
-  virtual void reset() = 0;
-};
-
 /// The ABI config as the controller's Config (a field-by-field copy).
 inline control::Config to_config(const mpic_ctl_config& c) {
   return control::config_from_fields(c);
-}
-
-template <typename T>
-double to_double(T x) {
-  if constexpr (std::is_floating_point_v<T>) {
-    return static_cast<double>(x);
-  } else {
-    return std::ldexp(static_cast<double>(x.raw()), -T::kFracBits);
-  }
 }
 
 template <typename Scalar, int N, int NV>
@@ -64,7 +51,7 @@ class ControllerImpl final : public ControllerBase {
     } else {
       ctl_.evaluate(in, cmd);
     }
-    for (int k = 0; k < N; ++k) out.tau_Nm[k] = to_double(cmd.tau_Nm(k));
+    for (int k = 0; k < N; ++k) out.tau_Nm[k] = loop::to_double(cmd.tau_Nm(k));
     out.status = cmd.status;
     out.level_rank[0] = cmd.level_rank[0];
     out.level_rank[1] = cmd.level_rank[1];
@@ -76,29 +63,16 @@ class ControllerImpl final : public ControllerBase {
   Ctl ctl_{};
 };
 
-/// A controller of scalar Scalar for (n, nv), or null.
-template <typename Scalar>
-std::unique_ptr<ControllerBase> make(int n, int nv) {
-  std::unique_ptr<ControllerBase> out;
-  const auto try_make = [&](auto n_c, auto nv_c) {
-    if (n == decltype(n_c)::value && nv == decltype(nv_c)::value)
-      out = std::make_unique<ControllerImpl<Scalar, decltype(n_c)::value, decltype(nv_c)::value>>();
-  };
-  const auto for_nv = [&](auto n_c) {
-    try_make(n_c, std::integral_constant<int, 0>{});
-    try_make(n_c, std::integral_constant<int, 1>{});
-    try_make(n_c, std::integral_constant<int, 2>{});
-  };
-  for_nv(std::integral_constant<int, 2>{});
-  for_nv(std::integral_constant<int, 3>{});
-  for_nv(std::integral_constant<int, 4>{});
-  for_nv(std::integral_constant<int, 5>{});
-  for_nv(std::integral_constant<int, 6>{});
-  return out;
+template <typename Scalar, int N, int NV>
+std::unique_ptr<ControllerBase> make_controller() {
+  return std::make_unique<ControllerImpl<Scalar, N, NV>>();
 }
 
-std::unique_ptr<ControllerBase> make_fixed(int n, int nv);
-std::unique_ptr<ControllerBase> make_float(int n, int nv);
-std::unique_ptr<ControllerBase> make_double(int n, int nv);
-
 }  // namespace mpic::ctl_abi
+
+/// Explicit instantiations of make_controller for Scalar with N joints, NV = 0, 1, 2 (at
+/// namespace scope).
+#define MPIC_CTL_ABI_INSTANTIATE_JOINTS(Scalar, N)                                              \
+  template std::unique_ptr<mpic::ctl_abi::ControllerBase> mpic::ctl_abi::make_controller<Scalar, N, 0>(); \
+  template std::unique_ptr<mpic::ctl_abi::ControllerBase> mpic::ctl_abi::make_controller<Scalar, N, 1>(); \
+  template std::unique_ptr<mpic::ctl_abi::ControllerBase> mpic::ctl_abi::make_controller<Scalar, N, 2>()

@@ -1,9 +1,12 @@
-// The C ABI of mpic_ctl.h over the controllers of ctl_impl.hpp.
+// The C ABI of mpic_ctl.h over the controllers of ctl_base.hpp: mpic_ctl_create picks the
+// (scalar, N, NV) instantiation through mpic::host::dispatch; the other functions forward to
+// the handle's controller.
 #include "mpic_ctl.h"
 
 #include <new>
 
-#include "ctl_impl.hpp"
+#include "ctl_base.hpp"
+#include "mpic/control/config.hpp"
 
 struct mpic_ctl {
   std::unique_ptr<mpic::ctl_abi::ControllerBase> impl;
@@ -12,13 +15,17 @@ struct mpic_ctl {
 extern "C" {
 
 mpic_ctl* mpic_ctl_create(int32_t scalar, int32_t num_joints, int32_t num_virtual) {
-  std::unique_ptr<mpic::ctl_abi::ControllerBase> impl;
-  switch (scalar) {
-    case MPIC_CTL_FIXED: impl = mpic::ctl_abi::make_fixed(num_joints, num_virtual); break;
-    case MPIC_CTL_FLOAT: impl = mpic::ctl_abi::make_float(num_joints, num_virtual); break;
-    case MPIC_CTL_DOUBLE: impl = mpic::ctl_abi::make_double(num_joints, num_virtual); break;
-    default: break;
-  }
+  using mpic::host::ScalarKind;
+  static_assert(static_cast<int>(ScalarKind::kFixed) == MPIC_CTL_FIXED &&
+                static_cast<int>(ScalarKind::kFloat) == MPIC_CTL_FLOAT &&
+                static_cast<int>(ScalarKind::kDouble) == MPIC_CTL_DOUBLE);
+  if (scalar < MPIC_CTL_FIXED || scalar > MPIC_CTL_DOUBLE) return nullptr;
+  using Base = std::unique_ptr<mpic::ctl_abi::ControllerBase>;
+  Base impl = mpic::host::dispatch<mpic::ctl_abi::AbiShapes, Base>(
+      static_cast<ScalarKind>(scalar), num_joints, num_virtual, [](auto scalar_tag, auto shape) {
+        using S = typename decltype(scalar_tag)::type;
+        return mpic::ctl_abi::make_controller<S, decltype(shape)::kJoints, decltype(shape)::kVirtual>();
+      });
   if (!impl) return nullptr;
   auto* ctl = new (std::nothrow) mpic_ctl;
   if (ctl != nullptr) ctl->impl = std::move(impl);

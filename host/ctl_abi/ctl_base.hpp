@@ -1,0 +1,35 @@
+// The C ABI's controllers behind one run-time interface (mpic_ctl.h's handle holds one):
+// ControllerBase, the shapes built per scalar (every controller shape for fixed, float and
+// double), and the factory make_controller<Scalar, N, NV>(), declared here and explicitly
+// instantiated per scalar in ctl_fixed.cpp, ctl_float.cpp and ctl_double.cpp (one
+// translation unit each, compiled in parallel; ctl_impl.hpp defines it). mpic_ctl.cpp picks
+// the instantiation through mpic::host::dispatch (host/shapes/mpic/host/shapes.hpp).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+
+#include "mpic/host/shapes.hpp"
+#include "mpic_ctl.h"
+
+namespace mpic::ctl_abi {
+
+class ControllerBase {
+ public:
+  virtual ~ControllerBase() = default;
+  virtual std::int32_t configure(const mpic_ctl_config& c) = 0;
+  virtual std::uint32_t run(const mpic_ctl_sample& s, mpic_ctl_command& out, bool memory) = 0;
+  virtual void reset() = 0;
+};
+
+/// The shapes of every scalar: N = 2..6 x NV = 0..2 (MPIC_CTL_MAX_JOINTS, MPIC_CTL_MAX_VIRTUAL).
+template <host::ScalarKind>
+struct AbiShapes {
+  using type = host::AllShapes;
+};
+
+/// A new controller of (Scalar, N, NV) (defined in ctl_impl.hpp).
+template <typename Scalar, int N, int NV>
+std::unique_ptr<ControllerBase> make_controller();
+
+}  // namespace mpic::ctl_abi
