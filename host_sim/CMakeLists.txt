@@ -1,4 +1,4 @@
-# Host-in-the-loop processes (issue 5): the plant simulator, the firmware's host process, and
+# Host-in-the-loop processes: the plant simulator, the firmware's host process, and
 # both in one process over memq:// (hil/).
 add_subdirectory(plant)
 add_subdirectory(firmware_node)

@@ -1,7 +1,7 @@
-// The firmware's host process (issue 5, section 3): the control loop of the target
-// (mpic/loop/control_loop.hpp) linked with an LCM transport adapter. The loop knows nothing
-// of LCM; this class decodes the messages (lcm-gen's C++ types), feeds the loop and
-// publishes its answers. docs/hil.md describes the loop, its rules and this command line.
+// The firmware's host process: the control loop of the target (mpic/loop/control_loop.hpp)
+// linked with an LCM transport adapter. The loop knows nothing of LCM; FirmwareNode decodes
+// the messages (node_codec.hpp), feeds the loop (through loop_port.hpp) and publishes its
+// answers and its telemetry. docs/hil.md describes the loop, its rules and the command line.
 //
 // Channels (lcmtypes/README.md): subscribes MPIC_STATE (joint_state_t), MPIC_CONFIG
 // (controller_config_t), MPIC_MODE (mode_command_t); publishes MPIC_COMMAND
@@ -20,18 +20,28 @@
 //             counted as superseded), a tick without one counts toward the timeout, late
 //             ticks are overruns. A configuration whose rate_hz differs from rate_hz is
 //             rejected (ERROR_LOOP_SETTINGS).
+//
+// firmware_node.cpp holds the handlers, the tick and its publication and the telemetry's
+// timing; process_loops.cpp the two process loops; command_line.hpp the command line.
 #pragma once
 
 #include <csignal>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
+
+#include "mpic/host/shapes.hpp"
 
 namespace lcm {
 class LCM;
 class ReceiveBuffer;
 class Subscription;
 }  // namespace lcm
+
+namespace mpic::loop {
+struct WireSample;
+}  // namespace mpic::loop
 
 namespace mpic::hil {
 
@@ -45,7 +55,8 @@ inline constexpr const char* kChannelConfigAck = "MPIC_CONFIG_ACK";
 inline constexpr const char* kChannelMode = "MPIC_MODE";
 inline constexpr const char* kChannelTelemetry = "MPIC_TELEMETRY";
 
-enum class NodeScalar { kFixed, kFloat, kDouble };
+/// The loop's scalar: fixed (the firmware's Fixed<25>), float or double.
+using NodeScalar = host::ScalarKind;
 enum class NodeMode { kLockstep, kRealtime };
 
 struct FirmwareNodeOptions {
@@ -73,10 +84,15 @@ struct NodeCounters {
 
 class FirmwareNode {
  public:
+  /// The clock that times each tick's computation [ns] (torque_command_t.compute_ns,
+  /// telemetry_t.compute_*_ns).
+  using ComputeClock = std::function<std::int64_t()>;
+
   /// Subscribes to MPIC_STATE, MPIC_CONFIG and MPIC_MODE on `lcm` (which must outlive the
   /// node). Throws std::invalid_argument if (scalar, joints, virtual_points) is not built or
-  /// the rate is not in 1 Hz .. 100 kHz.
+  /// the rate is not in 1 Hz .. 100 kHz. compute_clock: steady_clock unless a test gives one.
   FirmwareNode(lcm::LCM& lcm, const FirmwareNodeOptions& options);
+  FirmwareNode(lcm::LCM& lcm, const FirmwareNodeOptions& options, ComputeClock compute_clock);
   ~FirmwareNode();
   FirmwareNode(const FirmwareNode&) = delete;
   FirmwareNode& operator=(const FirmwareNode&) = delete;
@@ -106,7 +122,10 @@ class FirmwareNode {
   void on_state(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
   void on_config(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
   void on_mode(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
-  void tick_and_publish(std::int64_t now_us, const void* fresh_wire_sample);
+  void tick_and_publish(std::int64_t now_us, const loop::WireSample* fresh);
+  /// Realtime: a tick on the latest unconsumed state (none: a tick without a state), which
+  /// is consumed.
+  void tick_pending(std::int64_t now_us);
   void maybe_telemetry(std::int64_t now_us);
   void note_message();
   void drain();
@@ -125,18 +144,5 @@ class FirmwareNode {
   std::int64_t next_telemetry_us_ = 0;
   std::int64_t last_message_ns_ = 0;  ///< steady clock [ns]
 };
-
-/// Command line of mpic_firmware_node (main.cpp): parses argv into options, the LCM URL and
-/// the idle limit; on error returns false with a message in *error.
-struct NodeCommandLine {
-  FirmwareNodeOptions options;
-  std::string lcm_url;
-  double max_idle_s = 0.0;
-  bool spin = false;  ///< --spin: lockstep polls without sleeping
-  bool help = false;
-};
-bool parse_command_line(int argc, const char* const* argv, NodeCommandLine& out, std::string& error);
-/// The usage text.
-const char* usage_text();
 
 }  // namespace mpic::hil

@@ -1,6 +1,8 @@
 // mpic_firmware_node: the firmware's control loop as a host process on LCM (firmware_node.hpp,
-// docs/hil.md). Exits on SIGINT/SIGTERM or after --max-idle-s without a message, publishing a
-// final telemetry_t.
+// docs/hil.md): the command line (command_line.hpp), then the node's lockstep or realtime
+// process loop. Exits on SIGINT/SIGTERM or after --max-idle-s without a message, publishing a
+// final telemetry_t. Exit codes: 0 done, 1 LCM could not be opened, 2 a bad command line or a
+// shape that is not built.
 #include <csignal>
 #include <cstdio>
 #include <exception>
@@ -8,7 +10,9 @@
 
 #include <lcm/lcm-cpp.hpp>
 
+#include "command_line.hpp"
 #include "firmware_node.hpp"
+#include "mpic/cli/args.hpp"
 
 namespace {
 volatile std::sig_atomic_t g_stop = 0;
@@ -20,7 +24,7 @@ int main(int argc, char** argv) {
   mpic::hil::NodeCommandLine cl;
   std::string error;
   if (!mpic::hil::parse_command_line(argc, argv, cl, error)) {
-    std::fprintf(stderr, "mpic_firmware_node: %s\n%s", error.c_str(), mpic::hil::usage_text());
+    mpic::cli::print_error("mpic_firmware_node", error, mpic::hil::usage_text());
     return kExitUsage;
   }
   if (cl.help) {

@@ -6,6 +6,8 @@
 //   mpic_hil SPEC.json --joints N --virtual NV [--scalar fixed|float|double]
 //            [--csv PATH] [--log PATH] [--summary PATH]
 //
+// Exit codes: the plant's (plant_node.hpp's ExitCode: 2 also for a bad command line).
+//
 // Single-threaded: PlantNode::run() publishes a state and calls lcm.handleTimeout(); memq://
 // delivers it to FirmwareNode's handler in that call, which ticks the control loop and
 // publishes the command, delivered to the plant by its next handleTimeout().
@@ -17,7 +19,9 @@
 
 #include <lcm/lcm-cpp.hpp>
 
+#include "command_line.hpp"
 #include "firmware_node.hpp"
+#include "mpic/cli/args.hpp"
 #include "plant_node.hpp"
 #include "run_spec.hpp"
 
@@ -30,15 +34,20 @@ constexpr const char* kUsage =
     "  memq://, lockstep\n";
 
 int usage(const std::string& why) {
-  std::fprintf(stderr, "mpic_hil: %s\n%s", why.c_str(), kUsage);
+  mpic::cli::print_error("mpic_hil", why, kUsage);
   return mpic::plant::kExitSpec;
 }
 
-int parse_int(const std::string& flag, const std::string& text) {
-  char* end = nullptr;
-  const long v = std::strtol(text.c_str(), &end, 10);
-  if (text.empty() || *end != '\0') throw std::invalid_argument(flag + ": not an integer: " + text);
-  return static_cast<int>(v);
+/// An integer option as mpic_hil has always read it: the whole text one base-10 integer,
+/// its range checked where the firmware node is made.
+mpic::cli::ArgParser::Take integer_value(const std::string& flag, int* dst) {
+  return [flag, dst](const std::string& text) {
+    char* end = nullptr;
+    const long v = std::strtol(text.c_str(), &end, 10);
+    if (text.empty() || *end != '\0') return flag + ": not an integer: " + text;
+    *dst = static_cast<int>(v);
+    return std::string();
+  };
 }
 
 }  // namespace
@@ -47,48 +56,36 @@ int main(int argc, char** argv) {
   using namespace mpic;
   std::string spec_path, csv, log, summary;
   hil::FirmwareNodeOptions fw;
-  bool have_joints = false, have_virtual = false;
-  try {
-    for (int i = 1; i < argc; ++i) {
-      const std::string a = argv[i];
-      const auto value = [&]() -> std::string {
-        if (i + 1 >= argc) throw std::invalid_argument(a + " needs a value");
-        return argv[++i];
-      };
-      if (a == "-h" || a == "--help") {
-        std::fputs(kUsage, stdout);
-        return 0;
-      } else if (a == "--joints") {
-        fw.joints = parse_int(a, value());
-        have_joints = true;
-      } else if (a == "--virtual") {
-        fw.virtual_points = parse_int(a, value());
-        have_virtual = true;
-      } else if (a == "--scalar") {
-        const std::string s = value();
-        if (s == "fixed") fw.scalar = hil::NodeScalar::kFixed;
-        else if (s == "float") fw.scalar = hil::NodeScalar::kFloat;
-        else if (s == "double") fw.scalar = hil::NodeScalar::kDouble;
-        else throw std::invalid_argument("--scalar must be fixed, float or double, got " + s);
-      } else if (a == "--csv") {
-        csv = value();
-      } else if (a == "--log") {
-        log = value();
-      } else if (a == "--summary") {
-        summary = value();
-      } else if (!a.empty() && a[0] == '-') {
-        throw std::invalid_argument("unknown option " + a);
-      } else if (spec_path.empty()) {
+  cli::ArgParser args;
+  args.help({"-h", "--help"})
+      .value("--joints", integer_value("--joints", &fw.joints))
+      .value("--virtual", integer_value("--virtual", &fw.virtual_points))
+      .value("--scalar",
+             [&fw](const std::string& s) {
+               for (const auto& w : hil::scalar_words()) {
+                 if (w.first == s) {
+                   fw.scalar = w.second;
+                   return std::string();
+                 }
+               }
+               return "--scalar must be fixed, float or double, got " + s;
+             })
+      .text("--csv", &csv)
+      .text("--log", &log)
+      .text("--summary", &summary)
+      .positional([&spec_path](const std::string& a) {
+        if (!spec_path.empty()) return std::string("more than one spec file");
         spec_path = a;
-      } else {
-        throw std::invalid_argument("more than one spec file");
-      }
-    }
-    if (spec_path.empty()) throw std::invalid_argument("no spec file");
-    if (!have_joints || !have_virtual) throw std::invalid_argument("--joints and --virtual are required");
-  } catch (const std::invalid_argument& e) {
-    return usage(e.what());
+        return std::string();
+      })
+      .unknown([](const std::string& a, bool) { return "unknown option " + a; });
+  switch (args.parse(argc, argv)) {
+    case cli::Parse::kHelp: std::fputs(kUsage, stdout); return 0;
+    case cli::Parse::kError: return usage(args.error());
+    case cli::Parse::kOk: break;
   }
+  if (spec_path.empty()) return usage("no spec file");
+  if (!args.given("--joints") || !args.given("--virtual")) return usage("--joints and --virtual are required");
 
   try {
     plant::RunSpec spec = plant::load_run_spec(spec_path);

@@ -1,4 +1,4 @@
-# The plant simulator (issue 5, section 2): host-only C++17 (heap, exceptions and Eigen are fine
+# The plant simulator: host-only C++17 (heap, exceptions and Eigen are fine
 # here: this is not firmware). mpic_plant_lib holds PlantNode (on a caller's lcm::LCM, for the
 # one-process memq:// run too); mpic_plant is its process.
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -11,5 +11,5 @@ target_compile_features(mpic_plant_lib PUBLIC cxx_std_17)
 mpic_target_warnings(mpic_plant_lib)
 
 add_executable(mpic_plant main.cpp)
-target_link_libraries(mpic_plant PRIVATE mpic_plant_lib)
+target_link_libraries(mpic_plant PRIVATE mpic_plant_lib mpic::host_cli)
 mpic_target_warnings(mpic_plant)

@@ -1,9 +1,12 @@
-// mpic_plant: the plant simulator process (host_sim/README.md).
+// mpic_plant: the plant simulator process (host_sim/README.md). Exit codes: plant_node.hpp's
+// ExitCode (0 done, 1 a timeout, bad command or I/O error, 2 a bad spec or command line, 3 the
+// firmware rejected the configuration).
 //   mpic_plant SPEC.json [--lcm-url URL] [--mode lockstep|realtime] [--csv PATH] [--log PATH]
 //              [--summary PATH]
 //   mpic_plant --check-spec SPEC.json
 //   mpic_plant --eval-dynamics IN.csv OUT.csv      (tests: M, h, qdd of given arms and states)
 //   mpic_plant --open-loop SPEC.json TAU.csv OUT.csv  (tests: the integrator under given torques)
+#include "mpic/cli/args.hpp"
 #include "plant_node.hpp"
 #include "plant_sim.hpp"
 #include "run_spec.hpp"
@@ -28,7 +31,7 @@ constexpr const char* kUsage =
     "       mpic_plant --open-loop SPEC.json TAU.csv OUT.csv\n";
 
 int usage(const std::string& why) {
-  std::fprintf(stderr, "mpic_plant: %s\n%s", why.c_str(), kUsage);
+  mpic::cli::print_error("mpic_plant", why, kUsage);
   return kExitSpec;
 }
 
@@ -124,21 +127,19 @@ int open_loop(const std::string& spec_path, const std::string& tau_path, const s
 
 int run_node(int argc, char** argv) {
   std::string spec_path, lcm_url, mode, csv, log, summary;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    const auto value = [&](std::string& dst) {
-      if (i + 1 >= argc) throw std::invalid_argument(a + " needs a value");
-      dst = argv[++i];
-    };
-    if (a == "--lcm-url") value(lcm_url);
-    else if (a == "--mode") value(mode);
-    else if (a == "--csv") value(csv);
-    else if (a == "--log") value(log);
-    else if (a == "--summary") value(summary);
-    else if (!a.empty() && a[0] == '-') throw std::invalid_argument("unknown option " + a);
-    else if (spec_path.empty()) spec_path = a;
-    else throw std::invalid_argument("more than one spec file");
-  }
+  mpic::cli::ArgParser args;
+  args.text("--lcm-url", &lcm_url)
+      .text("--mode", &mode)  // checked after the spec is read (below)
+      .text("--csv", &csv)
+      .text("--log", &log)
+      .text("--summary", &summary)
+      .positional([&spec_path](const std::string& a) {
+        if (!spec_path.empty()) return std::string("more than one spec file");
+        spec_path = a;
+        return std::string();
+      })
+      .unknown([](const std::string& a, bool) { return "unknown option " + a; });
+  if (args.parse(argc, argv) != mpic::cli::Parse::kOk) throw std::invalid_argument(args.error());
   if (spec_path.empty()) throw std::invalid_argument("no spec file");
   RunSpec spec = load_run_spec(spec_path);
   if (!lcm_url.empty()) spec.lcm_url = lcm_url;
@@ -147,7 +148,10 @@ int run_node(int argc, char** argv) {
   if (mode == "lockstep") spec.mode = Mode::kLockstep;
   else if (mode == "realtime") spec.mode = Mode::kRealtime;
   else if (!mode.empty()) throw std::invalid_argument("--mode must be lockstep or realtime");
-  // Never LCM's default URL (udpm:// on the host network, DEVELOPERS.md rule 3).
+  // Never LCM's default URL. Its UDP multicast (udpm://) may only be used inside a private
+  // network namespace that our own tooling creates (unshare -n / ip netns, lo up, a
+  // 224.0.0.0/4 route on lo, ttl=0: nothing leaves loopback), never outside one; a run in one
+  // process uses memq://. So the URL is always given, by the spec or --lcm-url.
   if (spec.lcm_url.empty())
     throw SpecError("spec.lcm_url: missing (give --lcm-url: memq:// needs the firmware in this "
                     "process; udpm://...?ttl=0 only inside a private network namespace)");

@@ -19,6 +19,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iterator>
+#include <utility>
 
 namespace mpic::plant {
 namespace {
@@ -27,10 +28,6 @@ constexpr int64_t kNsPerS = 1000000000;
 constexpr double kUsPerS = 1e6;
 constexpr int64_t kReserveRecords = 100000;  // rows reserved up front (a 100-s run at 1 kHz)
 
-int64_t steady_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::steady_clock::now().time_since_epoch()).count();
-}
 
 int64_t mono_ns() {
   timespec ts{};
@@ -60,7 +57,15 @@ int64_t percentile(const std::vector<int64_t>& sorted, double p) {
 
 }  // namespace
 
-PlantNode::PlantNode(lcm::LCM& lcm, const RunSpec& spec) : lcm_(lcm), spec_(spec), sim_(spec) {
+int64_t PlantNode::steady_clock_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+PlantNode::PlantNode(lcm::LCM& lcm, const RunSpec& spec) : PlantNode(lcm, spec, steady_clock_ns) {}
+
+PlantNode::PlantNode(lcm::LCM& lcm, const RunSpec& spec, Clock clock)
+    : lcm_(lcm), spec_(spec), sim_(spec), clock_(std::move(clock)) {
   if (!spec_.config_path.empty()) {
     std::ifstream in(spec_.config_path, std::ios::binary);
     if (!in) throw SpecError("spec.config_path: cannot read " + spec_.config_path);
@@ -135,7 +140,7 @@ bool PlantNode::command_ok(const mpic::torque_command_t& c) {
 // Raw bytes, decoded here (a typed subscription would drop what fails to decode unseen): the
 // whole buffer must decode, trailing bytes included; a failure is a bad command.
 void PlantNode::on_command_bytes(const lcm::ReceiveBuffer* rbuf, const std::string&) {
-  const int64_t now = steady_ns();
+  const int64_t now = clock_();
   ++stats_.commands;
   mpic::torque_command_t decoded{};
   const bool decodes = rbuf->data_size <= static_cast<uint32_t>(INT32_MAX) &&
@@ -173,7 +178,7 @@ void PlantNode::on_ack(const lcm::ReceiveBuffer*, const std::string&, const mpic
 
 int PlantNode::configure() {
   if (config_bytes_.empty()) return kExitOk;
-  const int64_t start = steady_ns();
+  const int64_t start = clock_();
   const int64_t deadline = start + s_to_ns(spec_.timeouts.config_ack_s);
   const int64_t resend = s_to_ns(spec_.timeouts.config_resend_s);
   const int data_len = static_cast<int>(config_bytes_.size());
@@ -182,13 +187,13 @@ int PlantNode::configure() {
     // subscribed yet (udpm://).
     if (lcm_.publish(kChannelConfig, config_bytes_.data(), static_cast<unsigned>(data_len)) != 0)
       return fail(kExitError, "publishing the configuration on MPIC_CONFIG failed");
-    const int64_t next = std::min(deadline, steady_ns() + resend);
+    const int64_t next = std::min(deadline, clock_() + resend);
     while (!ack_received_) {
-      const int64_t now = steady_ns();
+      const int64_t now = clock_();
       if (now >= next) break;
       if (lcm_.handleTimeout(ms_ceil(next - now)) < 0) return fail(kExitError, "LCM receive failed");
     }
-    if (!ack_received_ && steady_ns() >= deadline)
+    if (!ack_received_ && clock_() >= deadline)
       return fail(kExitError, "no config_ack_t for configuration seq " + std::to_string(config_seq_) +
                                   " on MPIC_CONFIG_ACK within " + std::to_string(spec_.timeouts.config_ack_s) +
                                   " s (is the firmware node running on the same LCM URL?)");
@@ -242,7 +247,7 @@ int PlantNode::run_lockstep() {
   const int64_t steps = spec_.steps();
   const int n = spec_.arm.n;
   const int64_t wait_ns = s_to_ns(spec_.timeouts.command_s);
-  const int64_t t_start = steady_ns();
+  const int64_t t_start = clock_();
   for (int64_t k = 0; k < steps; ++k) {
     const Sample s = sim_.sense();
     const int64_t seq = k + 1;
@@ -250,14 +255,14 @@ int PlantNode::run_lockstep() {
     have_fresh_ = false;
     fresh_latency_ns_ = -1;
     const int64_t bad_before = stats_.commands_bad;
-    publish_ns_ = steady_ns();
+    publish_ns_ = clock_();
     publish_state(s, seq, std::llround(static_cast<double>(k) * kUsPerS / spec_.rate_hz));
     ++stats_.steps;
     const int64_t deadline = publish_ns_ + wait_ns;
     while (!have_fresh_) {
-      const int64_t now = steady_ns();
+      const int64_t now = clock_();
       if (now >= deadline) {
-        stats_.wall_s = static_cast<double>(steady_ns() - t_start) * 1e-9;
+        stats_.wall_s = static_cast<double>(clock_() - t_start) * 1e-9;
         return fail(kExitError, "no torque_command_t answering state seq " + std::to_string(seq) +
                                     " within " + std::to_string(spec_.timeouts.command_s) +
                                     " s (lockstep; " + std::to_string(stats_.commands_bad - bad_before) +
@@ -287,7 +292,7 @@ int PlantNode::run_lockstep() {
     if (k + 1 < steps) sim_.advance(r.tau_Nm);
   }
   awaited_seq_ = 0;
-  stats_.wall_s = static_cast<double>(steady_ns() - t_start) * 1e-9;
+  stats_.wall_s = static_cast<double>(clock_() - t_start) * 1e-9;
   return kExitOk;
 }
 
@@ -303,7 +308,7 @@ int PlantNode::run_realtime() {
     awaited_seq_ = seq;
     have_fresh_ = false;
     fresh_latency_ns_ = -1;
-    publish_ns_ = steady_ns();
+    publish_ns_ = clock_();
     publish_state(s, seq, std::llround(static_cast<double>(k) * kUsPerS / spec_.rate_hz));
     ++stats_.steps;
     // Receive until the end of the period, then sleep to it on the absolute schedule.

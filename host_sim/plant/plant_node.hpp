@@ -1,4 +1,4 @@
-// The plant simulator's LCM node: the host side of a HIL run (issue 5, section 2).
+// The plant simulator's LCM node: the host side of a HIL run.
 //
 // On a caller-provided lcm::LCM (udpm:// in a private namespace, or memq:// shared with the
 // firmware node in one process): sends the controller configuration and waits for its answer,
@@ -20,6 +20,7 @@
 #include "mpic/torque_command_t.hpp"
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -71,10 +72,17 @@ struct RunStats {
 
 class PlantNode {
  public:
+  // The wall clock of the command round trips (latency_ns), the lockstep and handshake
+  // timeouts and wall_s [ns]; steady_clock_ns unless a test gives its own. (The realtime
+  // schedule runs on CLOCK_MONOTONIC itself.)
+  using Clock = std::function<int64_t()>;
+  static int64_t steady_clock_ns();
+
   // Subscribes to MPIC_COMMAND, MPIC_CONFIG_ACK and, if spec.log_path is set, ".*" (the log).
   // Throws SpecError if the configuration file cannot be read, does not decode or does not
   // match the arm; std::runtime_error if the log cannot be opened.
   PlantNode(lcm::LCM& lcm, const RunSpec& spec);
+  PlantNode(lcm::LCM& lcm, const RunSpec& spec, Clock clock);
   ~PlantNode();
   PlantNode(const PlantNode&) = delete;
   PlantNode& operator=(const PlantNode&) = delete;
@@ -116,6 +124,7 @@ class PlantNode {
   lcm::LCM& lcm_;
   RunSpec spec_;
   PlantSim sim_;
+  Clock clock_;
   std::vector<uint8_t> config_bytes_;
   int64_t config_seq_ = 0;
   std::vector<lcm::Subscription*> subs_;

@@ -94,17 +94,33 @@ mpic_host_test(test_controller PREFIX "controller." SOURCES test_controller.cpp)
 mpic_host_test(test_control_loop PREFIX "loop." SOURCES test_control_loop.cpp)
 
 # The firmware host process's LCM adapter (host_sim/firmware_node/) on memq:// in one process:
-# decode failures, configuration acks, commands, telemetry, lockstep timeout and re-arm.
+# decode failures, configuration acks, commands, telemetry (compute times on a fake clock),
+# lockstep timeout and re-arm, the shapes built, the command line.
 if(TARGET mpic_firmware_node_lib)
   mpic_host_test(test_firmware_node PREFIX "hil.node." SOURCES test_firmware_node.cpp)
   target_link_libraries(test_firmware_node PRIVATE mpic_firmware_node_lib)
 endif()
 
 # The plant simulator (host_sim/plant/): PlantNode's handshake and lockstep loop on memq:// with a
-# fake firmware node in the same process, the LCM log, sensor models, force profiles.
+# fake firmware node in the same process (round-trip latencies on a fake clock), the LCM log,
+# sensor models, force profiles.
 if(TARGET mpic_plant_lib)
   mpic_host_test(test_plant_node PREFIX "hil.plant." SOURCES test_plant_node.cpp)
   target_link_libraries(test_plant_node PRIVATE mpic_plant_lib)
+endif()
+
+# The host programs' shared code (host/): the command-line parser of mpic_plant,
+# mpic_firmware_node and mpic_hil, and the shape dispatch of the C ABI and the firmware node.
+if(TARGET mpic_host_cli)
+  mpic_host_test(test_host_common PREFIX "host." SOURCES test_host_common.cpp)
+  target_link_libraries(test_host_common PRIVATE mpic::host_cli mpic::host_shapes)
+endif()
+
+# The controller's C ABI (host/ctl_abi/, not in sanitizer builds): mpic_ctl_create makes the
+# requested shape of every scalar and nothing else.
+if(TARGET mpic_ctl)
+  mpic_host_test(test_ctl_abi PREFIX "host.abi." SOURCES test_ctl_abi.cpp)
+  target_link_libraries(test_ctl_abi PRIVATE mpic_ctl)
 endif()
 
 # Compensated arithmetic and the floating-point builds' task deviation

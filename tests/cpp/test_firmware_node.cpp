@@ -2,17 +2,21 @@
 // memq:// in one process: garbage bytes counted as decode failures with no command,
 // configurations acknowledged (accepted, or the error code with the running configuration
 // unchanged), a command per accepted state answering its seq, telemetry counters and
-// windows, the lockstep timeout into safe mode and the re-arm over MPIC_MODE. Lockstep runs
-// on sample time: deterministic.
+// windows, each tick's compute time on a fake clock in its command and the telemetry (clamped
+// to INT32_MAX in torque_command_t), the lockstep timeout into safe mode and the re-arm over
+// MPIC_MODE, the shapes the node builds, and its command line. Lockstep runs on sample time:
+// deterministic.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdint>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
 #include <lcm/lcm-cpp.hpp>
 
+#include "command_line.hpp"
 #include "firmware_node.hpp"
 #include "mpic/config_ack_t.hpp"
 #include "mpic/controller_config_t.hpp"
@@ -123,6 +127,21 @@ mpic::joint_state_t state(std::int64_t seq, std::int64_t utime_us) {
   return s;
 }
 
+/// A fake compute clock: the port reads it before and after each tick; the tick "takes"
+/// the next of durations_ns (cyclically).
+struct FakeComputeClock {
+  std::vector<std::int64_t> durations_ns;
+  std::int64_t now_ns = 1000000;
+  std::size_t reads = 0;
+  std::int64_t read() {
+    if (reads++ % 2 == 1) now_ns += durations_ns[(reads / 2 - 1) % durations_ns.size()];
+    return now_ns;
+  }
+  FirmwareNode::ComputeClock clock() {
+    return [this] { return read(); };
+  }
+};
+
 class FirmwareNodeTest : public ::testing::Test {
  protected:
   FirmwareNodeTest() : lcm_("memq://") { rec_.subscribe(lcm_); }
@@ -174,7 +193,8 @@ TEST_F(FirmwareNodeTest, GarbageBytesOnStateAreCountedAsDecodeFailuresWithNoComm
 }
 
 TEST_F(FirmwareNodeTest, ValidConfigIsAcceptedAndEachStateGetsACommandWithItsSeq) {
-  FirmwareNode node(lcm_, options());
+  FakeComputeClock fake{{1500, 2500, 3500}};
+  FirmwareNode node(lcm_, options(), fake.clock());
   send(mpic::hil::kChannelConfig, circle_config(7));
   ASSERT_EQ(rec_.acks.size(), 1u);
   EXPECT_TRUE(rec_.acks[0].accepted);
@@ -191,12 +211,42 @@ TEST_F(FirmwareNodeTest, ValidConfigIsAcceptedAndEachStateGetsACommandWithItsSeq
     EXPECT_EQ(c.num_joints, kN);
     EXPECT_EQ(c.status & +mpic::torque_command_t::STATUS_NOT_CONFIGURED, 0);
     EXPECT_EQ(c.faults, 0);
-    EXPECT_GE(c.compute_ns, 0);
+    EXPECT_EQ(c.compute_ns, 1500 + 1000 * i);  // the fake clock around the tick
     for (int k = kN; k < +mpic::torque_command_t::MAX_JOINTS; ++k) EXPECT_EQ(c.tau_Nm[k], 0.0);
   }
   double norm = 0.0;
   for (int k = 0; k < kN; ++k) norm += std::fabs(rec_.commands[0].tau_Nm[k]);
   EXPECT_GT(norm, 1e-3);
+  EXPECT_EQ(fake.reads, 6u);  // two per tick, none for the configuration
+}
+
+TEST_F(FirmwareNodeTest, ComputeTimesReachTheCommandsAndTheTelemetryWindow) {
+  // 3 s does not fit torque_command_t.compute_ns (int32 [ns]): clamped there, not in the
+  // telemetry. A rejected state's tick is timed too (no command, but in the window).
+  FakeComputeClock fake{{1234, 5678, 3000000000, 100}};
+  FirmwareNode node(lcm_, options(), fake.clock());
+  send(mpic::hil::kChannelConfig, circle_config(1));
+  for (int i = 1; i <= 3; ++i) send(mpic::hil::kChannelState, state(i, (i - 1) * kPeriodUs));
+  auto nan = state(4, 3 * kPeriodUs);
+  nan.q_rad[0] = std::nan("");
+  send(mpic::hil::kChannelState, nan);
+  ASSERT_EQ(rec_.commands.size(), 3u);
+  EXPECT_EQ(rec_.commands[0].compute_ns, 1234);
+  EXPECT_EQ(rec_.commands[1].compute_ns, 5678);
+  EXPECT_EQ(rec_.commands[2].compute_ns, INT32_MAX);
+  node.publish_final_telemetry();
+  drain();
+  ASSERT_EQ(rec_.telemetry.size(), 1u);
+  const mpic::telemetry_t& t = rec_.telemetry[0];
+  EXPECT_EQ(t.compute_mean_ns, (1234.0 + 5678.0 + 3000000000.0 + 100.0) / 4.0);
+  EXPECT_EQ(t.compute_max_ns, 3000000000.0);
+  EXPECT_EQ(t.rejected_not_finite, 1);
+  // The window was taken: the next telemetry has no compute time.
+  node.publish_final_telemetry();
+  drain();
+  ASSERT_EQ(rec_.telemetry.size(), 2u);
+  EXPECT_EQ(rec_.telemetry[1].compute_mean_ns, 0.0);
+  EXPECT_EQ(rec_.telemetry[1].compute_max_ns, 0.0);
 }
 
 TEST_F(FirmwareNodeTest, UnconfiguredStateIsAnsweredWithZeroTorque) {
@@ -292,7 +342,8 @@ TEST_F(FirmwareNodeTest, RejectedStatesGetNoCommandAndAreCountedByReason) {
 }
 
 TEST_F(FirmwareNodeTest, TelemetryEveryHundredMillisecondsOfSampleTime) {
-  FirmwareNode node(lcm_, options());
+  FakeComputeClock fake{{700, 900}};
+  FirmwareNode node(lcm_, options(), fake.clock());
   send(mpic::hil::kChannelConfig, circle_config(1));
   for (int i = 0; i < 250; ++i) send(mpic::hil::kChannelState, state(i + 1, i * kPeriodUs));
   ASSERT_EQ(rec_.commands.size(), 250u);
@@ -306,8 +357,8 @@ TEST_F(FirmwareNodeTest, TelemetryEveryHundredMillisecondsOfSampleTime) {
   EXPECT_DOUBLE_EQ(t.period_min_us, 1000.0);
   EXPECT_DOUBLE_EQ(t.period_max_us, 1000.0);
   EXPECT_DOUBLE_EQ(t.period_std_us, 0.0);
-  EXPECT_GT(t.compute_mean_ns, 0.0);
-  EXPECT_GE(t.compute_max_ns, t.compute_mean_ns);
+  EXPECT_EQ(t.compute_mean_ns, (51 * 700.0 + 50 * 900.0) / 101.0);  // ticks 0, 2, .. 100 took 700 ns
+  EXPECT_EQ(t.compute_max_ns, 900.0);
   EXPECT_EQ(t.config_seq, 1);
   EXPECT_EQ(t.overruns, 0);  // lockstep: no deadline logic
   EXPECT_EQ(rec_.telemetry[1].window_steps, 100);
@@ -376,7 +427,7 @@ TEST_F(FirmwareNodeTest, RealtimeNodeRejectsAConfigurationOfAnotherRate) {
   EXPECT_FALSE(rec_.acks[0].accepted);
   EXPECT_EQ(rec_.acks[0].error, +mpic::config_ack_t::ERROR_LOOP_SETTINGS);
   EXPECT_EQ(rec_.acks[0].config_seq, 5);
-  EXPECT_NE(rec_.acks[0].error_name.find("rate"), std::string::npos) << rec_.acks[0].error_name;
+  EXPECT_EQ(rec_.acks[0].error_name, "loop_settings: rate_hz differs from the node's --rate");
   auto same = circle_config(6);
   same.rate_hz = 2000.0;
   send(mpic::hil::kChannelConfig, same);
@@ -396,26 +447,126 @@ TEST_F(FirmwareNodeTest, RealtimeRunsItsTicksAndPublishesFinalTelemetry) {
   EXPECT_EQ(rec_.telemetry.back().mode, +mpic::telemetry_t::MODE_UNCONFIGURED);
 }
 
+/// parse_command_line's error for args ("" if they parse).
+std::string command_line_error(std::vector<const char*> args) {
+  args.insert(args.begin(), "node");
+  mpic::hil::NodeCommandLine cl;
+  std::string err;
+  return mpic::hil::parse_command_line(static_cast<int>(args.size()), args.data(), cl, err) ? "" : err;
+}
+
 TEST(FirmwareNodeCommandLine, ParsesAndRejectsWithClearErrors) {
   mpic::hil::NodeCommandLine cl;
   std::string err;
   const char* ok[] = {"node", "--joints", "6", "--virtual", "1", "--lcm-url", "memq://",
-                      "--mode", "realtime", "--rate", "500", "--scalar", "double", "--max-idle-s", "2"};
-  ASSERT_TRUE(mpic::hil::parse_command_line(15, ok, cl, err)) << err;
+                      "--mode", "realtime", "--rate", "500", "--scalar", "double", "--max-idle-s", "2", "--spin"};
+  ASSERT_TRUE(mpic::hil::parse_command_line(16, ok, cl, err)) << err;
   EXPECT_EQ(cl.options.joints, 6);
+  EXPECT_EQ(cl.options.virtual_points, 1);
+  EXPECT_EQ(cl.lcm_url, "memq://");
   EXPECT_EQ(cl.options.mode, mpic::hil::NodeMode::kRealtime);
   EXPECT_EQ(cl.options.scalar, mpic::hil::NodeScalar::kDouble);
   EXPECT_DOUBLE_EQ(cl.options.rate_hz, 500.0);
   EXPECT_DOUBLE_EQ(cl.max_idle_s, 2.0);
-  const char* missing[] = {"node", "--joints", "6", "--virtual", "1"};
-  EXPECT_FALSE(mpic::hil::parse_command_line(5, missing, cl, err));
-  EXPECT_EQ(err, "missing --lcm-url");
-  const char* bad[] = {"node", "--joints", "1", "--virtual", "1", "--lcm-url", "memq://"};
-  EXPECT_FALSE(mpic::hil::parse_command_line(7, bad, cl, err));
-  EXPECT_NE(err.find("--joints"), std::string::npos);
-  const char* mode[] = {"node", "--joints", "3", "--virtual", "1", "--lcm-url", "memq://", "--mode", "fast"};
-  EXPECT_FALSE(mpic::hil::parse_command_line(9, mode, cl, err));
-  EXPECT_NE(err.find("lockstep or realtime"), std::string::npos);
+  EXPECT_TRUE(cl.spin);
+  EXPECT_FALSE(cl.help);
+  const char* defaults[] = {"node", "--joints", "3", "--virtual", "0", "--lcm-url", "memq://"};
+  ASSERT_TRUE(mpic::hil::parse_command_line(7, defaults, cl, err)) << err;
+  EXPECT_EQ(cl.options.mode, mpic::hil::NodeMode::kLockstep);
+  EXPECT_EQ(cl.options.scalar, mpic::hil::NodeScalar::kFixed);
+  EXPECT_DOUBLE_EQ(cl.options.rate_hz, 1000.0);
+  EXPECT_DOUBLE_EQ(cl.max_idle_s, 0.0);
+  EXPECT_FALSE(cl.spin);
+  const char* help[] = {"node", "--spin", "--help", "--joints", "x"};
+  ASSERT_TRUE(mpic::hil::parse_command_line(5, help, cl, err));
+  EXPECT_TRUE(cl.help);
+
+  EXPECT_EQ(command_line_error({"--joints", "6", "--virtual", "1"}), "missing --lcm-url");
+  EXPECT_EQ(command_line_error({"--virtual", "1", "--lcm-url", "memq://"}), "missing --joints");
+  EXPECT_EQ(command_line_error({"--joints", "3", "--lcm-url", "memq://"}), "missing --virtual");
+  EXPECT_EQ(command_line_error({"--joints", "3", "--virtual", "1", "--lcm-url", ""}), "missing --lcm-url");
+  EXPECT_EQ(command_line_error({"--joints", "1", "--virtual", "1", "--lcm-url", "memq://"}),
+            "--joints wants an integer in 2..6, got '1'");
+  EXPECT_EQ(command_line_error({"--virtual", "3"}), "--virtual wants an integer in 0..2, got '3'");
+  EXPECT_EQ(command_line_error({"--mode", "fast"}), "--mode wants lockstep or realtime, got 'fast'");
+  EXPECT_EQ(command_line_error({"--scalar", "int"}), "--scalar wants fixed, float or double, got 'int'");
+  EXPECT_EQ(command_line_error({"--rate", "0"}), "--rate wants a number in [1.000000, 100000.000000], got '0'");
+  EXPECT_EQ(command_line_error({"--max-idle-s", "-1"}),
+            "--max-idle-s wants a number in [0.000000, 1000000000.000000], got '-1'");
+  EXPECT_EQ(command_line_error({"--joints"}), "--joints needs a value");
+  EXPECT_EQ(command_line_error({"--bogus"}), "--bogus needs a value");  // the last argument: taken for an option
+  EXPECT_EQ(command_line_error({"--bogus", "x"}), "unknown option '--bogus'");
+  EXPECT_EQ(command_line_error({"foo"}), "unexpected argument 'foo'");
+  EXPECT_EQ(command_line_error({"foo", "bar"}), "unknown option 'foo'");
+  EXPECT_EQ(command_line_error({"-x"}), "unexpected argument '-x'");
+}
+
+TEST(FirmwareNodeShapes, TheNodeBuildsExactlyTheListedShapesAndNamesTheOthers) {
+  lcm::LCM lcm("memq://");
+  ASSERT_TRUE(lcm.good());
+  using mpic::hil::NodeScalar;
+  for (NodeScalar s : {NodeScalar::kFixed, NodeScalar::kFloat, NodeScalar::kDouble}) {
+    for (int n = 0; n <= 8; ++n) {
+      for (int nv = -1; nv <= 3; ++nv) {
+        FirmwareNodeOptions o{};
+        o.scalar = s;
+        o.joints = n;
+        o.virtual_points = nv;
+        const bool built = s == NodeScalar::kFixed ? n >= 2 && n <= 6 && nv >= 0 && nv <= 2
+                                                   : (n == 3 || n == 6) && nv == 1;
+        if (built) {
+          EXPECT_NO_THROW({ FirmwareNode node(lcm, o); }) << n << " " << nv;
+          continue;
+        }
+        try {
+          FirmwareNode node(lcm, o);
+          ADD_FAILURE() << "built " << n << " " << nv;
+        } catch (const std::invalid_argument& e) {
+          EXPECT_EQ(std::string(e.what()),
+                    std::string("no ") + mpic::host::scalar_name(s) + " control loop for " + std::to_string(n) +
+                        " joints and " + std::to_string(nv) +
+                        " virtual end-points (fixed: 2..6 joints x 0..2 virtual; float and double: 3 or 6 "
+                        "joints with 1 virtual end-point)");
+        }
+      }
+    }
+  }
+}
+
+TEST(FirmwareNodeShapes, EachShapeAnswersAStateWithItsJoints) {
+  // The loop picked for (n, nv) is that shape's: an unconfigured state of n joints and nv
+  // virtual end-points is answered with zero torque on n joints (a wrong shape would reject it).
+  using mpic::hil::NodeScalar;
+  const std::pair<NodeScalar, std::pair<int, int>> shapes[] = {
+      {NodeScalar::kFixed, {2, 0}}, {NodeScalar::kFixed, {4, 2}}, {NodeScalar::kFixed, {6, 1}},
+      {NodeScalar::kFloat, {3, 1}}, {NodeScalar::kFloat, {6, 1}}, {NodeScalar::kDouble, {3, 1}},
+      {NodeScalar::kDouble, {6, 1}}};
+  for (const auto& [scalar, shape] : shapes) {
+    lcm::LCM lcm("memq://");
+    Recorder rec;
+    rec.subscribe(lcm);
+    FirmwareNodeOptions o{};
+    o.scalar = scalar;
+    o.joints = shape.first;
+    o.virtual_points = shape.second;
+    FirmwareNode node(lcm, o);
+    mpic::joint_state_t s{};
+    s.seq = 1;
+    s.num_joints = static_cast<std::int8_t>(shape.first);
+    s.num_virtual = static_cast<std::int8_t>(shape.second);
+    lcm.publish(mpic::hil::kChannelState, &s);
+    for (int i = 0; i < 100 && lcm.handleTimeout(0) > 0; ++i) {
+    }
+    ASSERT_EQ(rec.commands.size(), 1u) << shape.first << " " << shape.second;
+    EXPECT_EQ(rec.commands[0].num_joints, shape.first);
+    EXPECT_EQ(rec.commands[0].state_seq, 1);
+    EXPECT_TRUE(rec.commands[0].status & +mpic::torque_command_t::STATUS_NOT_CONFIGURED);
+    node.publish_final_telemetry();
+    for (int i = 0; i < 100 && lcm.handleTimeout(0) > 0; ++i) {
+    }
+    ASSERT_EQ(rec.telemetry.size(), 1u);
+    EXPECT_EQ(rec.telemetry[0].rejected_size, 0);
+  }
 }
 
 }  // namespace

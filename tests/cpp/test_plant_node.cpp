@@ -1,7 +1,8 @@
 // The plant simulator (host_sim/plant): PlantNode's configuration handshake and lockstep loop on
 // memq:// with a tiny fake firmware node in the same process (single-threaded: the fake answers
-// inside PlantNode's lcm.handleTimeout calls, as the real FirmwareNode does), the LCM log, the
-// sensor models and the force profiles. Deterministic: no assertion on wall-clock time.
+// inside PlantNode's lcm.handleTimeout calls, as the real FirmwareNode does), the round-trip
+// latencies on a fake clock, the LCM log, the sensor models and the force profiles.
+// Deterministic: no assertion on wall-clock time.
 #include "plant_node.hpp"
 #include "plant_sim.hpp"
 #include "run_spec.hpp"
@@ -79,8 +80,19 @@ void write_config(const std::string& path, int64_t seq, int n, int num_virtual) 
                                               static_cast<std::streamsize>(buf.size()));
 }
 
+// A clock the test moves: each read advances it by 1 ns (so that waits end), the fake
+// firmware by a whole number of milliseconds per answer.
+struct FakeClock {
+  int64_t now_ns = 5000000000;
+  int64_t read() { return now_ns++; }
+  PlantNode::Clock clock() {
+    return [this] { return read(); };
+  }
+};
+
 // Answers each state with tau = -K q - D qd (of the measured state), and configurations with
-// an ack (accepted or the given error).
+// an ack (accepted or the given error). With a FakeClock, answering state seq s takes
+// think_ms(s) on it.
 class FakeFirmware {
  public:
   FakeFirmware(lcm::LCM& lcm, bool accept, bool answer = true) : lcm_(lcm), accept_(accept), answer_(answer) {
@@ -103,6 +115,7 @@ class FakeFirmware {
   void on_state(const lcm::ReceiveBuffer*, const std::string&, const mpic::joint_state_t* m) {
     states.push_back(*m);
     if (!answer_) return;
+    if (clock_ != nullptr) clock_->now_ns += think_ms(m->seq) * 1000000;
     if (garbage_first_) {  // bytes that do not decode as torque_command_t: counted as bad
       const uint8_t junk[7] = {1, 2, 3, 4, 5, 6, 7};
       lcm_.publish(kChannelCommand, junk, sizeof junk);
@@ -135,8 +148,11 @@ class FakeFirmware {
     a.error_name = accept_ ? "" : "not_positive_definite";
     lcm_.publish(kChannelConfigAck, &a);
   }
+  // 1..51 ms, a permutation of them over seq 1..51 (37 and 51 are coprime).
+  static int64_t think_ms(int64_t seq) { return (seq - 1) * 37 % 51 + 1; }
   std::vector<mpic::joint_state_t> states;
   int configs = 0;
+  FakeClock* clock_ = nullptr;
   bool stale_first_ = false;
   bool garbage_first_ = false;
 
@@ -158,7 +174,9 @@ TEST(PlantNode, LockstepAnswersEveryStateAndLogsAllChannels) {
   ASSERT_TRUE(lcm.good());
   FakeFirmware fw(lcm, true);
   fw.stale_first_ = true;
-  PlantNode node(lcm, spec);
+  FakeClock clock;
+  fw.clock_ = &clock;
+  PlantNode node(lcm, spec, clock.clock());
   ASSERT_EQ(node.run(), kExitOk) << node.error();
 
   const int64_t steps = spec.steps();
@@ -188,10 +206,14 @@ TEST(PlantNode, LockstepAnswersEveryStateAndLogsAllChannels) {
     EXPECT_EQ(r.compute_ns, kFakeComputeNs);
     EXPECT_EQ(r.command_seq, 2 * (k + 1));
     EXPECT_TRUE(r.fresh);
-    EXPECT_GE(r.latency_ns, 0);
+    // Publication to receipt on the plant's clock: the fake's think time (and the few
+    // nanoseconds of the plant's own clock reads in between).
+    EXPECT_EQ(r.latency_ns / 1000000, FakeFirmware::think_ms(k + 1)) << k << ": " << r.latency_ns;
   }
-  EXPECT_GE(node.stats().latency_max_ns, node.stats().latency_p99_ns);
-  EXPECT_GE(node.stats().latency_p99_ns, node.stats().latency_p50_ns);
+  // Sorted, the latencies are 1..51 ms: p50 the 26th, p99 the 51st (nearest rank).
+  EXPECT_EQ(node.stats().latency_p50_ns / 1000000, 26);
+  EXPECT_EQ(node.stats().latency_p99_ns / 1000000, 51);
+  EXPECT_EQ(node.stats().latency_max_ns / 1000000, 51);
 
   // The state moved under the forces and the fake's law, and the CSV has every row.
   EXPECT_GT(std::fabs(node.records().back().q_rad(0) - 0.5), 1e-4);

@@ -1,0 +1,179 @@
+// The firmware node's codec (node_codec.hpp): the messages' constants checked against the
+// loop's, decoding, and the conversions between messages and the loop's structs.
+#include "node_codec.hpp"
+
+#include <cstdint>
+#include <cmath>
+
+#include <lcm/lcm-cpp.hpp>
+
+#include "mpic/control/config_copy.hpp"
+
+namespace mpic::hil::codec {
+
+namespace {
+
+/// The same integer value (the message constants are unnamed enums).
+template <typename A, typename B>
+constexpr bool same(A a, B b) {
+  return static_cast<long long>(a) == static_cast<long long>(b);
+}
+
+// The message constants and the loop's must agree (one name for one thing).
+static_assert(same(mpic::torque_command_t::STATUS_SATURATED, control::kStatusSaturated));
+static_assert(same(mpic::torque_command_t::STATUS_TORQUE_LIMIT, control::kStatusTorqueLimit));
+static_assert(same(mpic::torque_command_t::STATUS_SLEW_LIMIT, control::kStatusSlewLimit));
+static_assert(same(mpic::torque_command_t::STATUS_NEAR_SINGULAR, control::kStatusNearSingular));
+static_assert(same(mpic::torque_command_t::STATUS_CONFIG_REJECTED, control::kStatusConfigRejected));
+static_assert(same(mpic::torque_command_t::STATUS_NOT_CONFIGURED, control::kStatusNotConfigured));
+static_assert(same(mpic::torque_command_t::STATUS_BAD_SAMPLE, control::kStatusBadSample));
+static_assert(same(mpic::torque_command_t::FAULT_SAFE_MODE, loop::kFaultSafeMode));
+static_assert(same(mpic::torque_command_t::FAULT_STATE_TIMEOUT, loop::kFaultStateTimeout));
+static_assert(same(mpic::torque_command_t::FAULT_STATE_REJECTED, loop::kFaultStateRejected));
+static_assert(same(mpic::torque_command_t::FAULT_OVERRUN, loop::kFaultOverrun));
+static_assert(same(mpic::config_ack_t::ERROR_VERSION, loop::kConfigErrorVersion));
+static_assert(same(mpic::config_ack_t::ERROR_LOOP_SETTINGS, loop::kConfigErrorLoopSettings));
+static_assert(same(mpic::config_ack_t::ERROR_DECODE, loop::kConfigErrorDecode));
+static_assert(same(mpic::controller_config_t::VERSION, loop::kConfigVersion));
+static_assert(same(mpic::mode_command_t::REQUEST_REARM, loop::kRequestRearm));
+static_assert(same(mpic::mode_command_t::REQUEST_SAFE_MODE, loop::kRequestSafeMode));
+static_assert(same(mpic::joint_state_t::MAX_JOINTS, loop::kMaxJoints));
+static_assert(same(mpic::joint_state_t::MAX_VIRTUAL, loop::kMaxVirtual));
+static_assert(same(mpic::joint_state_t::WRENCH_DIM, loop::kWrenchDim));
+static_assert(same(mpic::controller_config_t::MAX_TASK_ROWS, control::kMaxTaskRows));
+static_assert(same(mpic::telemetry_t::MODE_UNCONFIGURED, static_cast<int>(loop::Mode::kUnconfigured)));
+static_assert(same(mpic::telemetry_t::MODE_RUN, static_cast<int>(loop::Mode::kRun)));
+static_assert(same(mpic::telemetry_t::MODE_SAFE, static_cast<int>(loop::Mode::kSafe)));
+
+template <typename Msg>
+bool decode_exact(const lcm::ReceiveBuffer& rbuf, Msg& msg) {
+  if (rbuf.data_size > static_cast<std::uint32_t>(INT32_MAX)) return false;
+  const int len = static_cast<int>(rbuf.data_size);
+  return msg.decode(rbuf.data, 0, len) == len;
+}
+
+}  // namespace
+
+bool decode(const lcm::ReceiveBuffer& rbuf, mpic::joint_state_t& msg) { return decode_exact(rbuf, msg); }
+bool decode(const lcm::ReceiveBuffer& rbuf, mpic::controller_config_t& msg) { return decode_exact(rbuf, msg); }
+bool decode(const lcm::ReceiveBuffer& rbuf, mpic::mode_command_t& msg) { return decode_exact(rbuf, msg); }
+
+loop::WireSample to_wire(const mpic::joint_state_t& m) {
+  loop::WireSample w{};
+  w.seq = m.seq;
+  w.utime_us = m.utime;
+  w.num_joints = m.num_joints;
+  w.num_virtual = m.num_virtual;
+  for (int k = 0; k < loop::kMaxJoints; ++k) {
+    w.q_rad[k] = m.q_rad[k];
+    w.qd_radps[k] = m.qd_radps[k];
+  }
+  w.fe_valid = m.fe_valid != 0;
+  for (int r = 0; r < loop::kWrenchDim; ++r) w.fe[r] = m.fe[r];
+  for (int j = 0; j < loop::kMaxVirtual; ++j) {
+    w.fv_valid[j] = m.fv_valid[j] != 0;
+    for (int r = 0; r < loop::kWrenchDim; ++r) w.fv[j][r] = m.fv[j][r];
+  }
+  return w;
+}
+
+loop::ConfigRequest to_request(const mpic::controller_config_t& m) {
+  loop::ConfigRequest r{};
+  r.seq = m.seq;
+  r.version = m.version;
+  r.config = control::config_from_fields(m);
+  for (int k = 0; k < loop::kMaxJoints; ++k) {
+    r.loop.safe_damping_Nms[k] = m.safe_damping_Nms[k];
+    r.loop.safe_tau_max_Nm[k] = m.safe_tau_max_Nm[k];
+  }
+  r.loop.timeout_periods = m.timeout_periods;
+  return r;
+}
+
+loop::ModeRequest to_mode_request(const mpic::mode_command_t& m) { return loop::ModeRequest{m.seq, m.request}; }
+
+mpic::torque_command_t command_message(const PortCommand& cmd, std::int64_t utime_us, std::int64_t seq,
+                                       int joints) {
+  mpic::torque_command_t m{};
+  m.utime = utime_us;
+  m.seq = seq;
+  m.state_seq = cmd.state_seq;
+  m.num_joints = static_cast<std::int8_t>(joints);
+  for (int k = 0; k < loop::kMaxJoints; ++k) m.tau_Nm[k] = k < joints ? cmd.tau_Nm[k] : 0.0;
+  m.status = static_cast<std::int32_t>(cmd.status);
+  m.faults = static_cast<std::int32_t>(cmd.faults);
+  m.compute_ns = static_cast<std::int32_t>(cmd.compute_ns > INT32_MAX ? INT32_MAX : cmd.compute_ns);
+  return m;
+}
+
+mpic::config_ack_t ack_message(const loop::ConfigAck& a, std::int64_t utime_us) {
+  mpic::config_ack_t ack{};
+  ack.utime = utime_us;
+  ack.config_seq = a.config_seq;
+  ack.accepted = a.accepted ? 1 : 0;
+  ack.error = a.error;
+  ack.error_name = a.error_name;
+  return ack;
+}
+
+mpic::config_ack_t decode_failure_ack(std::int64_t utime_us) {
+  mpic::config_ack_t ack{};
+  ack.utime = utime_us;
+  ack.config_seq = 0;
+  ack.accepted = 0;
+  ack.error = loop::kConfigErrorDecode;
+  ack.error_name = loop::config_ack_error_name(loop::kConfigErrorDecode);
+  return ack;
+}
+
+mpic::config_ack_t loop_settings_ack(std::int64_t config_seq, std::int64_t utime_us, const char* error_name) {
+  mpic::config_ack_t ack{};
+  ack.utime = utime_us;
+  ack.config_seq = config_seq;
+  ack.accepted = 0;
+  ack.error = loop::kConfigErrorLoopSettings;
+  ack.error_name = error_name;
+  return ack;
+}
+
+mpic::telemetry_t telemetry_message(const TelemetryHeader& h, const loop::LoopCounters& c,
+                                    const loop::WindowStats& w) {
+  mpic::telemetry_t t{};
+  t.utime = h.utime_us;
+  t.seq = h.seq;
+  t.mode = static_cast<std::int8_t>(h.mode);
+  t.faults = static_cast<std::int32_t>(h.faults);
+  t.config_seq = h.config_seq;
+  t.steps = c.commands;
+  t.window_steps = w.steps;
+  if (w.ticks > 0) {
+    const double n = static_cast<double>(w.ticks);
+    const double mean = static_cast<double>(w.period_sum_us) / n;
+    const double var = static_cast<double>(w.period_sq_sum_us2) / n - mean * mean;
+    t.period_mean_us = mean;
+    t.period_min_us = static_cast<double>(w.period_min_us);
+    t.period_max_us = static_cast<double>(w.period_max_us);
+    t.period_std_us = std::sqrt(var > 0.0 ? var : 0.0);
+  }
+  if (w.compute_count > 0) {
+    t.compute_mean_ns = static_cast<double>(w.compute_sum_ns) / static_cast<double>(w.compute_count);
+    t.compute_max_ns = static_cast<double>(w.compute_max_ns);
+  }
+  t.overruns = c.overruns;
+  const auto rej = [&c](loop::Reject r) { return c.rejected[static_cast<int>(r)]; };
+  t.rejected_decode = rej(loop::Reject::kDecode);
+  t.rejected_size = rej(loop::Reject::kSize);
+  t.rejected_not_finite = rej(loop::Reject::kNotFinite);
+  t.rejected_range = rej(loop::Reject::kRange);
+  t.rejected_seq = rej(loop::Reject::kDuplicate) + rej(loop::Reject::kOutOfOrder) + rej(loop::Reject::kStale);
+  t.timeouts = c.timeouts;
+  t.saturated_steps = c.saturated_steps;
+  t.torque_limit_steps = c.torque_limit_steps;
+  t.slew_limit_steps = c.slew_limit_steps;
+  t.near_singular_steps = c.near_singular_steps;
+  t.configs_accepted = c.configs_accepted;
+  t.configs_rejected = c.configs_rejected + h.configs_rejected_by_node;
+  return t;
+}
+
+}  // namespace mpic::hil::codec
