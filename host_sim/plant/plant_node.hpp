@@ -132,7 +132,7 @@ class PlantNode {
 
   // Set by the handlers.
   int64_t awaited_seq_ = 0;        // seq of the state whose command is awaited
-  int64_t publish_ns_ = 0;         // steady clock of its publication
+  int64_t publish_ns_ = 0;         // clock_ at its publication
   bool have_fresh_ = false;        // the awaited command arrived
   int64_t fresh_latency_ns_ = -1;
   mpic::torque_command_t latest_{};  // the latest good command
