@@ -1,10 +1,9 @@
-// The double loops (loop_port.hpp).
-#include "loop_port.hpp"
+// The double loops: the scenarios' shapes (3, 1) and (6, 1) (NodeShapes in loop_port.hpp).
+#include "loop_port_impl.hpp"
 
-namespace mpic::hil {
-std::unique_ptr<LoopPort> make_double_loop(int n, int nv, loop::LoopOptions o) {
-  if (n == 3 && nv == 1) return std::make_unique<LoopPortImpl<double, 3, 1>>(o);
-  if (n == 6 && nv == 1) return std::make_unique<LoopPortImpl<double, 6, 1>>(o);
-  return nullptr;
-}
-}  // namespace mpic::hil
+namespace {
+using Scalar = mpic::host::ScalarOf<mpic::host::ScalarKind::kDouble>::type;
+}  // namespace
+
+MPIC_HIL_INSTANTIATE_LOOP_PORT(Scalar, 3, 1);
+MPIC_HIL_INSTANTIATE_LOOP_PORT(Scalar, 6, 1);

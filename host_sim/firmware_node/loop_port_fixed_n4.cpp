@@ -1,8 +1,10 @@
-// The fixed-point loops with 4 joints (loop_port.hpp).
-#include "loop_port.hpp"
+// The fixed-point loops with 4 joints, NV = 0, 1, 2 (NodeShapes in loop_port.hpp).
+#include "loop_port_impl.hpp"
 
-namespace mpic::hil {
-std::unique_ptr<LoopPort> make_fixed_loop_n4(int nv, loop::LoopOptions o) {
-  return make_for_joints<fx::Fixed<25>, 4>(nv, o);
-}
-}  // namespace mpic::hil
+namespace {
+using Scalar = mpic::host::ScalarOf<mpic::host::ScalarKind::kFixed>::type;
+}  // namespace
+
+MPIC_HIL_INSTANTIATE_LOOP_PORT(Scalar, 4, 0);
+MPIC_HIL_INSTANTIATE_LOOP_PORT(Scalar, 4, 1);
+MPIC_HIL_INSTANTIATE_LOOP_PORT(Scalar, 4, 2);
