@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Derive the constants and polynomial coefficients of firmware/include/mpic/fixed/intmath.hpp.
+"""Derive the constants and polynomial coefficients of the integer kernels (firmware/include/
+mpic/fixed/intmath_tables.hpp, used by intmath.hpp).
 
 Standard library only (int, fractions.Fraction, decimal at a fixed 80-digit precision), so
 every machine derives the same integers, bit for bit. The header holds the result between

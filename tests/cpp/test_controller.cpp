@@ -1,6 +1,7 @@
 // The controller (mpic/control/controller.hpp) as a component: configuration validation and
-// error codes (the previous configuration kept), the limits and status flags, bad samples,
-// and 100,000 closed-loop steps with the heap interposed (zero allocations after set-up).
+// error codes (the previous configuration kept), the limits and status flags, the guard that
+// keeps a NaN out of the torque, saturation within the torque limit, and 100,000 closed-loop
+// steps with the heap interposed (zero allocations after set-up).
 // Agreement with the float64 reference is tested from Python (tests/python/
 // test_firmware_engine.py: probe, accuracy, the closed loop).
 #include <gtest/gtest.h>
