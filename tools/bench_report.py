@@ -6,15 +6,18 @@ mpic_kernel_bench_host and mpic_step_bench_host:
     image <cpu> | calib ... | count <kernel> <set> <n> | stack <kernel> <bytes> | error ...
     case <kernel> <scenario> <law> <joints> <virtual points>   (step image: what it measures)
     stack_used <bytes> <size> | done <status>
-Standard library only.
+It also formats what `./tools/mpic target count` prints from the parsed reports (the
+kernel and control-step count tables and the step's bar verdicts): tools/mpic runs the images
+and prints these blocks. Standard library only.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-# Issue 4, section 8: one control step of six joints with one virtual end-point under the second
-# approach within 42,000 instructions (4 kHz at 168 MHz), goal 16,800 (10 kHz). Shared by
-# `./tools/mpic target count` (the report) and tests/target/target_checks.py (the test).
+# The bar of the control step: one step of six joints with one virtual end-point under the
+# second approach within 42,000 instructions (4 kHz at 168 MHz), goal 16,800 (10 kHz). The one
+# definition, for `./tools/mpic target count` (the report below) and tests/target/target_checks.py
+# (the test).
 STEP_CLOCK_HZ = 168_000_000
 STEP_BAR_RATE_HZ = 4_000
 STEP_GOAL_RATE_HZ = 10_000
@@ -92,3 +95,128 @@ def parse(text: str) -> BenchReport:
         else:
             r.unknown.append(line)
     return r
+
+
+# ---------------------------------------------------------------------------------- target count
+# A block of the `target count` output: a NOTE line (tools/mpic prints it as its own message,
+# "mpic: ...") or a TABLE (printed as it is).
+NOTE = "note"
+TABLE = "table"
+
+
+@dataclass
+class CountReport:
+    blocks: list[tuple[str, str]] = field(default_factory=list)
+    data_dependent: bool = False  # some count differs between the input sets of a kernel
+
+    def note(self, text: str) -> None:
+        self.blocks.append((NOTE, text))
+
+    def table(self, text: str) -> None:
+        self.blocks.append((TABLE, text))
+
+
+def markdown_table(header: list[str], rows: list[list[str]], text_columns: int = 1) -> str:
+    """A Markdown table: the first text_columns left-aligned, the rest right-aligned."""
+    widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
+
+    def line(cells: list[str]) -> str:
+        return "| " + " | ".join(c.ljust(w) if i < text_columns else c.rjust(w)
+                                 for i, (c, w) in enumerate(zip(cells, widths))) + " |"
+
+    rule = "|" + "|".join("-" * (w + 1) + ("-" if i < text_columns else ":")
+                          for i, w in enumerate(widths)) + "|"
+    return "\n".join([line(header), rule, *(line(row) for row in rows)])
+
+
+def count_cells(reports: dict[str, BenchReport], kernels: list[str]) -> tuple[
+        dict[tuple[str, str], str], dict[tuple[str, str], int], bool]:
+    """Per (kernel, preset): the table cell ("a/b/c (!)" if the input sets differ), the largest
+    count, and whether any kernel's count is data-dependent."""
+    cells: dict[tuple[str, str], str] = {}
+    worst: dict[tuple[str, str], int] = {}
+    data_dependent = False
+    for preset, report in reports.items():
+        for kernel in kernels:
+            per_set = [n for (k, _), n in sorted(report.counts.items()) if k == kernel]
+            if not per_set:
+                cells[kernel, preset] = "-"
+                continue
+            worst[kernel, preset] = max(per_set)
+            if len(set(per_set)) == 1:
+                cells[kernel, preset] = f"{per_set[0]:,}"
+            else:
+                cells[kernel, preset] = "/".join(f"{n:,}" for n in per_set) + " (!)"
+                data_dependent = True
+    return cells, worst, data_dependent
+
+
+def stack_cell(report: BenchReport, kernel: str) -> str:
+    return f"{report.stacks[kernel]:,}" if kernel in report.stacks else "-"
+
+
+def kernel_count_report(presets: list[str], reports: dict[str, BenchReport]) -> CountReport:
+    """The kernel image's table: instructions and stack bytes per call, per preset."""
+    out = CountReport()
+    kernels = list(dict.fromkeys(k for r in reports.values() for k in r.kernels()))
+    cells, _, out.data_dependent = count_cells(reports, kernels)
+    out.note("instructions per call under QEMU (-icount shift=0: SysTick deltas over 40 calls, "
+             "net of an empty call); stack bytes of one call")
+    out.table(markdown_table(["kernel", *presets, *(f"stack {p} [B]" for p in presets)],
+                             [[k, *(cells[k, p] for p in presets),
+                               *(stack_cell(reports[p], k) for p in presets)] for k in kernels]))
+    for preset, report in reports.items():
+        out.note(f"{preset} ({report.cpu}): 5-instruction loop x 1000 = {report.loop5x1000_ticks} "
+                 f"SysTick ticks; stack used {report.stack_used} of {report.stack_size} bytes")
+    return out
+
+
+def step_verdict(n: int) -> str:
+    """A step's instruction count against the bar and the goal."""
+    return ("goal met" if n <= STEP_GOAL_INSTRUCTIONS else
+            "bar met, goal not" if n <= STEP_BAR_INSTRUCTIONS else "bar NOT met")
+
+
+def step_count_report(presets: list[str], steps: dict[str, BenchReport]) -> CountReport:
+    """The step image's table (one control step per scenario) and the bar case's verdicts."""
+    out = CountReport()
+    cases: dict[str, StepCase] = {}
+    for report in steps.values():
+        cases.update(report.cases)
+    kernels = list(dict.fromkeys(k for r in steps.values() for k in r.kernels()))
+    cells, worst, out.data_dependent = count_cells(steps, kernels)
+    out.note("control step: instructions of ONE Controller<Fixed<25>, N, NV>::step() under QEMU "
+             "(the same counting), for each probe state of the scenario; stack bytes of one step")
+    rows = []
+    for k in kernels:
+        c = cases.get(k)
+        rows.append([c.scenario if c else k, c.law if c else "?", str(c.joints) if c else "?",
+                     str(c.virtual_points) if c else "?", *(cells[k, p] for p in presets),
+                     *(stack_cell(steps[p], k) for p in presets)])
+    out.table(markdown_table(["scenario", "law", "N", "NV", *presets,
+                              *(f"stack {p} [B]" for p in presets)], rows, text_columns=2))
+    bar, goal = STEP_BAR_INSTRUCTIONS, STEP_GOAL_INSTRUCTIONS
+    out.note(f"bar: <= {bar:,} instructions per step ({STEP_BAR_RATE_HZ // 1000} kHz at "
+             f"{STEP_CLOCK_HZ // 1_000_000} MHz), goal <= {goal:,} ({STEP_GOAL_RATE_HZ // 1000} kHz), "
+             f"for {STEP_BAR_CASE['joints']} joints, {STEP_BAR_CASE['virtual_points']} virtual "
+             f"end-point, {STEP_BAR_CASE['law']} approach (instructions, not cycles):")
+    for k in kernels:
+        c = cases.get(k)
+        if c is None or (c.law, c.joints, c.virtual_points) != tuple(STEP_BAR_CASE.values()):
+            continue
+        parts = []
+        for p in presets:
+            n = worst.get((k, p))
+            if n is not None:
+                parts.append(f"{p} {n:,} = {n / bar:.2f} x bar, {n / goal:.2f} x goal "
+                             f"({step_verdict(n)})")
+        out.note(f"  {c.scenario}: " + "; ".join(parts))
+    for preset, report in steps.items():
+        out.note(f"{preset} step image: stack used {report.stack_used} of {report.stack_size} bytes")
+    return out
+
+
+def timing_verdict(data_dependent: bool) -> str:
+    """The last line of `target count`."""
+    return ("(!) count differs between input sets: the timing is data-dependent" if data_dependent
+            else "every count is the same for every input set (data-independent timing)")

@@ -615,19 +615,6 @@ def test_sim_firmware_without_library_is_refused(tmp_path):
     assert r.returncode == 2 and "./tools/mpic build" in r.stderr and not (tmp_path / "x").exists()
 
 
-def test_tools_mpic_builds_only_for_the_built_engines():
-    from test_target_tools import load_mpic
-
-    mpic = load_mpic()
-    assert {"probe", "accuracy", "sim", "demo"} <= set(mpic.PASS_THROUGH)
-    yes = [("accuracy", []), ("probe", ["--engine", "firmware"]), ("sim", ["--engine=firmware", "--out", "x"]),
-           ("sim", ["--engine", "hil", "--out", "x"]), ("demo", []), ("demo", ["--engine=hil"])]
-    no = [("accuracy", ["--help"]), ("probe", ["--engine", "reference"]), ("sim", ["--out", "firmware"]),
-          ("demo", ["--engine", "reference"]), ("sim", ["--engine", "firmware", "-h"]), ("demo", ["-h"])]
-    assert all(mpic.needs_firmware(c, a) for c, a in yes)
-    assert not any(mpic.needs_firmware(c, a) for c, a in no)
-
-
 @pytest.mark.parametrize("name", ["fig7", "fig12"])
 def test_sim_firmware_closed_loop(tmp_path, name):
     """The real library in the loop, the 2-s window: the scenario's criteria and the 0.1 %

@@ -108,15 +108,189 @@ def test_parse_reads_the_step_images_case_lines():
 
 
 def test_count_cells_mark_data_dependent_counts():
-    mpic = load_mpic()
     reports = {"cortex-m3": bench_report.parse(STEP_SAMPLE)}
-    cells, worst, dependent = mpic.count_cells(reports, ["step_fig7", "step_fig11"])
+    cells, worst, dependent = bench_report.count_cells(reports, ["step_fig7", "step_fig11"])
     assert cells["step_fig7", "cortex-m3"] == "87,928"
     assert cells["step_fig11", "cortex-m3"] == "44,146/44,150 (!)"
     assert worst["step_fig11", "cortex-m3"] == 44150 and dependent
-    # The issue's bar and goal: 168 MHz at 4 kHz and at 10 kHz.
-    assert mpic.STEP_CLOCK_HZ // mpic.STEP_BAR_RATE_HZ == 42_000
-    assert mpic.STEP_CLOCK_HZ // mpic.STEP_GOAL_RATE_HZ == 16_800
+    # The control step's bar and goal: 168 MHz at 4 kHz and at 10 kHz.
+    assert bench_report.STEP_BAR_INSTRUCTIONS == 42_000
+    assert bench_report.STEP_GOAL_INSTRUCTIONS == 16_800
+
+
+# Canned QEMU reports of the kernel and step images of two presets, for `target count`.
+KERNEL_M4 = """\
+image cortex-m4
+calib loop5x1000_ticks 5000
+calib nops 0 0
+calib nops 40 40
+calib overhead 7 40
+count gemm6 0 1290
+count gemm6 1 1290
+count chol6 0 2311
+count chol6 1 2311
+count jacobi_svd6 0 48210
+count jacobi_svd6 1 48210
+stack gemm6 96
+stack chol6 224
+stack jacobi_svd6 1184
+stack_used 2340 16384
+done 0
+"""
+KERNEL_M3 = """\
+image cortex-m3
+calib loop5x1000_ticks 5000
+count gemm6 0 1402
+count gemm6 1 1402
+count chol6 0 2590
+count chol6 1 2590
+count jacobi_svd6 0 51007
+count jacobi_svd6 1 51007
+stack gemm6 96
+stack chol6 232
+stack jacobi_svd6 1192
+stack_used 2388 16384
+done 0
+"""
+STEP_M4 = """\
+image cortex-m4
+case step_fig5 fig5 conventional 6 1
+case step_fig7 fig7 second 6 1
+case step_fig9 fig9 second 6 1
+case step_fig12 fig12 second 3 1
+count step_fig5 0 14210
+count step_fig5 1 14210
+count step_fig7 0 26845
+count step_fig7 1 26845
+count step_fig9 0 27020
+count step_fig9 1 27020
+count step_fig12 0 9120
+count step_fig12 1 9120
+stack step_fig5 2100
+stack step_fig7 2676
+stack step_fig9 2676
+stack step_fig12 1540
+stack_used 5184 16384
+done 0
+"""
+STEP_M3 = """\
+image cortex-m3
+case step_fig5 fig5 conventional 6 1
+case step_fig7 fig7 second 6 1
+case step_fig9 fig9 second 6 1
+case step_fig12 fig12 second 3 1
+count step_fig5 0 15876
+count step_fig5 1 15876
+count step_fig7 0 27284
+count step_fig7 1 27284
+count step_fig9 0 43110
+count step_fig9 1 43190
+count step_fig12 0 9888
+count step_fig12 1 9888
+stack step_fig5 2104
+stack step_fig7 2680
+stack step_fig9 2680
+stack step_fig12 1544
+stack_used 5200 16384
+done 0
+"""
+# Variant B: the goal met on one preset, a kernel without its case line, one missing on a preset.
+STEP_M4_B = STEP_M4.replace("count step_fig9 0 27020\ncount step_fig9 1 27020", "count step_fig9 0 16500\ncount step_fig9 1 16500").replace("stack_used", "count step_extra 0 100\nstack_used")
+KERNEL_M3_B = KERNEL_M3.replace("count chol6 0 2590\ncount chol6 1 2590\n", "").replace("stack chol6 232\n", "")
+
+
+# What `./tools/mpic target count` printed for these reports (tools/mpic formatted the tables
+# itself then; now tools/bench_report.py does, and the output is the same).
+TARGET_COUNT_OUT = {
+    ("both", "cortex-m4,cortex-m3"): (1, """\
+mpic: instructions per call under QEMU (-icount shift=0: SysTick deltas over 40 calls, net of an empty call); stack bytes of one call
+| kernel      | cortex-m4 | cortex-m3 | stack cortex-m4 [B] | stack cortex-m3 [B] |
+|-------------|----------:|----------:|--------------------:|--------------------:|
+| gemm6       |     1,290 |     1,402 |                  96 |                  96 |
+| chol6       |     2,311 |     2,590 |                 224 |                 232 |
+| jacobi_svd6 |    48,210 |    51,007 |               1,184 |               1,192 |
+mpic: cortex-m4 (cortex-m4): 5-instruction loop x 1000 = 5000 SysTick ticks; stack used 2340 of 16384 bytes
+mpic: cortex-m3 (cortex-m3): 5-instruction loop x 1000 = 5000 SysTick ticks; stack used 2388 of 16384 bytes
+mpic: control step: instructions of ONE Controller<Fixed<25>, N, NV>::step() under QEMU (the same counting), for each probe state of the scenario; stack bytes of one step
+| scenario | law          | N | NV | cortex-m4 |         cortex-m3 | stack cortex-m4 [B] | stack cortex-m3 [B] |
+|----------|--------------|--:|---:|----------:|------------------:|--------------------:|--------------------:|
+| fig5     | conventional | 6 |  1 |    14,210 |            15,876 |               2,100 |               2,104 |
+| fig7     | second       | 6 |  1 |    26,845 |            27,284 |               2,676 |               2,680 |
+| fig9     | second       | 6 |  1 |    27,020 | 43,110/43,190 (!) |               2,676 |               2,680 |
+| fig12    | second       | 3 |  1 |     9,120 |             9,888 |               1,540 |               1,544 |
+mpic: bar: <= 42,000 instructions per step (4 kHz at 168 MHz), goal <= 16,800 (10 kHz), for 6 joints, 1 virtual end-point, second approach (instructions, not cycles):
+mpic:   fig7: cortex-m4 26,845 = 0.64 x bar, 1.60 x goal (bar met, goal not); cortex-m3 27,284 = 0.65 x bar, 1.62 x goal (bar met, goal not)
+mpic:   fig9: cortex-m4 27,020 = 0.64 x bar, 1.61 x goal (bar met, goal not); cortex-m3 43,190 = 1.03 x bar, 2.57 x goal (bar NOT met)
+mpic: cortex-m4 step image: stack used 5184 of 16384 bytes
+mpic: cortex-m3 step image: stack used 5200 of 16384 bytes
+mpic: (!) count differs between input sets: the timing is data-dependent
+"""),
+    ("both", "cortex-m4"): (0, """\
+mpic: instructions per call under QEMU (-icount shift=0: SysTick deltas over 40 calls, net of an empty call); stack bytes of one call
+| kernel      | cortex-m4 | stack cortex-m4 [B] |
+|-------------|----------:|--------------------:|
+| gemm6       |     1,290 |                  96 |
+| chol6       |     2,311 |                 224 |
+| jacobi_svd6 |    48,210 |               1,184 |
+mpic: cortex-m4 (cortex-m4): 5-instruction loop x 1000 = 5000 SysTick ticks; stack used 2340 of 16384 bytes
+mpic: control step: instructions of ONE Controller<Fixed<25>, N, NV>::step() under QEMU (the same counting), for each probe state of the scenario; stack bytes of one step
+| scenario | law          | N | NV | cortex-m4 | stack cortex-m4 [B] |
+|----------|--------------|--:|---:|----------:|--------------------:|
+| fig5     | conventional | 6 |  1 |    14,210 |               2,100 |
+| fig7     | second       | 6 |  1 |    26,845 |               2,676 |
+| fig9     | second       | 6 |  1 |    27,020 |               2,676 |
+| fig12    | second       | 3 |  1 |     9,120 |               1,540 |
+mpic: bar: <= 42,000 instructions per step (4 kHz at 168 MHz), goal <= 16,800 (10 kHz), for 6 joints, 1 virtual end-point, second approach (instructions, not cycles):
+mpic:   fig7: cortex-m4 26,845 = 0.64 x bar, 1.60 x goal (bar met, goal not)
+mpic:   fig9: cortex-m4 27,020 = 0.64 x bar, 1.61 x goal (bar met, goal not)
+mpic: cortex-m4 step image: stack used 5184 of 16384 bytes
+mpic: every count is the same for every input set (data-independent timing)
+"""),
+    ("B", "cortex-m4,cortex-m3"): (1, """\
+mpic: instructions per call under QEMU (-icount shift=0: SysTick deltas over 40 calls, net of an empty call); stack bytes of one call
+| kernel      | cortex-m4 | cortex-m3 | stack cortex-m4 [B] | stack cortex-m3 [B] |
+|-------------|----------:|----------:|--------------------:|--------------------:|
+| gemm6       |     1,290 |     1,402 |                  96 |                  96 |
+| chol6       |     2,311 |         - |                 224 |                   - |
+| jacobi_svd6 |    48,210 |    51,007 |               1,184 |               1,192 |
+mpic: cortex-m4 (cortex-m4): 5-instruction loop x 1000 = 5000 SysTick ticks; stack used 2340 of 16384 bytes
+mpic: cortex-m3 (cortex-m3): 5-instruction loop x 1000 = 5000 SysTick ticks; stack used 2388 of 16384 bytes
+mpic: control step: instructions of ONE Controller<Fixed<25>, N, NV>::step() under QEMU (the same counting), for each probe state of the scenario; stack bytes of one step
+| scenario   | law          | N | NV | cortex-m4 |         cortex-m3 | stack cortex-m4 [B] | stack cortex-m3 [B] |
+|------------|--------------|--:|---:|----------:|------------------:|--------------------:|--------------------:|
+| fig5       | conventional | 6 |  1 |    14,210 |            15,876 |               2,100 |               2,104 |
+| fig7       | second       | 6 |  1 |    26,845 |            27,284 |               2,676 |               2,680 |
+| fig9       | second       | 6 |  1 |    16,500 | 43,110/43,190 (!) |               2,676 |               2,680 |
+| fig12      | second       | 3 |  1 |     9,120 |             9,888 |               1,540 |               1,544 |
+| step_extra | ?            | ? |  ? |       100 |                 - |                   - |                   - |
+mpic: bar: <= 42,000 instructions per step (4 kHz at 168 MHz), goal <= 16,800 (10 kHz), for 6 joints, 1 virtual end-point, second approach (instructions, not cycles):
+mpic:   fig7: cortex-m4 26,845 = 0.64 x bar, 1.60 x goal (bar met, goal not); cortex-m3 27,284 = 0.65 x bar, 1.62 x goal (bar met, goal not)
+mpic:   fig9: cortex-m4 16,500 = 0.39 x bar, 0.98 x goal (goal met); cortex-m3 43,190 = 1.03 x bar, 2.57 x goal (bar NOT met)
+mpic: cortex-m4 step image: stack used 5184 of 16384 bytes
+mpic: cortex-m3 step image: stack used 5200 of 16384 bytes
+mpic: (!) count differs between input sets: the timing is data-dependent
+"""),
+}
+
+
+@pytest.mark.parametrize("variant,presets", list(TARGET_COUNT_OUT))
+def test_target_count_prints_the_report_codes_tables(variant, presets, monkeypatch, capsys):
+    """tools/mpic target count on canned, parsed QEMU reports: the same text as before the
+    tables moved into tools/bench_report.py, and the exit status of the timing verdict."""
+    mpic = load_mpic()
+    texts = {("cortex-m4", "kernel"): KERNEL_M4, ("cortex-m3", "kernel"): KERNEL_M3,
+             ("cortex-m4", "step"): STEP_M4, ("cortex-m3", "step"): STEP_M3}
+    if variant == "B":
+        texts["cortex-m4", "step"] = STEP_M4_B
+        texts["cortex-m3", "kernel"] = KERNEL_M3_B
+    built = []
+    monkeypatch.setattr(mpic, "build_cross", built.extend)
+    monkeypatch.setattr(mpic, "run_reports", lambda ps, timeout_s, image: {
+        p: bench_report.parse(texts[p, image]) for p in ps})
+    rc = mpic.do_target_count(presets.split(","), 30.0)
+    want_rc, want_out = TARGET_COUNT_OUT[variant, presets]
+    assert capsys.readouterr().out == want_out
+    assert rc == want_rc and built == presets.split(",")
 
 
 def test_step_cases_write_the_host_tools_configuration_exactly():

@@ -25,11 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import accuracy, firmware, hil, metrics, runio, scenarios, sim
+from . import accuracy, commands, firmware, hil, metrics, runio, scenarios, sim
 from .controller import Controller
 
-ENGINES = ("reference", "firmware", "hil")
-PROBE_ENGINES = ("reference", "firmware")
 SCALARS = ("fixed", "float", "double")  # builds of the firmware controller (mpic_ctl.h)
 DEFAULT_SCALAR = "fixed"
 REPO = Path(__file__).resolve().parents[2]
@@ -701,7 +699,7 @@ def cmd_demo(a) -> int:
     return 0 if all_ok else 1
 
 
-def main(argv=None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="./tools/mpic", description="MPIC reference engine")
     sub = p.add_subparsers(dest="cmd", required=True)
     common = argparse.ArgumentParser(add_help=False)
@@ -729,7 +727,7 @@ def main(argv=None) -> int:
                     "every message. Exit 0 all criteria pass, 1 one fails, 2 bad arguments, no "
                     "build or a rejected configuration.")
     s.add_argument("--scenario", required=True, choices=list(scenarios.SCENARIOS))
-    s.add_argument("--engine", default="reference", choices=list(ENGINES))
+    commands.add_engine_argument(s, "sim")
     s.add_argument("--scalar", choices=SCALARS, default=None,
                    help=f"firmware build (--engine firmware or hil; default {DEFAULT_SCALAR})")
     s.add_argument("--mode", choices=hil.MODES, default=None,
@@ -751,8 +749,8 @@ def main(argv=None) -> int:
                    help="output directory (default: results/ in the repository)")
     d.add_argument("--duration", type=_positive(float), default=scenarios.BOUNDED_DURATION_S, metavar="S",
                    help="simulated time per scenario [s] (default %(default)g; criteria use the first 2 s)")
-    d.add_argument("--engine", choices=("hil", "reference"), default="hil",
-                   help="hil: host-in-the-loop over LCM, lockstep (default); reference: the float64 engine")
+    commands.add_engine_argument(
+        d, "demo", help="hil: host-in-the-loop over LCM, lockstep (default); reference: the float64 engine")
     d.add_argument("--transport", choices=hil.TRANSPORTS, default="auto",
                    help="hil: netns (two processes in a private network namespace, root), inproc "
                         "(one process over memq://), auto (default)")
@@ -761,7 +759,7 @@ def main(argv=None) -> int:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description=PROBE_HELP)
     pr.add_argument("--scenario", required=True, choices=list(scenarios.SCENARIOS))
-    pr.add_argument("--engine", required=True, choices=list(PROBE_ENGINES))
+    commands.add_engine_argument(pr, "probe")
     pr.add_argument("--states", required=True, metavar="IN.csv", help="the states (see above)")
     pr.add_argument("--out", required=True, metavar="OUT.csv", help="the torques tau1..tauN")
     pr.add_argument("--time", type=_finite, default=0.0, metavar="T",
@@ -799,7 +797,11 @@ def main(argv=None) -> int:
     b.add_argument("--timeout-periods", type=_positive(int), default=hil.TIMEOUT_PERIODS, metavar="K",
                    help="real time: the firmware's state timeout [control periods] (default %(default)d)")
     b.add_argument("--out", default=None, metavar="FILE.json", help="also write the numbers here")
-    a = p.parse_args(argv)
+    return p
+
+
+def main(argv=None) -> int:
+    a = build_parser().parse_args(argv)
     return {"sim": cmd_sim, "demo": cmd_demo, "probe": cmd_probe, "accuracy": cmd_accuracy,
             "bench": cmd_bench}[a.cmd](a)
 

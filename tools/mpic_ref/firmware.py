@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from . import controller as ctl
-from . import tasks
+from . import ctl_config
 from .scenarios import Scenario
 
 REPO = Path(__file__).resolve().parents[2]
@@ -31,17 +31,17 @@ HEADER = REPO / "host" / "ctl_abi" / "mpic_ctl.h"
 DEFAULT_LIB = REPO / "build" / "host" / "host" / "ctl_abi" / "libmpic_ctl.so"
 LIB_ENV = "MPIC_CTL_LIB"
 
-# The header's compile-time maxima.
-MAX_JOINTS = 6
-MAX_VIRTUAL = 2
-POSE_DIM = 3
-MAX_TASK = POSE_DIM * (MAX_VIRTUAL + 1)
+# The header's compile-time maxima and enum codes (those of the configuration record).
+MAX_JOINTS = ctl_config.MAX_JOINTS
+MAX_VIRTUAL = ctl_config.MAX_VIRTUAL
+POSE_DIM = ctl_config.POSE_DIM
+MAX_TASK = ctl_config.MAX_TASK
+LAWS = ctl_config.LAWS
+COORDS = ctl_config.COORDS
+TRAJ_HOLD = ctl_config.TRAJ_HOLD
+TRAJ_POLAR_QUINTIC = ctl_config.TRAJ_POLAR_QUINTIC
 
 SCALARS = {"fixed": 0, "float": 1, "double": 2}
-LAWS = {ctl.CONVENTIONAL: 0, ctl.FIRST: 1, ctl.SECOND: 2}
-COORDS = {tasks.CARTESIAN: 0, tasks.POLAR: 1}
-TRAJ_HOLD = 0
-TRAJ_POLAR_QUINTIC = 1
 
 STATUS_SATURATED = 0x1
 STATUS_TORQUE_LIMIT = 0x2
@@ -207,80 +207,46 @@ def status_names(status: int) -> list[str]:
 
 
 # ---------------------------------------------------------------------------------- config
-def _point(arm, q0: np.ndarray, pt: ctl.PointTarget) -> MpicCtlPoint:
-    p = pt.point
+def _encode_point(src: ctl_config.PointConfig) -> MpicCtlPoint:
     out = MpicCtlPoint()
-    out.link, out.s_m, out.dim, out.coords = p.link, float(p.s_m), p.dim, COORDS[p.coords]
-    out.center_m[0], out.center_m[1] = (float(c) for c in p.center_m)
-    for field in ("M", "B", "K"):
-        A = np.asarray(getattr(pt.impedance, field), float)
-        if A.shape != (p.dim, p.dim):
-            raise ValueError(f"impedance {field} must be {p.dim}x{p.dim}, got {A.shape}")
-        dst = getattr(out, field)
-        for i in range(p.dim):
-            for j in range(p.dim):
-                dst[i][j] = float(A[i, j])
-    traj = pt.trajectory
-    if traj is None or isinstance(traj, tasks.Hold):
-        # Controller.__init__: a point without a trajectory holds its pose at q0.
-        X = (p.evaluate(arm, q0, np.zeros(arm.n))[0] if traj is None
-             else np.asarray(traj.X0, float))
-        out.trajectory = TRAJ_HOLD
-        for i in range(p.dim):
-            out.hold_X[i] = float(X[i])
-    elif isinstance(traj, tasks.PolarQuintic):
-        out.trajectory = TRAJ_POLAR_QUINTIC
-        out.quintic_r_m, out.quintic_tf_s = float(traj.r_m), float(traj.tf_s)
-        out.quintic_phi0_rad = float(traj.phi0_rad)
-    else:
-        raise ValueError(f"trajectory {type(traj).__name__} has no firmware counterpart "
-                         "(hold or PolarQuintic)")
+    out.link, out.s_m, out.dim, out.coords = src.link, src.s_m, src.dim, src.coords
+    out.center_m[0], out.center_m[1] = src.center_m
+    for name in ("M", "B", "K"):
+        dst, A = getattr(out, name), getattr(src, name)
+        for i in range(3):
+            for j in range(3):
+                dst[i][j] = A[i][j]
+    out.trajectory = src.trajectory
+    for i in range(POSE_DIM):
+        out.hold_X[i] = src.hold_X[i]
+    out.quintic_r_m, out.quintic_tf_s = src.quintic_r_m, src.quintic_tf_s
+    out.quintic_phi0_rad = src.quintic_phi0_rad
     return out
+
+
+def encode(cfg: ctl_config.Config) -> MpicCtlConfig:
+    """The mpic_ctl_config of a configuration record."""
+    c = MpicCtlConfig()
+    c.num_joints = cfg.num_joints
+    for name in ("length_m", "com_m", "mass_kg", "inertia_kgm2", "friction_Nms", "tau_max_Nm",
+                 "slew_max_Nm_per_s"):
+        dst = getattr(c, name)
+        for k, x in enumerate(getattr(cfg, name)):
+            dst[k] = x
+    c.gravity_mps2, c.law, c.rate_hz, c.d_Nms = cfg.gravity_mps2, cfg.law, cfg.rate_hz, cfg.d_Nms
+    c.num_virtual = cfg.num_virtual
+    c.end_effector = _encode_point(cfg.end_effector)
+    for j, vp in enumerate(cfg.virtual_points):
+        c.virtual_points[j] = _encode_point(vp)
+    for i, w in enumerate(cfg.W_diag):
+        c.W_diag[i] = w
+    return c
 
 
 def make_config(sc: Scenario, rate_hz: float, cfg: ctl.ControllerConfig | None = None,
                 tau_max_Nm=None, slew_max_Nm_per_s=None) -> MpicCtlConfig:
     """mpic_ctl_config of a scenario (cfg: its controller_config(rate_hz) unless given)."""
-    cfg = sc.controller_config(rate_hz) if cfg is None else cfg
-    if not cfg.discrete:
-        raise ValueError("the firmware controller realises the discrete-time law only")
-    arm = sc.arm
-    n, nv = arm.n, len(cfg.virtual_points)
-    if not 2 <= n <= MAX_JOINTS or nv > MAX_VIRTUAL:
-        raise ValueError(f"{n} joints / {nv} virtual end-points exceed the ABI's "
-                         f"{MAX_JOINTS} / {MAX_VIRTUAL}")
-    c = MpicCtlConfig()
-    c.num_joints = n
-    for k, link in enumerate(arm.links):
-        c.length_m[k], c.com_m[k] = link.length_m, link.com_m
-        c.mass_kg[k], c.inertia_kgm2[k] = link.mass_kg, link.inertia_kgm2
-        c.friction_Nms[k] = float(arm.friction_Nms[k])
-    c.gravity_mps2 = float(arm.gravity_mps2)
-    if cfg.law not in LAWS:
-        raise ValueError(f"unknown law {cfg.law!r}")
-    c.law = LAWS[cfg.law]
-    c.rate_hz = float(cfg.rate_hz)
-    c.d_Nms = float(cfg.d_Nms)
-    c.num_virtual = nv
-    q0 = np.asarray(sc.q0, float)
-    c.end_effector = _point(arm, q0, cfg.end_effector)
-    for j, vp in enumerate(cfg.virtual_points):
-        c.virtual_points[j] = _point(arm, q0, vp)
-    if cfg.W is not None:
-        W = np.asarray(cfg.W, float)
-        if W.ndim != 2 or W.shape[0] != W.shape[1] or np.any(W != np.diag(np.diag(W))):
-            raise ValueError("the firmware takes a diagonal W only")
-        if W.shape[0] > MAX_TASK:
-            raise ValueError(f"W is {W.shape[0]}x{W.shape[0]}, more than {MAX_TASK} task rows")
-        for i, w in enumerate(np.diag(W)):  # J_c row order [v1; v2; e], as the reference's W
-            c.W_diag[i] = float(w)
-    for name, vals in (("tau_max_Nm", tau_max_Nm), ("slew_max_Nm_per_s", slew_max_Nm_per_s)):
-        if vals is not None:
-            vals = np.broadcast_to(np.asarray(vals, float), (n,))
-            dst = getattr(c, name)
-            for k in range(n):
-                dst[k] = float(vals[k])
-    return c
+    return encode(ctl_config.from_scenario(sc, rate_hz, cfg, tau_max_Nm, slew_max_Nm_per_s))
 
 
 # ---------------------------------------------------------------------------------- controller

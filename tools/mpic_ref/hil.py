@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import firmware
+from . import ctl_config
 from .scenarios import Scenario
 
 REPO = Path(__file__).resolve().parents[2]
@@ -54,44 +54,49 @@ def lcmtypes(build_dir: Path = DEFAULT_BUILD):
     return importlib.import_module("mpic")
 
 
-def _point_msg(t, src: firmware.MpicCtlPoint):
+def _point_msg(t, src: ctl_config.PointConfig):
     p = t.point_config_t()
-    p.link, p.s_m, p.dim, p.coords = int(src.link), float(src.s_m), int(src.dim), int(src.coords)
-    p.center_m = [float(src.center_m[0]), float(src.center_m[1])]
-    for name in ("M", "B", "K"):
-        a = getattr(src, name)
-        setattr(p, name, [[float(a[i][j]) for j in range(3)] for i in range(3)])
-    p.trajectory = int(src.trajectory)
-    p.hold_X = [float(src.hold_X[i]) for i in range(3)]
-    p.quintic_r_m = float(src.quintic_r_m)
-    p.quintic_tf_s = float(src.quintic_tf_s)
-    p.quintic_phi0_rad = float(src.quintic_phi0_rad)
+    p.link, p.s_m, p.dim, p.coords = src.link, src.s_m, src.dim, src.coords
+    p.center_m = list(src.center_m)
+    p.M, p.B, p.K = ([list(row) for row in getattr(src, name)] for name in ("M", "B", "K"))
+    p.trajectory = src.trajectory
+    p.hold_X = list(src.hold_X)
+    p.quintic_r_m = src.quintic_r_m
+    p.quintic_tf_s = src.quintic_tf_s
+    p.quintic_phi0_rad = src.quintic_phi0_rad
     return p
+
+
+def encode_config(cfg: ctl_config.Config, seq: int = 1, build_dir: Path = DEFAULT_BUILD,
+                  timeout_periods: int = TIMEOUT_PERIODS):
+    """controller_config_t of a configuration record, plus the loop settings (the state
+    timeout and safe mode, which only the LCM message carries)."""
+    t = lcmtypes(build_dir)
+    m = t.controller_config_t()
+    m.utime, m.seq, m.version = 0, int(seq), t.controller_config_t.VERSION
+    n = cfg.num_joints
+    m.num_joints = n
+    for name in ("length_m", "com_m", "mass_kg", "inertia_kgm2", "friction_Nms", "tau_max_Nm",
+                 "slew_max_Nm_per_s"):
+        setattr(m, name, list(getattr(cfg, name)))
+    m.gravity_mps2 = cfg.gravity_mps2
+    m.law, m.rate_hz, m.d_Nms = cfg.law, cfg.rate_hz, cfg.d_Nms
+    m.end_effector = _point_msg(t, cfg.end_effector)
+    m.num_virtual = cfg.num_virtual
+    m.virtual_points = [_point_msg(t, vp) for vp in cfg.virtual_points]
+    m.W_diag = list(cfg.W_diag)
+    m.timeout_periods = int(timeout_periods)
+    m.safe_damping_Nms = [SAFE_DAMPING_NMS if k < n else 0.0 for k in range(ctl_config.MAX_JOINTS)]
+    m.safe_tau_max_Nm = [SAFE_TAU_MAX_NM if k < n else 0.0 for k in range(ctl_config.MAX_JOINTS)]
+    return m
 
 
 def config_message(sc: Scenario, rate_hz: float, seq: int = 1, build_dir: Path = DEFAULT_BUILD,
                    timeout_periods: int = TIMEOUT_PERIODS, **limits):
-    """controller_config_t of a scenario: the same configuration as the firmware engine's
-    (firmware.make_config), plus the loop settings."""
-    t = lcmtypes(build_dir)
-    c = firmware.make_config(sc, rate_hz, **limits)
-    m = t.controller_config_t()
-    m.utime, m.seq, m.version = 0, int(seq), t.controller_config_t.VERSION
-    n = int(c.num_joints)
-    m.num_joints = n
-    for name in ("length_m", "com_m", "mass_kg", "inertia_kgm2", "friction_Nms", "tau_max_Nm",
-                 "slew_max_Nm_per_s"):
-        setattr(m, name, [float(x) for x in getattr(c, name)])
-    m.gravity_mps2 = float(c.gravity_mps2)
-    m.law, m.rate_hz, m.d_Nms = int(c.law), float(c.rate_hz), float(c.d_Nms)
-    m.end_effector = _point_msg(t, c.end_effector)
-    m.num_virtual = int(c.num_virtual)
-    m.virtual_points = [_point_msg(t, c.virtual_points[j]) for j in range(firmware.MAX_VIRTUAL)]
-    m.W_diag = [float(x) for x in c.W_diag]
-    m.timeout_periods = int(timeout_periods)
-    m.safe_damping_Nms = [SAFE_DAMPING_NMS if k < n else 0.0 for k in range(firmware.MAX_JOINTS)]
-    m.safe_tau_max_Nm = [SAFE_TAU_MAX_NM if k < n else 0.0 for k in range(firmware.MAX_JOINTS)]
-    return m
+    """controller_config_t of a scenario: the configuration record the firmware engine encodes
+    too (ctl_config.from_scenario), plus the loop settings."""
+    return encode_config(ctl_config.from_scenario(sc, rate_hz, **limits), seq, build_dir,
+                         timeout_periods)
 
 
 def point_list(sc: Scenario) -> list[dict]:
