@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mpic_ref import accuracy, cli, firmware, metrics, scenarios, sim
+from mpic_ref import accuracy, cli, engines, firmware, metrics, runio, scenarios, sim
 from mpic_ref.controller import Controller, ControllerConfig
 from mpic_ref.tasks import POLAR, PolarQuintic
 
@@ -333,7 +333,7 @@ def test_missing_library_says_how_to_build_it(tmp_path, monkeypatch):
 def _states(name, rows=6, seed=3):
     """A header and some rows around the scenario's start (as probe reads them)."""
     sc = scenarios.get(name)
-    cols = cli.probe_columns(sc)
+    cols = runio.probe_columns(sc)
     rng = np.random.default_rng(seed)
     n = sc.arm.n
     base = np.concatenate([sc.q0, np.zeros(n), sc.F_e, sc.F_v])
@@ -364,10 +364,10 @@ def _reference_tau(name, t, data):
 
 
 def test_probe_columns():
-    assert cli.probe_columns(scenarios.get("fig7")) == (
+    assert runio.probe_columns(scenarios.get("fig7")) == (
         [f"q{i}" for i in range(1, 7)] + [f"qd{i}" for i in range(1, 7)]
         + ["fe_x", "fe_y", "fe_phi", "fv1_x", "fv1_y", "fv1_phi"])
-    assert cli.probe_columns(scenarios.get("fig12")) == \
+    assert runio.probe_columns(scenarios.get("fig12")) == \
         ["q1", "q2", "q3", "qd1", "qd2", "qd3", "fe_x", "fe_y", "fv1_x", "fv1_y"]
 
 
@@ -496,8 +496,8 @@ def test_probe_firmware_bad_sample_is_an_error(tmp_path, mock_lib, monkeypatch):
     monkeypatch.delenv(firmware.LIB_ENV, raising=False)
     data = GOOD_DATA.copy()
     data[1, 0] = np.nan  # the stand-in flags BAD_SAMPLE (probe's own check would stop NaN first)
-    with pytest.raises(cli.ProbeInputError, match="rejected 1 state.*BAD_SAMPLE.*data row 2"):
-        cli.probe_torques(sc, "firmware", "fixed", 0.0, data)
+    with pytest.raises(runio.ProbeInputError, match="rejected 1 state.*BAD_SAMPLE.*data row 2"):
+        engines.probe_torques(sc, "firmware", "fixed", 0.0, data)
 
 
 @pytest.mark.parametrize("name", ["fig7", "fig12"])

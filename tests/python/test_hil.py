@@ -1,10 +1,13 @@
-"""Host-in-the-loop over LCM (issue 5): the launcher, the two processes, the acceptance runs.
+"""Host-in-the-loop over LCM: the launcher, the two processes, the acceptance runs.
 
 Needs the host build (`./tools/mpic build`: mpic_plant, mpic_firmware_node, mpic_hil, the
-lcm-gen Python types, libmpic_ctl for the firmware-engine runs compared with). The two-process
-runs need a private network namespace (root, as in CI); where none can be made they are
-skipped and the one-process run (memq://) is tested instead. Nothing here asserts wall-clock
-speed (DEVELOPERS.md rule 6): lockstep runs are deterministic, and that is what is checked.
+lcm-gen Python types, libmpic_ctl for the firmware-engine runs compared with). Every run is
+made on both transports: netns, the two processes over UDP multicast in a private network
+namespace (root, as in CI), and inproc, the one process over memq://. Where no namespace can
+be made the netns runs are skipped, each with its reason in pytest's summary, and only the
+inproc runs are tested. Nothing here asserts wall-clock speed (wall-clock speed is measured by
+the benchmark, `./tools/mpic bench`, never asserted by a test): lockstep runs are
+deterministic, and that is what is checked.
 """
 from __future__ import annotations
 
@@ -20,43 +23,57 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "tools"))
 
-from mpic_ref import cli, hil, metrics, scenarios  # noqa: E402
+from mpic_ref import cli, engines, hil, metrics, scenarios  # noqa: E402
 from mpic_ref.tasks import Impedance  # noqa: E402
 
 NETNS = hil.can_make_netns()
-TRANSPORT = "netns" if NETNS else "inproc"
-needs_netns = pytest.mark.skipif(not NETNS, reason="no private network namespace (not root)")
+NO_NETNS = ("no private network namespace can be made here (not root): the two-process netns "
+            "transport is not tested, only the one-process inproc run")
+needs_netns = pytest.mark.skipif(not NETNS, reason=NO_NETNS)
+TRANSPORTS = [pytest.param("netns", marks=needs_netns), "inproc"]
 ALL = list(scenarios.SCENARIOS)
+SETTINGS = engines.Settings(rate_hz=1000.0, duration_s=2.0, substeps=2, scalar="fixed",
+                            mode="lockstep", jobs=2)
 
 
 @pytest.fixture(scope="module")
-def acceptance(tmp_path_factory):
-    """The acceptance runs: every paper scenario through HIL in lockstep (2 s), and the
-    firmware-engine runs they are compared with."""
-    out = tmp_path_factory.mktemp("hil")
-    res, refs = cli.hil_runs(ALL, 1000.0, 2.0, 2, {n: out / n for n in ALL}, "lockstep",
-                             TRANSPORT, "fixed", jobs=2)
-    return out, res, refs
+def firmware_runs():
+    """The firmware-engine runs (2 s, fixed point) the HIL runs are compared with."""
+    return engines.run_scenarios("firmware", ALL, SETTINGS, judged=False)
+
+
+@pytest.fixture(scope="module", params=TRANSPORTS)
+def acceptance(request, tmp_path_factory, firmware_runs):
+    """The acceptance runs on one transport: every paper scenario through HIL in lockstep
+    (2 s), each judged by its criteria and its agreement with the firmware-engine run."""
+    transport = request.param
+    out = tmp_path_factory.mktemp(f"hil-{transport}")
+    s = dataclasses.replace(SETTINGS, transport=transport)
+    res = engines.run_scenarios("hil", ALL, s, {n: out / n for n in ALL}, judged=False)
+    for n, r in res.items():
+        base = scenarios.baseline(n)
+        engines.judge(r, res[base] if base else None, firmware_runs[n].run)
+    return transport, out, res
 
 
 @pytest.mark.parametrize("name", ALL)
 def test_lockstep_meets_criteria_and_agrees_with_firmware_engine(acceptance, name):
-    """Issue 5 acceptance: the reference issue's criteria hold for the HIL run, and its
-    end-effector and virtual end-point trajectories are within 0.1 % of peak of the
-    firmware-engine run's."""
-    _, res, refs = acceptance
-    run, errs, crits, rows = cli.judge_hil(name, res, refs, scenarios.CRITERIA_WINDOW_S)
-    failed = [f"{c.name}: {c.text}" for c in crits if not c.passed]
+    """The scenario's criteria hold for the HIL run, and its end-effector and virtual
+    end-point trajectories are within 0.1 % of peak of the firmware-engine run's."""
+    transport, _, res = acceptance
+    r = res[name]
+    assert r.info["transport"] == transport
+    failed = [f"{c.name}: {c.text}" for c in r.criteria if not c.passed]
     assert not failed
-    agree = [c for c in crits if c.name == "agreement with the firmware-engine run"]
+    agree = [c for c in r.criteria if c.name == "agreement with the firmware-engine run"]
     assert len(agree) == 1 and agree[0].value < metrics.AGREEMENT_LIMIT
-    assert len(rows) == 3 * (1 + len(scenarios.get(name).virtual_points))
+    assert len(r.agreement) == 3 * (1 + len(scenarios.get(name).virtual_points))
 
 
 @pytest.mark.parametrize("name", ALL)
 def test_every_state_answered_nothing_rejected(acceptance, name):
-    _, res, _ = acceptance
-    run, _, info = res[name]
+    _, _, res = acceptance
+    run, info = res[name].run, res[name].info
     steps = run.t.size
     assert steps == 2001 and not run.diverged
     p = info["plant"]
@@ -78,7 +95,7 @@ def test_lcm_log_replayable(acceptance):
     """The run's LCM log (lcm-logger format) holds every message of the run on our channels."""
     import lcm
 
-    out, res, _ = acceptance
+    _, out, _ = acceptance
     log_path = out / "fig7" / "run.lcmlog"
     t = hil.lcmtypes()
     counts, seqs = {}, []
@@ -99,36 +116,41 @@ def test_lcm_log_replayable(acceptance):
 
 
 @needs_netns
-def test_lockstep_is_deterministic_across_transports(acceptance, tmp_path):
+def test_lockstep_is_deterministic_across_transports(tmp_path):
     """Lockstep is deterministic: the two-process run over UDP multicast in the namespace and
     the one-process run over memq:// give the same trajectory bit for bit."""
-    out, res, _ = acceptance
     sc = scenarios.get("fig12")
-    run, info = hil.run_hil(sc, 1000.0, 2.0, 2, tmp_path / "inproc", transport="inproc")
-    assert info["transport"] == "inproc" and info["lcm_url"] == "memq://"
-    ref = res["fig12"][0]
-    assert np.array_equal(run.q, ref.q) and np.array_equal(run.tau, ref.tau)
+    runs = {}
+    for transport in ("netns", "inproc"):
+        run, info = hil.run_hil(sc, 1000.0, 2.0, 2, tmp_path / transport, transport=transport)
+        assert info["transport"] == transport
+        assert info["lcm_url"] == (hil.NETNS_LCM_URL if transport == "netns" else "memq://")
+        runs[transport] = run
+    assert np.array_equal(runs["netns"].q, runs["inproc"].q)
+    assert np.array_equal(runs["netns"].tau, runs["inproc"].tau)
 
 
-def test_sim_hil_cli_writes_the_run(tmp_path):
+@pytest.mark.parametrize("transport", TRANSPORTS)
+def test_sim_hil_cli_writes_the_run(tmp_path, transport):
     out = tmp_path / "fig11"
     rc = cli.main(["sim", "--scenario", "fig11", "--engine", "hil", "--out", str(out),
-                   "--no-plots", "--transport", TRANSPORT, "--duration", "0.5"])
+                   "--no-plots", "--transport", transport, "--duration", "0.5"])
     s = json.loads((out / "summary.json").read_text())
-    assert rc == 0 and s["engine"] == "hil" and s["transport"] == TRANSPORT
+    assert rc == 0 and s["engine"] == "hil" and s["transport"] == transport
     assert (out / "trajectory.csv").is_file() and (out / "run.lcmlog").stat().st_size > 0
     assert s["plant"]["steps"] == 501 and s["firmware_telemetry"]["configs_accepted"] == 1
     names = [c["name"] for c in s["criteria"]]
     assert "agreement with the firmware-engine run" in names and "bounded" in names
 
 
-def test_rejected_configuration_is_reported(tmp_path):
+@pytest.mark.parametrize("transport", TRANSPORTS)
+def test_rejected_configuration_is_reported(tmp_path, transport):
     """A configuration the firmware rejects: the run stops with its error name, no trajectory."""
     sc = scenarios.get("fig5")
     bad_imp = Impedance.diag((0.4, 0.25, 0.4), (2.0, 2.5, 4.0), (10.0, -100.0, 10.0))
     bad = dataclasses.replace(sc, end_effector=dataclasses.replace(sc.end_effector, impedance=bad_imp))
     with pytest.raises(hil.HilError, match="negative"):
-        hil.run_hil(bad, 1000.0, 0.1, 2, tmp_path, transport=TRANSPORT)
+        hil.run_hil(bad, 1000.0, 0.1, 2, tmp_path, transport=transport)
     assert not (tmp_path / "trajectory.csv").exists()
 
 
@@ -146,8 +168,9 @@ def test_bad_arguments(tmp_path):
 
 @needs_netns
 def test_realtime_runs(tmp_path):
-    """Real time: the firmware runs its own periodic loop on the wall clock. Timing is not
-    asserted (rule 6): the run completes, stays bounded, and commands arrive."""
+    """Real time: the firmware runs its own periodic loop on the wall clock. Its timing is not
+    asserted (wall-clock speed is measured by the benchmark, never asserted by a test): the run
+    completes, stays bounded, and commands arrive."""
     run, info = hil.run_hil(scenarios.get("fig7"), 1000.0, 0.3, 2, tmp_path, mode="realtime",
                             transport="netns")
     assert run.t.size == 301 and not run.diverged

@@ -1,7 +1,7 @@
 """Acceptance of the reference engine: the paper's experiments, closed loop at 1 kHz.
 
-Every scenario runs once for 10 s (boundedness); the criteria of issue 2 are evaluated on the
-paper's 2-s window, with the limits from metrics.py.
+Every scenario runs once for 10 s (boundedness); the acceptance criteria (metrics.criteria) are
+evaluated on the paper's 2-s window, with the limits from metrics.py.
 """
 from __future__ import annotations
 
@@ -10,17 +10,17 @@ import os
 import numpy as np
 import pytest
 
-from mpic_ref import cli, metrics, runio, scenarios
+from mpic_ref import engines, metrics, scenarios
 
 NAMES = list(scenarios.SCENARIOS)
 
 
 @pytest.fixture(scope="module")
 def runs():
-    res = cli.run_all(NAMES, 1000.0, scenarios.BOUNDED_DURATION_S, 2, jobs=os.cpu_count() or 1)
-    full = {n: r for n, (r, _) in res.items()}
-    window = {n: runio.window(r, scenarios.CRITERIA_WINDOW_S) for n, r in full.items()}
-    return full, window
+    """(full runs, their criteria windows, the judged engines.Result) of every scenario."""
+    settings = engines.Settings(duration_s=scenarios.BOUNDED_DURATION_S, jobs=os.cpu_count() or 1)
+    res = engines.run_scenarios("reference", NAMES, settings)
+    return {n: r.run for n, r in res.items()}, {n: r.window for n, r in res.items()}, res
 
 
 def _errs(runs, name):
@@ -91,8 +91,13 @@ def test_circle_radial_error_and_joint3_held(runs):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_criteria_table_agrees(runs, name):
-    """The demo's criteria (metrics.criteria) pass for every scenario."""
+    """The demo's criteria (metrics.criteria, against the baseline's run) pass for every
+    scenario, and are those run_scenarios judged the run by (with boundedness)."""
     w = runs[1]
-    crits = metrics.criteria(name, w[name], metrics.axis_errors(w[name]), baseline_fig5=w["fig5"],
-                             baseline_fig11=w["fig11"])
+    base = scenarios.baseline(name)
+    crits = metrics.criteria(name, w[name], metrics.axis_errors(w[name]),
+                             baseline=w[base] if base else None)
     assert crits and all(c.passed for c in crits), [c.text for c in crits if not c.passed]
+    judged = runs[2][name].criteria
+    assert [c.name for c in judged] == [c.name for c in crits] + ["bounded"]
+    assert [c.value for c in judged[:-1]] == [c.value for c in crits]

@@ -159,9 +159,12 @@ def _axis(errs, point, axis, key):
     return next(e[key] for e in errs if e["point"] == point and e["axis"] == axis)
 
 
-def criteria(name: str, run: Run, errs: list[dict], baseline_fig5: Run | None = None,
-             baseline_fig11: Run | None = None) -> list[Criterion]:
-    """The acceptance criteria of scenario `name` (issue 2), evaluated on its run."""
+def criteria(name: str, run: Run, errs: list[dict], baseline: Run | None = None) -> list[Criterion]:
+    """The acceptance criteria of scenario `name`, evaluated on its run (the criteria window).
+
+    baseline: the run of scenarios.baseline(name) (fig9: fig5's, fig12: fig11's) by the same
+    engine; without it the criteria that compare with it are left out.
+    """
     out: list[Criterion] = []
     ee_rel = _max_rel(errs, "xe")
     if name in ("fig5", "fig6", "fig7", "fig9"):
@@ -175,12 +178,13 @@ def criteria(name: str, run: Run, errs: list[dict], baseline_fig5: Run | None = 
         v = _max_rel(errs, "xv1")
         out.append(Criterion("virtual end-point departs from target", v, CONVENTIONAL_DEPART_MIN,
                              v > CONVENTIONAL_DEPART_MIN, f"max over axes {v:.3f} > {CONVENTIONAL_DEPART_MIN:g}"))
-    if name == "fig9" and baseline_fig5 is not None:
+    base = baseline.scenario.name if baseline is not None else None
+    if name == "fig9" and baseline is not None:
         r9 = float(np.max(residual_50(run)))
-        r5 = float(np.max(residual_50(baseline_fig5, point=run.scenario.virtual_points[0].point)))
+        r5 = float(np.max(residual_50(baseline, point=run.scenario.virtual_points[0].point)))
         ratio = r9 / r5
-        out.append(Criterion("(50) residual vs fig5", ratio, RESIDUAL_50_RATIO_LIMIT, ratio < RESIDUAL_50_RATIO_LIMIT,
-                             f"max|res| {r9:.3g} N m vs fig5's {r5:.3g}: ratio {ratio:.2e} < {RESIDUAL_50_RATIO_LIMIT:g}"))
+        out.append(Criterion(f"(50) residual vs {base}", ratio, RESIDUAL_50_RATIO_LIMIT, ratio < RESIDUAL_50_RATIO_LIMIT,
+                             f"max|res| {r9:.3g} N m vs {base}'s {r5:.3g}: ratio {ratio:.2e} < {RESIDUAL_50_RATIO_LIMIT:g}"))
     if name == "fig8":
         g = first_approach_optimality(run)
         out.append(Criterion("(22) optimum: min relative increase under perturbation", g, 0.0, g > 0.0,
@@ -193,11 +197,11 @@ def criteria(name: str, run: Run, errs: list[dict], baseline_fig5: Run | None = 
         y = _axis(errs, "xv1", "y", "max_abs_deviation")
         out.append(Criterion("joint-3 y deviation [m]", y, VP_Y_DEV_LIMIT_M, y < VP_Y_DEV_LIMIT_M,
                              f"max|dy| {y * 1e3:.3g} mm < {VP_Y_DEV_LIMIT_M * 1e3:g} mm"))
-        if baseline_fig11 is not None:
-            y11 = _axis(axis_errors(baseline_fig11), "xv1", "y", "max_abs_deviation")
+        if baseline is not None:
+            y11 = _axis(axis_errors(baseline), "xv1", "y", "max_abs_deviation")
             ratio = y / y11
-            out.append(Criterion("joint-3 y deviation vs fig11", ratio, VP_Y_RATIO_LIMIT, ratio < VP_Y_RATIO_LIMIT,
-                                 f"{y * 1e3:.3g} mm vs fig11's {y11 * 1e3:.3g} mm: ratio {ratio:.2e} < 1/20"))
+            out.append(Criterion(f"joint-3 y deviation vs {base}", ratio, VP_Y_RATIO_LIMIT, ratio < VP_Y_RATIO_LIMIT,
+                                 f"{y * 1e3:.3g} mm vs {base}'s {y11 * 1e3:.3g} mm: ratio {ratio:.2e} < 1/20"))
     return out
 
 

@@ -1,15 +1,19 @@
-"""Writing a run to disk: trajectory.csv, target.csv, summary.json (the contract of plots.py)."""
+"""Files of the commands: a run's trajectory.csv, target.csv, summary.json (the contract of
+plots.py), and the probe's IN.csv (states) and OUT.csv (torques)."""
 from __future__ import annotations
 
 import csv
 import json
 import math
+import os
+import tempfile
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from . import metrics
+from .scenarios import Scenario
 from .sim import Run, point_targets
 
 POINT_LABELS = {"xe": "end-effector"}
@@ -116,3 +120,84 @@ def write_run(run: Run, out_dir: Path, engine: str, crits, extra: dict | None = 
 
         plotmod.plot_run(out_dir)
     return summ
+
+
+# ---------------------------------------------------------------------------------- probe
+class ProbeInputError(Exception):
+    """Bad probe input: the message is for the user (exit 2)."""
+
+
+def force_axes(point) -> tuple[str, ...]:
+    """Column suffixes of a point's force: x, y (and phi if l = 3), also for polar points."""
+    return ("x", "y", "phi")[: point.dim]
+
+
+def probe_columns(sc: Scenario) -> list[str]:
+    n = sc.arm.n
+    cols = [f"q{i}" for i in range(1, n + 1)] + [f"qd{i}" for i in range(1, n + 1)]
+    cols += [f"fe_{a}" for a in force_axes(sc.end_effector.point)]
+    for j, vp in enumerate(sc.virtual_points, start=1):
+        cols += [f"fv{j}_{a}" for a in force_axes(vp.point)]
+    return cols
+
+
+def read_probe_states(path: Path, sc: Scenario) -> np.ndarray:
+    """(rows, columns in probe_columns order) from IN.csv; ProbeInputError on any problem."""
+    want = probe_columns(sc)
+    try:
+        with open(path, newline="") as f:
+            rows = list(csv.reader(f))
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise ProbeInputError(f"cannot read {path}: {exc}") from None
+    if not rows:
+        raise ProbeInputError(f"{path} is empty: it needs a header row ({','.join(want)})")
+    header = [h.strip() for h in rows[0]]
+    missing = [c for c in want if c not in header]
+    extra = [h for h in header if h not in want]
+    dup = sorted({h for h in header if header.count(h) > 1})
+    if missing or extra or dup:
+        parts = ([f"missing column(s) {', '.join(missing)}"] if missing else []) + \
+                ([f"unexpected column(s) {', '.join(extra)}"] if extra else []) + \
+                ([f"duplicate column(s) {', '.join(dup)}"] if dup else [])
+        raise ProbeInputError(f"{path}: {'; '.join(parts)}; scenario {sc.name} takes the "
+                              f"{len(want)} columns {','.join(want)}")
+    order = [header.index(c) for c in want]
+    data = []
+    for line, row in enumerate(rows[1:], start=2):
+        if not row or all(not c.strip() for c in row):
+            continue  # blank line
+        if len(row) != len(header):
+            raise ProbeInputError(f"{path}, line {line}: {len(row)} values, the header has "
+                                  f"{len(header)} columns")
+        vals = []
+        for i in order:
+            text = row[i].strip()
+            try:
+                v = float(text)
+            except ValueError:
+                raise ProbeInputError(f"{path}, line {line}, column {header[i]}: not a number: "
+                                      f"{row[i]!r}") from None
+            if not math.isfinite(v):
+                raise ProbeInputError(f"{path}, line {line}, column {header[i]}: not finite: "
+                                      f"{row[i]!r}")
+            vals.append(v)
+        data.append(vals)
+    if not data:
+        raise ProbeInputError(f"{path}: no data rows after the header")
+    return np.array(data, float)
+
+
+def write_csv_atomic(path: Path, header: list[str], rows) -> None:
+    """Write a CSV via a temporary file in the same directory and rename it into place."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(header)
+            for r in rows:
+                w.writerow([repr(float(x)) for x in r])
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

@@ -1,6 +1,6 @@
 """The paper's simulation experiments (Sec. V) as named scenarios.
 
-Choices the paper leaves open (ERRATA.md, last paragraph) and that we record here:
+Choices the paper leaves open (the postures, the circle's centre, gravity), recorded here:
   * six-joint posture Q0_SIX = (90, -90, -45, 90, -90, 45) deg: a zigzag (absolute link angles
     90, 0, -45, 45, -45, 0 deg) with the two elbows that matter for J_c at right angles
     (det J_c with the virtual end-point at the middle of link 3 ~ sin q2 sin q5 = 1).  Its
@@ -113,6 +113,16 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
     _circle("fig11", CONVENTIONAL, "Fig. 11: conventional impedance control on the circle, joint 3 observed"),
     _circle("fig12", SECOND, "Fig. 12: MPIC second approach on the circle, joint 3 held in y"),
 )}
+
+
+# Scenarios judged against another scenario's run of the same engine: fig9's (50) residual
+# against fig5's at the same point, fig12's joint-3 y deviation against fig11's.
+BASELINES: dict[str, str] = {"fig9": "fig5", "fig12": "fig11"}
+
+
+def baseline(name: str) -> str | None:
+    """The scenario whose run `name` is judged against, or None."""
+    return BASELINES.get(name)
 
 
 def get(name: str) -> Scenario:
