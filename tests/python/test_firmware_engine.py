@@ -615,7 +615,7 @@ def test_sim_firmware_without_library_is_refused(tmp_path):
     assert r.returncode == 2 and "./tools/mpic build" in r.stderr and not (tmp_path / "x").exists()
 
 
-@pytest.mark.parametrize("name", ["fig7", "fig12"])
+@pytest.mark.parametrize("name", ["fig7", "fig8", "fig12"])
 def test_sim_firmware_closed_loop(tmp_path, name):
     """The real library in the loop, the 2-s window: the scenario's criteria and the 0.1 %
     agreement with the reference run."""
@@ -629,5 +629,20 @@ def test_sim_firmware_closed_loop(tmp_path, name):
     assert "agreement with the reference run" in names and "bounded" in names
     if name == "fig12":
         assert "joint-3 y deviation vs fig11" in names
+    if name == "fig8":  # the first approach's realised impedance, with margin
+        c = next(c for c in s["criteria"] if c["name"] == "(34) realised impedance residual vs force")
+        assert c["value"] < 0.2 * metrics.REALISED_IMPEDANCE_RATIO_LIMIT
     failed = [f"{c['name']}: {c['text']}" for c in s["criteria"] if not c["passed"]]
     assert not failed and rc == 0
+
+
+def test_fig8_criterion_fails_for_a_firmware_controller_of_another_law():
+    """fig8's scenario with the firmware configured for the conventional law: its run does not
+    obey the first approach's realised impedance."""
+    sc = scenarios.get("fig8")
+    cfg = ControllerConfig(law="conventional", end_effector=sc.end_effector,
+                           virtual_points=sc.virtual_points, d_Nms=sc.d_Nms)
+    with firmware.FirmwareController(sc, 1000.0, "fixed", cfg=cfg) as fw:
+        run = sim.simulate(sc, duration_s=2.0, control=fw.control_fn())
+    c = metrics.realised_impedance_criterion(run)
+    assert not c.passed and c.value > 30 * metrics.REALISED_IMPEDANCE_RATIO_LIMIT, c.text

@@ -91,6 +91,18 @@ def test_every_state_answered_nothing_rejected(acceptance, name):
     assert info["status_or"] == 0
 
 
+def test_fig8_criterion_sees_the_hil_controller(acceptance, tmp_path):
+    """fig8's criterion on HIL runs: the first approach meets it with margin; fig8's scenario
+    sent to the firmware with the second approach's law fails it."""
+    transport, _, res = acceptance
+    c = next(c for c in res["fig8"].criteria if c.name == "(34) realised impedance residual vs force")
+    assert c.passed and c.value < 0.2 * metrics.REALISED_IMPEDANCE_RATIO_LIMIT, c.text
+    wrong = dataclasses.replace(scenarios.get("fig8"), law="second")
+    run, _ = hil.run_hil(wrong, 1000.0, 2.0, 2, tmp_path, transport=transport)
+    c = metrics.realised_impedance_criterion(run)
+    assert not c.passed and c.value > 30 * metrics.REALISED_IMPEDANCE_RATIO_LIMIT, c.text
+
+
 def test_lcm_log_replayable(acceptance):
     """The run's LCM log (lcm-logger format) holds every message of the run on our channels."""
     import lcm

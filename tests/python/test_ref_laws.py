@@ -432,6 +432,33 @@ def test_35_minimises_G1():
         assert G_big > G0 + 1e-2 * np.linalg.norm(W @ np.linalg.inv(A_c) @ W.T)
 
 
+def test_22_optimum_for_fig8():
+    """(27), (30), (32) give the optimum of (22) for fig8's singular J_c (the middle of link 4
+    and the end-effector, rank 5 of 6) with fig8's impedances, at its start posture and around
+    it: no random symmetric perturbation of M_jb^-1, B_jb^-1, K_jb^-1 lowers G1."""
+    from mpic_ref import scenarios
+
+    sc = scenarios.get("fig8")
+    targets = [*sc.virtual_points, sc.end_effector]
+    rng = np.random.default_rng(8)
+    W = np.eye(6)
+    worst = np.inf
+    for k in range(6):
+        q = np.asarray(sc.q0) + (0 if k == 0 else rng.uniform(-0.2, 0.2, sc.arm.n))
+        J_c = np.vstack([pt.point.evaluate(sc.arm, q, 0 * q)[1] for pt in targets])
+        assert laws.rank(J_c) == 5
+        for attr in ("M", "B", "K"):
+            A_c = laws.block_diag(*(getattr(pt.impedance, attr) for pt in targets))
+            _, A_jb, J_ca, _ = laws.optimal_joint_matrix(J_c, A_c, W)
+            X = np.linalg.inv(A_jb)
+            g0 = laws.cost_G1(A_c, J_ca, X, W)
+            for _ in range(64):
+                D = rng.standard_normal(X.shape)
+                D = 0.5 * (D + D.T) * 1e-3 * np.linalg.norm(X)
+                worst = min(worst, (laws.cost_G1(A_c, J_ca, X + D, W) - g0) / g0)
+    assert worst > 0.0, worst
+
+
 def test_Mj_invariant_to_maximum_rank_decomposition():
     rng = np.random.default_rng(17)
     for kind, J_c in first_approach_cases(rng):

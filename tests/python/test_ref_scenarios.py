@@ -5,12 +5,13 @@ evaluated on the paper's 2-s window, with the limits from metrics.py.
 """
 from __future__ import annotations
 
+import dataclasses
 import os
 
 import numpy as np
 import pytest
 
-from mpic_ref import engines, metrics, scenarios
+from mpic_ref import engines, metrics, scenarios, sim
 
 NAMES = list(scenarios.SCENARIOS)
 
@@ -64,11 +65,39 @@ def test_fig9_end_effector_exact_virtual_point_obeys_50(runs):
     assert max(_rel(errs, "xv1").values()) > 0.1
 
 
-def test_fig8_realises_the_optimum_of_22(runs):
-    g = metrics.first_approach_optimality(runs[1]["fig8"])
-    assert g > 0.0, g
+def test_fig8_realises_the_first_approachs_impedance(runs):
+    """fig8's criterion: the run obeys the realised impedance (35)-(37) of the first approach in
+    the range of J_c, to within a fifth of the limit."""
+    c = metrics.realised_impedance_criterion(runs[1]["fig8"])
+    assert c.passed and c.value < 0.2 * metrics.REALISED_IMPEDANCE_RATIO_LIMIT, c.text
+    assert "rank J_c 5 of 6" in c.text
     # and, being singular, the first approach does not realise the end-effector target exactly
     assert max(_rel(_errs(runs, "fig8"), "xe").values()) > metrics.REL_ERR_LIMIT
+
+
+def test_fig8_criterion_fails_for_runs_of_other_controllers(runs):
+    """The same arm, points, impedances and forces under another controller: fig9's second
+    approach, and fig8's scenario under the conventional law. Neither obeys the first
+    approach's realised impedance: both residuals are of the order of the force."""
+    second = metrics.realised_impedance_criterion(runs[1]["fig9"])
+    assert [vp.point for vp in runs[1]["fig9"].scenario.virtual_points] == \
+        [vp.point for vp in runs[1]["fig8"].scenario.virtual_points]
+    sc = dataclasses.replace(scenarios.get("fig8"), law="conventional")
+    conventional = metrics.realised_impedance_criterion(sim.simulate(sc, duration_s=2.0))
+    for c in (second, conventional):
+        assert not c.passed and c.value > 30 * metrics.REALISED_IMPEDANCE_RATIO_LIMIT, c.text
+
+
+def test_fig8_criterion_of_an_arm_that_does_not_move():
+    """An arm held still leaves the whole force unbalanced: the ratio is 1."""
+    sc = scenarios.get("fig8")
+    T, n = 50, sc.arm.n
+    q = np.tile(np.asarray(sc.q0), (T, 1))
+    run = sim.Run(scenario=sc, rate_hz=1000.0, substeps=2, t=np.arange(T) * 1e-3, q=q,
+                  qd=np.zeros((T, n)), tau=np.zeros((T, n)), xe_world=np.zeros((T, 3)),
+                  xv_world=np.zeros((T, 1, 3)))
+    c = metrics.realised_impedance_criterion(run)
+    assert c.value == pytest.approx(1.0, rel=1e-12) and not c.passed
 
 
 def test_circle_radial_error_and_joint3_held(runs):

@@ -1,7 +1,8 @@
-"""What a run is judged by: per-axis errors against the analytic target, (50), (22), boundedness.
+"""What a run is judged by: per-axis errors against the analytic target, the residuals of (50)
+and of the first approach's realised impedance (34)-(37), boundedness, agreement of two runs.
 
-All criteria of the reference issue live here, so that the tests, the demo table and
-summary.json read the same numbers.
+Every acceptance criterion lives here, so that the tests, the demo table and summary.json read
+the same numbers.
 """
 from __future__ import annotations
 
@@ -13,9 +14,9 @@ from . import laws
 from .scenarios import CRITERIA_WINDOW_S
 from .sim import Run, point_targets
 from .targets import step_response
-from .tasks import deviation
+from .tasks import deviation, hold
 
-# Acceptance limits (issue 2).
+# Acceptance limits.
 REL_ERR_LIMIT = 0.01  # within 1 % of each axis's peak target response
 CONVENTIONAL_DEPART_MIN = 0.20  # fig5: the virtual end-point departs by more than 20 % of peak
 RESIDUAL_50_RATIO_LIMIT = 0.01  # fig9's (50) residual below 1 % of fig5's
@@ -31,9 +32,9 @@ VP_Y_RATIO_LIMIT = 1.0 / 20.0
 BOUND_QD_RADPS = 100.0  # [rad/s]
 BOUND_TAU_NM = 2000.0  # [Nm]
 SETTLE_WINDOW_S = 1.0  # the last second of the run, whose max joint speed is reported
-G1_PERTURBATIONS = 64  # random symmetric perturbations per state in the (22) optimality check
-G1_PERTURB_SCALE = 1e-3  # their size relative to |M_jb^-1|
-G1_STATES = 12  # states along the run at which (22) optimality is checked
+# fig8: the residual of the first approach's realised impedance within 1 % of the force it
+# balances (first_approach_residual).
+REALISED_IMPEDANCE_RATIO_LIMIT = 0.01
 
 
 @dataclass
@@ -109,32 +110,81 @@ def residual_50(run: Run, vp_index: int = 0, window_s: float = CRITERIA_WINDOW_S
     return out
 
 
-def first_approach_optimality(run: Run, states: int = G1_STATES, seed: int = 0) -> float:
-    """Smallest relative increase of (22) under random perturbations of the optimum M_jb^-1 (27).
+def first_approach_residual(run: Run, window_s: float = CRITERIA_WINDOW_S, W=None):
+    """The run's residual of the impedance the first approach realises, along the window.
 
-    Checked for M_c, B_c and K_c at states along the run; > 0 means each realised matrix is the
-    optimum of (22) among all perturbations tried (a local minimum of a convex function: the global one).
+    The first approach (Sec. III) realises the joint impedance M_j, B_j, K_j of (20), (27),
+    (30)-(33); in task space that is the realised impedance (35)-(37)
+        M~_c = (J_c^T)^+ M_j J_c^+,  B~_c = (J_c^T)^+ B_j J_c^+,  K~_c = (J_c^T)^+ K_j J_c^+,
+    and its law (34) put into the motion equation (5) leaves the closed loop
+        J_c^T r_c = 0,  r_c = M~_c dXdd_c + B~_c dXd_c + K~_c dX_c - F_c - (M~_c - M_c) Jdot_c qd
+    (docs/discrete_time.md, Section 2), with J_c = [J_v; J_e], F_c = [F_v; F_e] and the desired
+    impedance M_c = diag(M_v, M_e). J_c^T r_c = 0 is U_p^T r_c = 0, U_p the left singular
+    vectors of the p = rank J_c non-zero singular values: the realised impedance holds in the
+    range of J_c, and that is all the first approach promises where J_c is singular (fig8:
+    p = 5 of 6; the rest of F_c is balanced by no impedance).
+
+    Measured from the run, at every logged sample but the first and the last: X_c from q,
+    Xd_c = J_c qd, Xdd_c by central differences of J_c qd (as residual_50), the desired
+    trajectory of each point (a hold of its pose at q0 unless it has one); M~_c, B~_c, K~_c
+    at the logged q with the weight W of (22) (identity unless given).
+
+    Returns (|U_p^T r_c|, |U_p^T F_c|, p) per sample. |U_p^T F_c| is the scale: the part of the
+    applied force that the realised impedance must balance. A first-approach run leaves only
+    the sampled controller's discretisation (the period-average target of controller.py, the
+    held torque, the central differences: first order in the control period); a controller
+    that realises another impedance -- the desired one where it can, as the second approach
+    does, or the end-effector's alone, as the conventional law -- moves differently by a
+    sizeable fraction of the response and leaves a residual of the order of the force itself
+    (an arm that does not move at all leaves exactly |U_p^T F_c|).
     """
     sc = run.scenario
     arm = sc.arm
-    rng = np.random.default_rng(seed)
-    pts = [vp.point for vp in sc.virtual_points] + [sc.end_effector.point]
-    imps = [vp.impedance for vp in sc.virtual_points] + [sc.end_effector.impedance]
-    W = np.eye(sum(p.dim for p in pts))
-    worst = np.inf
-    for i in np.linspace(0, run.t.size - 1, states).astype(int):
-        q = run.q[i]
-        J_c = np.vstack([p.evaluate(arm, q, q * 0)[1] for p in pts])
-        for attr in ("M", "B", "K"):
-            A_c = laws.block_diag(*(getattr(imp, attr) for imp in imps))
-            _, A_jb, J_ca, _ = laws.optimal_joint_matrix(J_c, A_c, W)
-            X = np.linalg.inv(A_jb)
-            g0 = laws.cost_G1(A_c, J_ca, X, W)
-            for _ in range(G1_PERTURBATIONS):
-                D = rng.standard_normal(X.shape)
-                D = 0.5 * (D + D.T) * G1_PERTURB_SCALE * np.linalg.norm(X)
-                worst = min(worst, (laws.cost_G1(A_c, J_ca, X + D, W) - g0) / g0)
-    return float(worst)
+    targets = [*sc.virtual_points, sc.end_effector]  # J_c order [v1; ...; e]
+    pts = [pt.point for pt in targets]
+    z = np.zeros(arm.n)
+    trajs = [pt.trajectory or hold(pt.point.evaluate(arm, np.asarray(sc.q0), z)[0]) for pt in targets]
+    imp_c = [laws.block_diag(*(getattr(pt.impedance, a) for pt in targets)) for a in ("M", "B", "K")]
+    imp_c = type(sc.end_effector.impedance)(*imp_c)
+    W = np.eye(sum(p.dim for p in pts)) if W is None else np.asarray(W, float)
+    F_c = np.concatenate([np.asarray(sc.F_v, float), np.asarray(sc.F_e, float)])
+    V = np.array([np.concatenate([p.evaluate(arm, q, qd)[1] @ qd for p in pts])
+                  for q, qd in zip(run.q, run.qd)])
+    dt = 1.0 / run.rate_hz
+    w = np.flatnonzero(run.t <= window_s + 1e-9)
+    w = w[(w > 0) & (w < run.t.size - 1)]
+    res, force = np.empty(w.size), np.empty(w.size)
+    rank = 0
+    for n, i in enumerate(w):
+        q, qd, t = run.q[i], run.qd[i], run.t[i]
+        ev = [p.evaluate(arm, q, qd) for p in pts]
+        J_c = np.vstack([e[1] for e in ev])
+        Jdq_c = np.concatenate([e[2] for e in ev])
+        des = [traj(t) for traj in trajs]
+        dX = np.concatenate([deviation(p, e[0], d[0]) for p, e, d in zip(pts, ev, des)])
+        dXd = V[i] - np.concatenate([d[1] for d in des])
+        dXdd = (V[i + 1] - V[i - 1]) / (2 * dt) - np.concatenate([d[2] for d in des])
+        Mt, Bt, Kt = (laws.realised_task_matrix(J_c, A)
+                      for A in laws.optimal_joint_impedance(J_c, imp_c, W))
+        r = Mt @ dXdd + Bt @ dXd + Kt @ dX - F_c - (Mt - imp_c.M) @ Jdq_c
+        U, sv, _ = np.linalg.svd(J_c)
+        p = int(np.sum(sv > laws.RANK_RTOL * sv.max()))
+        rank = max(rank, p)
+        res[n] = np.linalg.norm(U[:, :p].T @ r)
+        force[n] = np.linalg.norm(U[:, :p].T @ F_c)
+    return res, force, rank
+
+
+def realised_impedance_criterion(run: Run) -> Criterion:
+    """max over the window of |U_p^T r_c| / max of |U_p^T F_c| (first_approach_residual)."""
+    res, force, p = first_approach_residual(run)
+    r, f = float(np.max(res)), float(np.max(force))
+    ratio = r / f
+    m = sum(pt.point.dim for pt in (*run.scenario.virtual_points, run.scenario.end_effector))
+    return Criterion("(34) realised impedance residual vs force", ratio, REALISED_IMPEDANCE_RATIO_LIMIT,
+                     bool(ratio < REALISED_IMPEDANCE_RATIO_LIMIT),
+                     f"max|U_p^T res| {r:.3g} vs max|U_p^T F_c| {f:.3g} (rank J_c {p} of {m}): "
+                     f"ratio {ratio:.2e} < {REALISED_IMPEDANCE_RATIO_LIMIT:g}")
 
 
 def bounded(run: Run) -> Criterion:
@@ -186,9 +236,7 @@ def criteria(name: str, run: Run, errs: list[dict], baseline: Run | None = None)
         out.append(Criterion(f"(50) residual vs {base}", ratio, RESIDUAL_50_RATIO_LIMIT, ratio < RESIDUAL_50_RATIO_LIMIT,
                              f"max|res| {r9:.3g} N m vs {base}'s {r5:.3g}: ratio {ratio:.2e} < {RESIDUAL_50_RATIO_LIMIT:g}"))
     if name == "fig8":
-        g = first_approach_optimality(run)
-        out.append(Criterion("(22) optimum: min relative increase under perturbation", g, 0.0, g > 0.0,
-                             f"{g:.2e} > 0 at {G1_STATES} states x (M, B, K) x {G1_PERTURBATIONS} perturbations"))
+        out.append(realised_impedance_criterion(run))
     if name in ("fig11", "fig12"):
         r = _axis(errs, "xe", "r", "max_abs_deviation")
         out.append(Criterion("radial error [m]", r, RADIAL_ERR_LIMIT_M, r < RADIAL_ERR_LIMIT_M,
