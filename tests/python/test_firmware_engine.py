@@ -190,6 +190,12 @@ MOCK_SOURCE = r"""
 #include "mpic_ctl.h"
 struct mpic_ctl { int32_t scalar, n, nv, configured; mpic_ctl_config cfg; double memory; };
 static mpic_ctl_config last_config;
+/* Calls of the ABI's evaluation entry points, and the states they were given. */
+static long calls_step, calls_evaluate, calls_evaluate_many, states_evaluated;
+long mock_calls(int which) {
+  return which == 0 ? calls_step : which == 1 ? calls_evaluate : which == 2 ? calls_evaluate_many
+                    : states_evaluated;
+}
 mpic_ctl* mpic_ctl_create(int32_t scalar, int32_t n, int32_t nv) {
   if (scalar < 0 || scalar > 2 || n < 2 || n > MPIC_CTL_MAX_JOINTS || nv < 0 || nv > MPIC_CTL_MAX_VIRTUAL)
     return NULL;
@@ -218,12 +224,15 @@ static uint32_t eval(const mpic_ctl* c, const mpic_ctl_sample* s, mpic_ctl_comma
   return o->status;
 }
 uint32_t mpic_ctl_step(mpic_ctl* c, const mpic_ctl_sample* s, mpic_ctl_command* o) {
+  ++calls_step; ++states_evaluated;
   uint32_t st = eval(c, s, o, c->memory); c->memory += 1.0; return st;
 }
 uint32_t mpic_ctl_evaluate(mpic_ctl* c, const mpic_ctl_sample* s, mpic_ctl_command* o) {
+  ++calls_evaluate; ++states_evaluated;
   return eval(c, s, o, 0.0);
 }
 uint32_t mpic_ctl_evaluate_many(mpic_ctl* c, const mpic_ctl_sample* s, mpic_ctl_command* o, int32_t n) {
+  ++calls_evaluate_many; states_evaluated += n;
   uint32_t st = 0;
   for (int32_t i = 0; i < n; ++i) st |= eval(c, s + i, o + i, 0.0);
   return st;
@@ -302,17 +311,28 @@ def test_controller_marshalling_through_a_stand_in_library(mock_lib, name, scala
         fw.evaluate(0.0, Q[0], QD[0], FE[0], FV[0])
 
 
-def test_evaluate_many_is_fast_for_many_states(mock_lib):
-    import time
-
+def test_evaluate_many_marshals_all_states_in_one_call(mock_lib, monkeypatch):
+    """evaluate_many is vectorised: T states go to the library as one array, in one call of
+    mpic_ctl_evaluate_many, with no per-state call into the library nor per-state filling of
+    a sample in Python. (Counts, not wall-clock time: the benchmark measures speed.)"""
     sc = scenarios.get("fig7")
     fw = firmware.FirmwareController(sc, 1000.0, "fixed", lib_path=mock_lib)
+    lib = firmware.load_library(mock_lib)
+    lib.mock_calls.restype, lib.mock_calls.argtypes = ctypes.c_long, [ctypes.c_int]
+    calls = lambda: [lib.mock_calls(i) for i in range(4)]  # noqa: E731  step, evaluate, many, states
+    monkeypatch.setattr(fw, "_fill", lambda *a: pytest.fail("a state was marshalled on its own"))
     T = 20_000
-    Q = np.tile(np.asarray(sc.q0), (T, 1))
-    t0 = time.perf_counter()
-    TAU, status = fw.evaluate_many(np.zeros(T), Q, 0 * Q, np.zeros((T, 3)), np.zeros((T, 3)))
-    assert time.perf_counter() - t0 < 0.5  # marshalling is vectorised, not a Python loop
-    assert TAU.shape == (T, 6)
+    rng = np.random.default_rng(2)
+    Q = np.asarray(sc.q0) + rng.uniform(-0.1, 0.1, (T, 6))
+    QD, FE, FV = rng.uniform(-1, 1, (T, 6)), rng.uniform(-1, 1, (T, 3)), rng.uniform(-1, 1, (T, 3))
+    before = calls()
+    TAU, status = fw.evaluate_many(np.zeros(T), Q, QD, FE, FV)
+    after = calls()
+    assert [b - a for a, b in zip(before, after)] == [0, 0, 1, T]
+    assert TAU.shape == (T, 6) and status.shape == (T,)
+    assert np.array_equal(TAU[::997], np.array([_mock_tau(sc, 0.0, *x, "fixed") for x in
+                                                zip(Q[::997], QD[::997], FE[::997], FV[::997])]))
+    fw.close()
 
 
 def test_configure_error_is_a_value_error_with_the_error_name(mock_lib):
