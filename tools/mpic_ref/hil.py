@@ -5,9 +5,14 @@ that sends the configuration) and `mpic_firmware_node` (the firmware's control l
 fixed-point controller). They talk LCM (lcmtypes/). The launcher runs them
 
   * in a private network namespace (`unshare -n`, loopback up, 224.0.0.0/4 routed on lo) over UDP
-    multicast with ttl=0 -- nothing leaves the namespace (DEVELOPERS.md, rule 3); or, where no
-    namespace can be made (not root),
+    multicast with ttl=0 -- nothing leaves the namespace; or, where no namespace can be made
+    (not root),
   * in one process (`mpic_hil`) over memq://, and says so.
+
+The network rule this keeps: LCM's UDP multicast (udpm://) is used only inside a private
+network namespace the launcher creates itself (loopback up, the multicast route on lo, ttl=0),
+so no packet leaves loopback; LCM's default URL is never used, and outside such a namespace a
+run is in-process over memq:// only.
 
 Nothing here computes a torque or integrates the plant: the numbers come from the C++ programs;
 this module builds their inputs (the LCM-encoded controller_config_t, the plant's run spec) and

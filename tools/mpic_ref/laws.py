@@ -5,9 +5,22 @@ paper feeds it back ((11), (34), (38), (47), (48)).  They serve the property tes
 paper's claims and the fixed-point check of the discrete-time realisation in controller.py;
 they are not what runs in closed loop (see docs/discrete_time.md for why).
 
-Notation: M (m x m) arm inertia, J_e (l x m), J_v (n_v l x m), J_c = [J_v; J_e] (Sec. III-A).
-Slips of the transcription fixed per ../shared/paper/ERRATA.md: J_c^T M_c Jdot_c qd in (11),
-(13); dXdd/dXd in (34), (38); the barred J_e in (51); pseudo-inverse in J_v-bar of (52).
+Equation and section numbers are those of T. Tsuji, A. Jazidie and M. Kaneko, "Multi-Point
+Impedance Control for Redundant Manipulators", IEEE Trans. SMC-B, 1996. Notation: M (m x m)
+arm inertia, J_e (l x m), J_v (n_v l x m), J_c = [J_v; J_e] (Sec. III-A).
+
+The paper's text, converted from print, lost some overbars and dots; the formulas here are
+the ones the derivations give:
+  * (11), (13): the last term is -J_c^T M_c Jdot_c qd, with the dot (substituting (9) into
+    (13) with dXdd_c = J_c dqdd + Jdot_c qd gives (14) only with it);
+  * (34): -J_c^T (M~_c dXdd_c + B~_c dXd_c + K~_c dX_c) ... + J_c^T (M~_c - M_c) Jdot_c qd:
+    acceleration and velocity deviations, and Jdot_c, in the realised-impedance terms;
+  * (38): M_c dXdd_c + B_c dXd_c, likewise;
+  * (51) and the text of Sec. V: (I_m - J_e^T J_e-bar^T), with the barred
+    J_e-bar = M^-1 J_e^T Lambda;
+  * (46): (J_e-bar J_e)^T J_v^T F_v, which is J_e^T J_e-bar^T J_v^T F_v;
+  * (52): J_v-bar = M^-1 J_v^T (J_v M^-1 J_v^T)^+ is m x (n_v l), with a pseudo-inverse where
+    J_v is rank-deficient.
 Lambda is (J_e M^-1 J_e^T)^-1 (the transcription's M_e^-1 is the arm's M^-1: the operational
 space kinetic energy matrix [28]; J_e M_e^-1 J_e^T would not even be conformable).
 """
