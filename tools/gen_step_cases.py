@@ -7,8 +7,9 @@ cross); never committed:
 
 For each of the seven scenarios (tools/mpic_ref/scenarios.py) the header has
   * config_<name>(Config&): the controller configuration, field by field, exactly the values
-    the host tools use (mpic_ref.firmware.make_config at 1 kHz: the same struct the C ABI gets),
-    written as hexadecimal double literals (exact);
+    the host tools use (the configuration record mpic_ref.ctl_config.from_scenario at 1 kHz,
+    which the C ABI's struct and the LCM message encode too), written as hexadecimal double
+    literals (exact);
   * kStates_<name>[kStates]: the probe input states, as doubles (t [s], q [rad], qd [rad/s],
     F_e, F_v in the points' task axes). The C++ bench converts them to the controller's Sample
     (control::convert, the C ABI's conversion) once, before the measured step: the step itself
@@ -31,7 +32,7 @@ The same seed always gives the same file.
 from __future__ import annotations
 
 import argparse
-import ctypes
+import dataclasses
 import os
 import sys
 from pathlib import Path
@@ -39,7 +40,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # tools/, for mpic_ref
-from mpic_ref import firmware, scenarios, sim  # noqa: E402
+from mpic_ref import ctl_config, firmware, scenarios, sim  # noqa: E402
 
 SEED = 20240801  # fixed: the generated header is deterministic
 RATE_HZ = sim.DEFAULT_RATE_HZ  # the host tools' rate (probe, accuracy, sim --engine firmware)
@@ -59,7 +60,7 @@ MAX_JOINTS = firmware.MAX_JOINTS
 MAX_VIRTUAL = firmware.MAX_VIRTUAL
 POSE_DIM = firmware.POSE_DIM
 
-ENUMS = {  # ctypes int fields of mpic_ctl_config that are enums of mpic::control
+ENUMS = {  # int fields of the configuration record that are enums of mpic::control
     "law": ("Law", {0: "kConventional", 1: "kFirst", 2: "kSecond"}),
     "coords": ("Coords", {0: "kCartesian", 1: "kPolar"}),
     "trajectory": ("TrajectoryKind", {0: "kHold", 1: "kPolarQuintic"}),
@@ -80,13 +81,14 @@ def cxx_double(x: float) -> str:
 
 
 def config_assignments(obj, path: str, num_virtual: int):
-    """`c.<path> = value;` lines for every non-zero field of a ctypes struct/array (and the
-    enums of the points in use, zero or not; the rest stays Config{}'s zero)."""
-    if isinstance(obj, ctypes.Structure):
-        for name, _ in obj._fields_:
-            yield from config_assignments(getattr(obj, name), f"{path}.{name}" if path else name,
+    """`c.<path> = value;` lines for every non-zero field of a configuration record
+    (ctl_config.Config, its PointConfigs and their tuples), and the enums of the points in use,
+    zero or not; the rest stays Config{}'s zero. The record's fields are the C++ Config's."""
+    if dataclasses.is_dataclass(obj):
+        for f in dataclasses.fields(obj):
+            yield from config_assignments(getattr(obj, f.name), f"{path}.{f.name}" if path else f.name,
                                           num_virtual)
-    elif isinstance(obj, ctypes.Array):
+    elif isinstance(obj, tuple):
         if path == "virtual_points":
             for i in range(num_virtual):
                 yield from config_assignments(obj[i], f"{path}[{i}]", num_virtual)
@@ -208,7 +210,7 @@ def header_text() -> str:
     ]
     cases = []
     for index, (name, sc) in enumerate(scenarios.SCENARIOS.items()):
-        cfg = firmware.make_config(sc, RATE_HZ)
+        cfg = ctl_config.from_scenario(sc, RATE_HZ)
         nv = len(sc.virtual_points)
         cases.append((name, sc.arm.n, nv, sc.law))
         lines.append(f"// {sc.title}")

@@ -1,5 +1,6 @@
 """The stdlib helpers around the cross images: tools/bench_report.py (the images' line
-protocol), tools/qemu_run.py (the QEMU command line) and tools/mpic's cross-preset handling.
+protocol and the tables of `target count`), tools/qemu_run.py (the QEMU command line) and
+tools/mpic's cross-preset handling; and tools/gen_step_cases.py's configuration lines.
 The images themselves are tested under QEMU by CTest (tests/target/, docs/target.md)."""
 from __future__ import annotations
 
@@ -297,16 +298,16 @@ def test_step_cases_write_the_host_tools_configuration_exactly():
     import re
 
     import gen_step_cases
-    from mpic_ref import firmware, scenarios
+    from mpic_ref import ctl_config, scenarios
 
     sc = scenarios.get("fig12")
-    cfg = firmware.make_config(sc, gen_step_cases.RATE_HZ)
+    cfg = ctl_config.from_scenario(sc, gen_step_cases.RATE_HZ)
     lines = list(gen_step_cases.config_assignments(cfg, "", len(sc.virtual_points)))
     assert "c.law = control::Law::kSecond;" in lines
     assert "c.end_effector.coords = control::Coords::kPolar;" in lines
     assert "c.end_effector.trajectory = control::TrajectoryKind::kPolarQuintic;" in lines
     assert not any(line.startswith("c.virtual_points[1]") for line in lines)  # NV = 1
-    # Every double is a hexadecimal literal that reads back as the ctypes field, bit for bit.
+    # Every double is a hexadecimal literal that reads back as the record's field, bit for bit.
     values = {}
     for line in lines:
         m = re.fullmatch(r"c\.(\S+) = (-?0x[0-9a-f.]+p[-+]\d+) /\* .* \*/;", line)
