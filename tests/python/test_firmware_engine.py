@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mpic_ref import accuracy, cli, firmware, metrics, scenarios, sim
+from mpic_ref import accuracy, cli, engines, firmware, metrics, runio, scenarios, sim
 from mpic_ref.controller import Controller, ControllerConfig
 from mpic_ref.tasks import POLAR, PolarQuintic
 
@@ -190,6 +190,12 @@ MOCK_SOURCE = r"""
 #include "mpic_ctl.h"
 struct mpic_ctl { int32_t scalar, n, nv, configured; mpic_ctl_config cfg; double memory; };
 static mpic_ctl_config last_config;
+/* Calls of the ABI's evaluation entry points, and the states they were given. */
+static long calls_step, calls_evaluate, calls_evaluate_many, states_evaluated;
+long mock_calls(int which) {
+  return which == 0 ? calls_step : which == 1 ? calls_evaluate : which == 2 ? calls_evaluate_many
+                    : states_evaluated;
+}
 mpic_ctl* mpic_ctl_create(int32_t scalar, int32_t n, int32_t nv) {
   if (scalar < 0 || scalar > 2 || n < 2 || n > MPIC_CTL_MAX_JOINTS || nv < 0 || nv > MPIC_CTL_MAX_VIRTUAL)
     return NULL;
@@ -218,12 +224,15 @@ static uint32_t eval(const mpic_ctl* c, const mpic_ctl_sample* s, mpic_ctl_comma
   return o->status;
 }
 uint32_t mpic_ctl_step(mpic_ctl* c, const mpic_ctl_sample* s, mpic_ctl_command* o) {
+  ++calls_step; ++states_evaluated;
   uint32_t st = eval(c, s, o, c->memory); c->memory += 1.0; return st;
 }
 uint32_t mpic_ctl_evaluate(mpic_ctl* c, const mpic_ctl_sample* s, mpic_ctl_command* o) {
+  ++calls_evaluate; ++states_evaluated;
   return eval(c, s, o, 0.0);
 }
 uint32_t mpic_ctl_evaluate_many(mpic_ctl* c, const mpic_ctl_sample* s, mpic_ctl_command* o, int32_t n) {
+  ++calls_evaluate_many; states_evaluated += n;
   uint32_t st = 0;
   for (int32_t i = 0; i < n; ++i) st |= eval(c, s + i, o + i, 0.0);
   return st;
@@ -302,17 +311,28 @@ def test_controller_marshalling_through_a_stand_in_library(mock_lib, name, scala
         fw.evaluate(0.0, Q[0], QD[0], FE[0], FV[0])
 
 
-def test_evaluate_many_is_fast_for_many_states(mock_lib):
-    import time
-
+def test_evaluate_many_marshals_all_states_in_one_call(mock_lib, monkeypatch):
+    """evaluate_many is vectorised: T states go to the library as one array, in one call of
+    mpic_ctl_evaluate_many, with no per-state call into the library nor per-state filling of
+    a sample in Python. (Counts, not wall-clock time: the benchmark measures speed.)"""
     sc = scenarios.get("fig7")
     fw = firmware.FirmwareController(sc, 1000.0, "fixed", lib_path=mock_lib)
+    lib = firmware.load_library(mock_lib)
+    lib.mock_calls.restype, lib.mock_calls.argtypes = ctypes.c_long, [ctypes.c_int]
+    calls = lambda: [lib.mock_calls(i) for i in range(4)]  # noqa: E731  step, evaluate, many, states
+    monkeypatch.setattr(fw, "_fill", lambda *a: pytest.fail("a state was marshalled on its own"))
     T = 20_000
-    Q = np.tile(np.asarray(sc.q0), (T, 1))
-    t0 = time.perf_counter()
-    TAU, status = fw.evaluate_many(np.zeros(T), Q, 0 * Q, np.zeros((T, 3)), np.zeros((T, 3)))
-    assert time.perf_counter() - t0 < 0.5  # marshalling is vectorised, not a Python loop
-    assert TAU.shape == (T, 6)
+    rng = np.random.default_rng(2)
+    Q = np.asarray(sc.q0) + rng.uniform(-0.1, 0.1, (T, 6))
+    QD, FE, FV = rng.uniform(-1, 1, (T, 6)), rng.uniform(-1, 1, (T, 3)), rng.uniform(-1, 1, (T, 3))
+    before = calls()
+    TAU, status = fw.evaluate_many(np.zeros(T), Q, QD, FE, FV)
+    after = calls()
+    assert [b - a for a, b in zip(before, after)] == [0, 0, 1, T]
+    assert TAU.shape == (T, 6) and status.shape == (T,)
+    assert np.array_equal(TAU[::997], np.array([_mock_tau(sc, 0.0, *x, "fixed") for x in
+                                                zip(Q[::997], QD[::997], FE[::997], FV[::997])]))
+    fw.close()
 
 
 def test_configure_error_is_a_value_error_with_the_error_name(mock_lib):
@@ -333,7 +353,7 @@ def test_missing_library_says_how_to_build_it(tmp_path, monkeypatch):
 def _states(name, rows=6, seed=3):
     """A header and some rows around the scenario's start (as probe reads them)."""
     sc = scenarios.get(name)
-    cols = cli.probe_columns(sc)
+    cols = runio.probe_columns(sc)
     rng = np.random.default_rng(seed)
     n = sc.arm.n
     base = np.concatenate([sc.q0, np.zeros(n), sc.F_e, sc.F_v])
@@ -364,10 +384,10 @@ def _reference_tau(name, t, data):
 
 
 def test_probe_columns():
-    assert cli.probe_columns(scenarios.get("fig7")) == (
+    assert runio.probe_columns(scenarios.get("fig7")) == (
         [f"q{i}" for i in range(1, 7)] + [f"qd{i}" for i in range(1, 7)]
         + ["fe_x", "fe_y", "fe_phi", "fv1_x", "fv1_y", "fv1_phi"])
-    assert cli.probe_columns(scenarios.get("fig12")) == \
+    assert runio.probe_columns(scenarios.get("fig12")) == \
         ["q1", "q2", "q3", "qd1", "qd2", "qd3", "fe_x", "fe_y", "fv1_x", "fv1_y"]
 
 
@@ -496,8 +516,8 @@ def test_probe_firmware_bad_sample_is_an_error(tmp_path, mock_lib, monkeypatch):
     monkeypatch.delenv(firmware.LIB_ENV, raising=False)
     data = GOOD_DATA.copy()
     data[1, 0] = np.nan  # the stand-in flags BAD_SAMPLE (probe's own check would stop NaN first)
-    with pytest.raises(cli.ProbeInputError, match="rejected 1 state.*BAD_SAMPLE.*data row 2"):
-        cli.probe_torques(sc, "firmware", "fixed", 0.0, data)
+    with pytest.raises(runio.ProbeInputError, match="rejected 1 state.*BAD_SAMPLE.*data row 2"):
+        engines.probe_torques(sc, "firmware", "fixed", 0.0, data)
 
 
 @pytest.mark.parametrize("name", ["fig7", "fig12"])
@@ -615,20 +635,7 @@ def test_sim_firmware_without_library_is_refused(tmp_path):
     assert r.returncode == 2 and "./tools/mpic build" in r.stderr and not (tmp_path / "x").exists()
 
 
-def test_tools_mpic_builds_only_for_the_built_engines():
-    from test_target_tools import load_mpic
-
-    mpic = load_mpic()
-    assert {"probe", "accuracy", "sim", "demo"} <= set(mpic.PASS_THROUGH)
-    yes = [("accuracy", []), ("probe", ["--engine", "firmware"]), ("sim", ["--engine=firmware", "--out", "x"]),
-           ("sim", ["--engine", "hil", "--out", "x"]), ("demo", []), ("demo", ["--engine=hil"])]
-    no = [("accuracy", ["--help"]), ("probe", ["--engine", "reference"]), ("sim", ["--out", "firmware"]),
-          ("demo", ["--engine", "reference"]), ("sim", ["--engine", "firmware", "-h"]), ("demo", ["-h"])]
-    assert all(mpic.needs_firmware(c, a) for c, a in yes)
-    assert not any(mpic.needs_firmware(c, a) for c, a in no)
-
-
-@pytest.mark.parametrize("name", ["fig7", "fig12"])
+@pytest.mark.parametrize("name", ["fig7", "fig8", "fig12"])
 def test_sim_firmware_closed_loop(tmp_path, name):
     """The real library in the loop, the 2-s window: the scenario's criteria and the 0.1 %
     agreement with the reference run."""
@@ -642,5 +649,20 @@ def test_sim_firmware_closed_loop(tmp_path, name):
     assert "agreement with the reference run" in names and "bounded" in names
     if name == "fig12":
         assert "joint-3 y deviation vs fig11" in names
+    if name == "fig8":  # the first approach's realised impedance, with margin
+        c = next(c for c in s["criteria"] if c["name"] == "(34) realised impedance residual vs force")
+        assert c["value"] < 0.2 * metrics.REALISED_IMPEDANCE_RATIO_LIMIT
     failed = [f"{c['name']}: {c['text']}" for c in s["criteria"] if not c["passed"]]
     assert not failed and rc == 0
+
+
+def test_fig8_criterion_fails_for_a_firmware_controller_of_another_law():
+    """fig8's scenario with the firmware configured for the conventional law: its run does not
+    obey the first approach's realised impedance."""
+    sc = scenarios.get("fig8")
+    cfg = ControllerConfig(law="conventional", end_effector=sc.end_effector,
+                           virtual_points=sc.virtual_points, d_Nms=sc.d_Nms)
+    with firmware.FirmwareController(sc, 1000.0, "fixed", cfg=cfg) as fw:
+        run = sim.simulate(sc, duration_s=2.0, control=fw.control_fn())
+    c = metrics.realised_impedance_criterion(run)
+    assert not c.passed and c.value > 30 * metrics.REALISED_IMPEDANCE_RATIO_LIMIT, c.text
