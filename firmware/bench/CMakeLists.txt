@@ -47,7 +47,8 @@ add_custom_command(
   COMMAND ${CMAKE_COMMAND} -E env "PYTHONPATH=${PROJECT_SOURCE_DIR}/tools"
           "${Python3_EXECUTABLE}" "${MPIC_STEP_CASES_SCRIPT}" --out "${MPIC_STEP_CASES_HEADER}"
   DEPENDS "${MPIC_STEP_CASES_SCRIPT}" "${mpic_ref}/__init__.py" "${mpic_ref}/arm.py"
-          "${mpic_ref}/controller.py" "${mpic_ref}/firmware.py" "${mpic_ref}/laws.py"
+          "${mpic_ref}/controller.py" "${mpic_ref}/ctl_config.py" "${mpic_ref}/firmware.py"
+          "${mpic_ref}/laws.py"
           "${mpic_ref}/scenarios.py" "${mpic_ref}/sim.py" "${mpic_ref}/tasks.py"
   COMMENT "Generating the step benchmark's cases (step_cases.hpp) from the float64 reference"
   VERBATIM)
