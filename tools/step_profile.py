@@ -174,7 +174,7 @@ def profile(pcs: array, starts: list[int], syms: list[tuple[int, int, str]],
     innermost: Counter = Counter()
     order: list[str] = []
     stack: list[str] = []  # the symbols called and not yet returned from, outermost first
-    last_loc: dict[str, tuple[str, int]] = {}  # symbol -> (file, line) it last ran at
+    last_frames: dict[str, list] = {}  # symbol -> the inline frames of the pc it last ran at
     for pc in pcs:
         fn = function_of(pc)
         by_symbol[short_name(fn)] += 1
@@ -186,9 +186,11 @@ def profile(pcs: array, starts: list[int], syms: list[tuple[int, int, str]],
                     stack.pop()
             else:
                 stack.append(fn)
-        last_loc[fn] = (fr[-1][1], fr[-1][2])
-        # The call chain, outermost first: the calling symbols, then the inline frames of pc.
-        chain = [(f, *last_loc.get(f, ("?", 0))) for f in stack[:-1]] + list(reversed(fr))
+        last_frames[fn] = fr
+        # The call chain, outermost first: each calling symbol's inline frames at its call
+        # (so that a stage inlined into compute shows), then the inline frames of pc.
+        chain = [f for caller in stack[:-1] for f in reversed(last_frames.get(caller, []))]
+        chain += list(reversed(fr))
         k = next((i for i, f in enumerate(chain) if short_name(f[0]) == COMPUTE), None)
         if k is None:
             by_stage[AROUND] += 1
