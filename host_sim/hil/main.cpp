@@ -23,6 +23,7 @@
 #include "firmware_node.hpp"
 #include "mpic/cli/args.hpp"
 #include "plant_node.hpp"
+#include "run_options.hpp"
 #include "run_spec.hpp"
 
 namespace {
@@ -54,7 +55,7 @@ mpic::cli::ArgParser::Take integer_value(const std::string& flag, int* dst) {
 
 int main(int argc, char** argv) {
   using namespace mpic;
-  std::string spec_path, csv, log, summary;
+  plant::RunFiles files;
   hil::FirmwareNodeOptions fw;
   cli::ArgParser args;
   args.help({"-h", "--help"})
@@ -69,32 +70,24 @@ int main(int argc, char** argv) {
                  }
                }
                return "--scalar must be fixed, float or double, got " + s;
-             })
-      .text("--csv", &csv)
-      .text("--log", &log)
-      .text("--summary", &summary)
-      .positional([&spec_path](const std::string& a) {
-        if (!spec_path.empty()) return std::string("more than one spec file");
-        spec_path = a;
-        return std::string();
-      })
+             });
+  plant::add_run_options(args, files)
       .unknown([](const std::string& a, bool) { return "unknown option " + a; });
   switch (args.parse(argc, argv)) {
     case cli::Parse::kHelp: std::fputs(kUsage, stdout); return 0;
     case cli::Parse::kError: return usage(args.error());
     case cli::Parse::kOk: break;
   }
-  if (spec_path.empty()) return usage("no spec file");
+  if (files.spec_path.empty()) return usage("no spec file");
   if (!args.given("--joints") || !args.given("--virtual")) return usage("--joints and --virtual are required");
 
   try {
-    plant::RunSpec spec = plant::load_run_spec(spec_path);
+    plant::RunSpec spec = plant::load_run_spec(files.spec_path);
     if (spec.mode != plant::Mode::kLockstep)
       throw plant::SpecError("spec.mode: the one-process run is lockstep only (real time needs "
                              "two processes in a network namespace)");
     spec.lcm_url = "memq://";  // in-process: nothing reaches any network
-    if (!csv.empty()) spec.csv_path = csv;
-    if (!log.empty()) spec.log_path = log;
+    plant::apply_run_files(files, spec);
     fw.mode = hil::NodeMode::kLockstep;
     fw.rate_hz = spec.rate_hz;
     lcm::LCM lcm(spec.lcm_url);
@@ -113,8 +106,8 @@ int main(int argc, char** argv) {
                 static_cast<long long>(s.steps), s.wall_s, s.steps_per_s,
                 static_cast<long long>(s.latency_p50_ns), static_cast<long long>(s.latency_p99_ns),
                 static_cast<long long>(s.latency_max_ns), rc);
-    if (!summary.empty() && !node.write_summary(summary, rc)) {
-      std::fprintf(stderr, "mpic_hil: cannot write %s\n", summary.c_str());
+    if (!files.summary.empty() && !node.write_summary(files.summary, rc)) {
+      std::fprintf(stderr, "mpic_hil: cannot write %s\n", files.summary.c_str());
       return rc == plant::kExitOk ? plant::kExitError : rc;
     }
     return rc;

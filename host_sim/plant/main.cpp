@@ -9,6 +9,7 @@
 #include "mpic/cli/args.hpp"
 #include "plant_node.hpp"
 #include "plant_sim.hpp"
+#include "run_options.hpp"
 #include "run_spec.hpp"
 
 #include <cstdio>
@@ -126,25 +127,16 @@ int open_loop(const std::string& spec_path, const std::string& tau_path, const s
 }
 
 int run_node(int argc, char** argv) {
-  std::string spec_path, lcm_url, mode, csv, log, summary;
+  std::string lcm_url, mode;
+  RunFiles files;
   mpic::cli::ArgParser args;
-  args.text("--lcm-url", &lcm_url)
-      .text("--mode", &mode)  // checked after the spec is read (below)
-      .text("--csv", &csv)
-      .text("--log", &log)
-      .text("--summary", &summary)
-      .positional([&spec_path](const std::string& a) {
-        if (!spec_path.empty()) return std::string("more than one spec file");
-        spec_path = a;
-        return std::string();
-      })
-      .unknown([](const std::string& a, bool) { return "unknown option " + a; });
+  args.text("--lcm-url", &lcm_url).text("--mode", &mode);  // --mode: checked after the spec is read
+  add_run_options(args, files).unknown([](const std::string& a, bool) { return "unknown option " + a; });
   if (args.parse(argc, argv) != mpic::cli::Parse::kOk) throw std::invalid_argument(args.error());
-  if (spec_path.empty()) throw std::invalid_argument("no spec file");
-  RunSpec spec = load_run_spec(spec_path);
+  if (files.spec_path.empty()) throw std::invalid_argument("no spec file");
+  RunSpec spec = load_run_spec(files.spec_path);
   if (!lcm_url.empty()) spec.lcm_url = lcm_url;
-  if (!csv.empty()) spec.csv_path = csv;
-  if (!log.empty()) spec.log_path = log;
+  apply_run_files(files, spec);
   if (mode == "lockstep") spec.mode = Mode::kLockstep;
   else if (mode == "realtime") spec.mode = Mode::kRealtime;
   else if (!mode.empty()) throw std::invalid_argument("--mode must be lockstep or realtime");
@@ -169,8 +161,8 @@ int run_node(int argc, char** argv) {
               static_cast<long long>(s.latency_p50_ns), static_cast<long long>(s.latency_p99_ns),
               static_cast<long long>(s.latency_max_ns),
               static_cast<long long>(s.periods_without_fresh_command), rc);
-  if (!summary.empty() && !node.write_summary(summary, rc)) {
-    std::fprintf(stderr, "mpic_plant: cannot write %s\n", summary.c_str());
+  if (!files.summary.empty() && !node.write_summary(files.summary, rc)) {
+    std::fprintf(stderr, "mpic_plant: cannot write %s\n", files.summary.c_str());
     return rc == kExitOk ? kExitError : rc;
   }
   return rc;

@@ -124,9 +124,7 @@ struct PreciseDeviation<Scalar, N, NP, std::enable_if_t<std::is_floating_point_v
     }
     static S mul_frac(S a, S s) { return model::compensated::mul(a, s); }
     static S turn(S phi0_rad, S f) {
-      constexpr double kPi = 3.14159265358979323846264338327950;
-      const S pi{static_cast<Scalar>(kPi),
-                 static_cast<Scalar>(kPi - static_cast<double>(static_cast<Scalar>(kPi)))};
+      const S pi = model::compensated::from_double<Scalar>(kPi);
       return model::compensated::add(phi0_rad, model::compensated::mul(pi, f));
     }
   };
@@ -134,7 +132,7 @@ struct PreciseDeviation<Scalar, N, NP, std::enable_if_t<std::is_floating_point_v
   /// X^d(t) of the point (rows as the controller's task rows: Cartesian (x, y, phi), polar
   /// (phi, r, 0)): the hold pose, or (55) (trajectory.hpp) in compensated arithmetic.
   static void desired(const Point& p, S t_s, S (&x)[model::kPoseDim]) {
-    using namespace model::compensated;
+    using model::compensated::exact;
     for (int r = 0; r < model::kPoseDim; ++r) x[r] = p.hold_X[r];
     if (!p.quintic) return;
     const QuinticPhase<SplitArith> ph = quintic_phase<SplitArith>(t_s, p.inv_tf);

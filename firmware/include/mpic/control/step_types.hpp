@@ -151,6 +151,9 @@ Unit<S> half_unit() {
   return detail::konst<Unit<S>>(0.5);
 }
 
+/// pi [rad], the double the step's constants are rounded from.
+inline constexpr double kPi = 3.14159265358979323846;
+
 /// Radius below which a polar task point's divisions by r use this instead [m].
 inline constexpr double kPolarMinRadiusM = 1e-3;
 

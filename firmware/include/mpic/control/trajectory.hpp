@@ -75,8 +75,8 @@ struct FormatArith {
   }
   static Frac mul_frac(Frac a, Phase s) { return linalg::multiply<Frac>(a, s); }
   static Angle turn(Angle phi0_rad, Frac f) {
-    constexpr S kPi = detail::konst<S>(3.14159265358979323846);
-    return phi0_rad + linalg::multiply<S>(f, kPi);
+    constexpr S kPiS = detail::konst<S>(kPi);
+    return phi0_rad + linalg::multiply<S>(f, kPiS);
   }
 };
 
@@ -88,7 +88,7 @@ void quintic_rates(const QuinticPhase<FormatArith<S>>& ph, InvTime<S> inv_tf,
   using P = Poly<S>;
   constexpr P k1 = detail::konst<P>(1.0), k2 = detail::konst<P>(2.0),
               k60 = detail::konst<P>(60.0), k120 = detail::konst<P>(120.0);
-  constexpr S kPi = detail::konst<S>(3.14159265358979323846);
+  constexpr S kPiS = detail::konst<S>(kPi);
   const Unit<S> s = ph.s;
   const Unit<S> s2 = ph.s2;
   const P sp = linalg::multiply<P>(s, one_unit<S>());  // s in the polynomial format
@@ -99,8 +99,8 @@ void quintic_rates(const QuinticPhase<FormatArith<S>>& ph, InvTime<S> inv_tf,
   const P one_minus_2s = k1 - linalg::multiply<P>(k2, s);
   const P ddfrac =
       linalg::multiply<P>(linalg::multiply<P>(linalg::multiply<P>(k120, s), one_minus), one_minus_2s);
-  const TaskVel<S> v = linalg::multiply<TaskVel<S>>(linalg::multiply<P>(dfrac, kPi), inv_tf);
-  const TaskAccel<S> a = linalg::multiply<TaskAccel<S>>(linalg::multiply<P>(ddfrac, kPi), inv_tf_sq);
+  const TaskVel<S> v = linalg::multiply<TaskVel<S>>(linalg::multiply<P>(dfrac, kPiS), inv_tf);
+  const TaskAccel<S> a = linalg::multiply<TaskAccel<S>>(linalg::multiply<P>(ddfrac, kPiS), inv_tf_sq);
   phid = linalg::ScalarOps<TaskVel<S>>::select(ph.moving, v, linalg::ScalarOps<TaskVel<S>>::zero());
   phidd = linalg::ScalarOps<TaskAccel<S>>::select(ph.moving, a, linalg::ScalarOps<TaskAccel<S>>::zero());
 }

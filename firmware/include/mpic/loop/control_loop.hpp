@@ -108,7 +108,8 @@ class ControlLoop {
     const Settings& s = settings_.value();
 
     // 2. Requests.
-    if (supervisor_.take_requests(counters_)) gate_.forget_order();
+    const bool rearm_started = supervisor_.take_requests(counters_);
+    if (rearm_started) gate_.forget_order();
 
     // 3. The sample, at the tick's time (sample clock: max(clock, now), and the clock moves
     //    there only if the sample passes).
@@ -133,7 +134,8 @@ class ControlLoop {
     }
 
     // 5. Supervisor.
-    if (supervisor_.after_sample(valid, now_us, configured_now, s.period_us, s.timeout_periods, counters_))
+    if (supervisor_.after_sample(valid, now_us, configured_now, s.period_us, s.timeout_us, rearm_started,
+                                 counters_))
       ctl_.reset();  // no slew limit against the torque before safe mode
 
     // 6. The command.
@@ -179,7 +181,7 @@ class ControlLoop {
   struct Settings {
     std::int64_t config_seq;      ///< seq of the request
     std::int64_t period_us;       ///< control period [us]
-    std::int64_t timeout_periods;
+    std::int64_t timeout_us;      ///< state timeout: timeout_periods periods [us]
     SafeSettings<Scalar, N> safe;
   };
 
@@ -189,8 +191,7 @@ class ControlLoop {
   }
   typename SampleGate<Scalar, N, NV>::Rules rules() const {
     const Settings& s = settings_.value();
-    const bool c = configured();
-    return {c, s.period_us, c ? s.timeout_periods * s.period_us : 0, &ctl_.params()};
+    return {configured(), s.period_us, s.timeout_us, &ctl_.params()};
   }
 
   static std::int32_t check_loop_settings(const ConfigRequest& r) {
@@ -210,7 +211,7 @@ class ControlLoop {
     bool ok = true;
     s.config_seq = r.seq;
     s.period_us = static_cast<std::int64_t>(std::llround(1e6 / r.config.rate_hz));
-    s.timeout_periods = r.loop.timeout_periods;
+    s.timeout_us = r.loop.timeout_periods * s.period_us;
     for (int k = 0; k < N; ++k) {
       ok &= control::convert(r.loop.safe_damping_Nms[k], s.safe.damping_Nms[k]);
       ok &= control::convert(r.loop.safe_tau_max_Nm[k], s.safe.tau_max_Nm[k]);

@@ -45,7 +45,7 @@ class Supervisor {
 
   /// The requests at the start of a tick: safe mode now; a re-arm in safe mode starts
   /// waiting. True if a re-arm started (the sample gate then forgets its seq / utime
-  /// baseline).
+  /// baseline; after_sample() takes it back).
   bool take_requests(LoopCounters& counters) {
     if (safe_requested_) {
       safe_requested_ = false;
@@ -53,34 +53,33 @@ class Supervisor {
       safe_ = true;
       latched_ |= kFaultSafeMode;
     }
-    rearm_starts_ = false;
+    bool rearm_starts = false;
     if (rearm_requested_) {
       rearm_requested_ = false;
       if (safe_) {
         rearm_pending_ = true;
-        rearm_starts_ = true;
+        rearm_starts = true;
       } else {
         ++counters.rearms_ignored;
       }
     }
-    return rearm_starts_;
+    return rearm_starts;
   }
 
   /// What the tick's sample (valid or not, none counts as not) at loop time now_us means for
   /// the timeout and a waiting re-arm. configured: a configuration is in force, of period
-  /// period_us [us] and timeout timeout_periods (an unconfigured loop's re-arm waits one
-  /// tick). True if a re-arm took a valid sample (the controller then forgets its slew-rate
-  /// memory).
+  /// period_us [us] and state timeout timeout_us [us] (0 unconfigured: a re-arm there waits
+  /// one tick); rearm_started: take_requests() started a re-arm this tick. True if a re-arm
+  /// took a valid sample (the controller then forgets its slew-rate memory).
   bool after_sample(bool valid, std::int64_t now_us, bool configured, std::int64_t period_us,
-                    std::int64_t timeout_periods, LoopCounters& counters) {
+                    std::int64_t timeout_us, bool rearm_started, LoopCounters& counters) {
     const std::int64_t prev_valid_us = last_valid_us_;  // before this tick's sample
     const bool was_armed = armed_;
     if (valid) {
       last_valid_us_ = now_us;
       armed_ = armed_ || configured;
     }
-    const std::int64_t timeout_us = configured ? timeout_periods * period_us : 0;
-    if (rearm_starts_) rearm_deadline_us_ = now_us + timeout_us;
+    if (rearm_started) rearm_deadline_us_ = now_us + timeout_us;
     bool rearmed = false, reset_controller = false;
     if (rearm_pending_) {
       if (valid) {
@@ -97,7 +96,7 @@ class Supervisor {
     }
     const std::int64_t since_valid_us = now_us - prev_valid_us;
     const std::int64_t missed_us = since_valid_us - (valid ? period_us : 0);
-    if (was_armed && !safe_ && !rearmed && missed_us >= timeout_periods * period_us - period_us / 2) {
+    if (was_armed && !safe_ && !rearmed && missed_us >= timeout_us - period_us / 2) {
       safe_ = true;
       latched_ |= kFaultSafeMode | kFaultStateTimeout;
       ++counters.timeouts;
@@ -126,7 +125,7 @@ class Supervisor {
 
  private:
   bool safe_ = false, safe_requested_ = false, rearm_requested_ = false;
-  bool rearm_pending_ = false, rearm_starts_ = false;
+  bool rearm_pending_ = false;
   std::int64_t rearm_deadline_us_ = 0;
   std::uint32_t latched_ = 0;
   bool armed_ = false;             ///< a valid sample of a configured loop was seen
