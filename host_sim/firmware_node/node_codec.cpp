@@ -31,6 +31,7 @@ static_assert(same(mpic::torque_command_t::FAULT_SAFE_MODE, loop::kFaultSafeMode
 static_assert(same(mpic::torque_command_t::FAULT_STATE_TIMEOUT, loop::kFaultStateTimeout));
 static_assert(same(mpic::torque_command_t::FAULT_STATE_REJECTED, loop::kFaultStateRejected));
 static_assert(same(mpic::torque_command_t::FAULT_OVERRUN, loop::kFaultOverrun));
+static_assert(same(mpic::torque_command_t::FAULT_SATURATION, loop::kFaultSaturation));
 static_assert(same(mpic::config_ack_t::ERROR_VERSION, loop::kConfigErrorVersion));
 static_assert(same(mpic::config_ack_t::ERROR_LOOP_SETTINGS, loop::kConfigErrorLoopSettings));
 static_assert(same(mpic::config_ack_t::ERROR_DECODE, loop::kConfigErrorDecode));
@@ -87,6 +88,7 @@ loop::ConfigRequest to_request(const mpic::controller_config_t& m) {
     r.loop.safe_tau_max_Nm[k] = m.safe_tau_max_Nm[k];
   }
   r.loop.timeout_periods = m.timeout_periods;
+  r.loop.saturation_steps = m.saturation_steps;
   return r;
 }
 
@@ -167,6 +169,7 @@ mpic::telemetry_t telemetry_message(const TelemetryHeader& h, const loop::LoopCo
   t.rejected_range = rej(loop::Reject::kRange);
   t.rejected_seq = rej(loop::Reject::kDuplicate) + rej(loop::Reject::kOutOfOrder) + rej(loop::Reject::kStale);
   t.timeouts = c.timeouts;
+  t.saturation_trips = c.saturation_trips;
   t.saturated_steps = c.saturated_steps;
   t.torque_limit_steps = c.torque_limit_steps;
   t.slew_limit_steps = c.slew_limit_steps;

@@ -136,6 +136,7 @@ loop::ConfigRequest circle_request(std::int64_t seq) {
   v.hold_X[0] = kCenterX + 0.25 - kLinkM;
   v.hold_X[1] = kCenterY;
   r.loop.timeout_periods = 3;
+  r.loop.saturation_steps = loop::kSaturationStepsDefault;
   for (int k = 0; k < kN; ++k) {
     r.loop.safe_damping_Nms[k] = kSafeDamping;
     r.loop.safe_tau_max_Nm[k] = kSafeTauMax;
@@ -548,6 +549,104 @@ TYPED_TEST(ControlLoopTyped, NoValidStateForThreePeriodsEntersSafeModeWithBounde
   EXPECT_EQ(l->counters().steps, 1);  // the controller did not run in safe mode
 }
 
+// ------------------------------------------------------------------ saturation
+TEST(Supervisor, ARunOfSaturatedStepsEntersLatchedSafeModeAndAReArmClearsIt) {
+  loop::Supervisor sup;
+  loop::LoopCounters c{};
+  // Runs shorter than the limit, each ended by a clean step, never trip.
+  for (int run = 0; run < 3; ++run) {
+    EXPECT_FALSE(sup.after_step(true, 3, c));
+    EXPECT_FALSE(sup.after_step(true, 3, c));
+    EXPECT_FALSE(sup.after_step(false, 3, c));
+  }
+  EXPECT_FALSE(sup.safe());
+  EXPECT_FALSE(sup.after_step(true, 3, c));
+  EXPECT_FALSE(sup.after_step(true, 3, c));
+  EXPECT_TRUE(sup.after_step(true, 3, c));
+  EXPECT_TRUE(sup.safe());
+  EXPECT_EQ(sup.latched(), loop::kFaultSafeMode | loop::kFaultSaturation);
+  EXPECT_EQ(c.saturation_trips, 1);
+  // A re-arm with a valid sample clears the latch and the run.
+  sup.request(loop::ModeRequest{1, loop::kRequestRearm}, c);
+  const bool started = sup.take_requests(c);
+  ASSERT_TRUE(started);
+  EXPECT_TRUE(sup.after_sample(true, 0, true, kPeriodUs, 3 * kPeriodUs, started, c));
+  EXPECT_FALSE(sup.safe());
+  EXPECT_EQ(sup.latched(), 0u);
+  EXPECT_FALSE(sup.after_step(true, 3, c));
+  EXPECT_FALSE(sup.after_step(true, 3, c));
+  // A limit of 1: the first saturated step trips.
+  loop::Supervisor one;
+  EXPECT_TRUE(one.after_step(true, 1, c));
+  EXPECT_EQ(c.saturation_trips, 2);
+}
+
+/// A sample at which the fixed-point step saturates: the circle posture at |qd| = 40 rad/s,
+/// inside the loop's accepted range (|qd| <= 100 rad/s), where the Coriolis terms leave the
+/// torque format (about 5,600 N m on joint 1 against its +-8,192 N m).
+loop::WireSample saturating_wire(std::int64_t seq, std::int64_t utime_us) {
+  loop::WireSample w = wire(seq, utime_us);
+  const double qd[kN] = {40.0, -40.0, 40.0};
+  for (int k = 0; k < kN; ++k) w.qd_radps[k] = qd[k];
+  return w;
+}
+
+TEST(ControlLoopSaturation, ThreeSaturatedStepsInARowEnterSafeModeInsteadOfTheThirdTorque) {
+  using S = fx::Fixed<25>;
+  auto l = configured_loop<S>();
+  Loop<S>::Command out{};
+  std::int64_t seq = 1;
+  const auto tick = [&](bool saturating) {
+    const std::int64_t t_us = (seq - 1) * kPeriodUs;
+    const auto s = raw<S>(saturating ? saturating_wire(seq, t_us) : wire(seq, t_us));
+    ++seq;
+    return l->tick(t_us, &s, out);
+  };
+  // Two saturated steps are published, flagged; a clean step ends the run.
+  for (int i = 0; i < 2; ++i) {
+    ASSERT_EQ(tick(true), Outcome::kCommand);
+    EXPECT_TRUE(out.status & control::kStatusSaturated);
+    EXPECT_EQ(out.faults & loop::kFaultSaturation, 0u);
+  }
+  ASSERT_EQ(tick(false), Outcome::kCommand);
+  EXPECT_FALSE(out.status & control::kStatusSaturated);
+  // Three in a row: the third tick publishes the safe-mode torque, latched.
+  EXPECT_EQ(tick(true), Outcome::kCommand);
+  EXPECT_EQ(tick(true), Outcome::kCommand);
+  ASSERT_EQ(tick(true), Outcome::kSafe);
+  EXPECT_EQ(out.faults & (loop::kFaultSafeMode | loop::kFaultSaturation),
+            loop::kFaultSafeMode | loop::kFaultSaturation);
+  EXPECT_TRUE(out.status & control::kStatusSaturated);
+  const double qd_sat[kN] = {40.0, -40.0, 40.0};
+  expect_safe_torque<S>(out, qd_sat);
+  EXPECT_EQ(l->mode(), loop::Mode::kSafe);
+  EXPECT_EQ(l->counters().saturation_trips, 1);
+  EXPECT_EQ(l->counters().steps, 6);
+  // Latched: clean samples get the safe torque, and the controller does not run.
+  ASSERT_EQ(tick(false), Outcome::kSafe);
+  EXPECT_TRUE(out.faults & loop::kFaultSaturation);
+  EXPECT_EQ(l->counters().steps, 6);
+  // A re-arm with a fresh valid sample runs the law again, faults cleared.
+  l->request_mode(loop::ModeRequest{1, loop::kRequestRearm});
+  ASSERT_EQ(tick(false), Outcome::kCommand);
+  EXPECT_EQ(out.faults, 0u);
+  EXPECT_EQ(l->mode(), loop::Mode::kRun);
+}
+
+TEST(ControlLoopSaturation, TheRunLengthIsTheConfiguredOne) {
+  using S = fx::Fixed<25>;
+  auto l = std::make_unique<Loop<S>>();
+  loop::ConfigRequest r = circle_request(1);
+  r.loop.saturation_steps = 1;
+  ASSERT_TRUE(l->configure(r).accepted);
+  Loop<S>::Command out{};
+  auto s = raw<S>(wire(1, 0));
+  ASSERT_EQ(l->tick(0, &s, out), Outcome::kCommand);
+  s = raw<S>(saturating_wire(2, kPeriodUs));
+  EXPECT_EQ(l->tick(kPeriodUs, &s, out), Outcome::kSafe);
+  EXPECT_EQ(out.faults & loop::kFaultSaturation, loop::kFaultSaturation);
+}
+
 TYPED_TEST(ControlLoopTyped, AValidSampleAfterTheTimeoutGapStillEntersSafeMode) {
   // Lockstep: lost states make no tick. Two lost (the third period's sample arrives): fine;
   // three lost: the sample that ends the gap finds the timeout passed.
@@ -748,8 +847,11 @@ struct BadConfig {
 
 TYPED_TEST(ControlLoopTyped, RejectedConfigKeepsTheRunningOneAndAnswersItsCode) {
   const BadConfig cases[] = {
-      {"version 2", [](loop::ConfigRequest& r) { r.version = 2; }, loop::kConfigErrorVersion},
+      {"previous version", [](loop::ConfigRequest& r) { r.version = loop::kConfigVersion - 1; }, loop::kConfigErrorVersion},
       {"timeout 0", [](loop::ConfigRequest& r) { r.loop.timeout_periods = 0; }, loop::kConfigErrorLoopSettings},
+      {"saturation run 0", [](loop::ConfigRequest& r) { r.loop.saturation_steps = 0; }, loop::kConfigErrorLoopSettings},
+      {"saturation run 10001", [](loop::ConfigRequest& r) { r.loop.saturation_steps = loop::kSaturationStepsMax + 1; },
+       loop::kConfigErrorLoopSettings},
       {"negative safe damping", [](loop::ConfigRequest& r) { r.loop.safe_damping_Nms[1] = -1.0; },
        loop::kConfigErrorLoopSettings},
       {"zero safe torque bound", [](loop::ConfigRequest& r) { r.loop.safe_tau_max_Nm[2] = 0.0; },
@@ -901,7 +1003,12 @@ TEST(ControlLoopTime, FixedTrajectoryTimeIsTheRoundedMicrosecondCount) {
 /// the same point) over postures: the conversion preserves the power.
 template <typename S>
 void check_power_equivalence(double tol_Nm) {
-  auto l = configured_loop<S>();
+  // Random postures include some near the polar centre, where the fixed-point step
+  // saturates: the saturation run is set long, this test is about the force conversion.
+  auto l = std::make_unique<Loop<S>>();
+  loop::ConfigRequest req = circle_request(1);
+  req.loop.saturation_steps = loop::kSaturationStepsMax;
+  ASSERT_TRUE(l->configure(req).accepted);
   typename Loop<S>::Command out{};
   model::ArmParams<double, kN> arm{};
   for (int k = 0; k < kN; ++k) arm.length_m[k] = kLinkM;

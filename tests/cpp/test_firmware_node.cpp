@@ -104,6 +104,7 @@ mpic::controller_config_t circle_config(std::int64_t seq) {
   v.hold_X[0] = kCenterX + 0.25 - kLinkM;
   v.hold_X[1] = kCenterY;
   c.timeout_periods = 3;
+  c.saturation_steps = 3;
   return c;
 }
 
@@ -275,7 +276,7 @@ TEST_F(FirmwareNodeTest, InvalidConfigIsAnsweredWithItsErrorAndTheRunningOneStay
   send2(mpic::hil::kChannelState, state(1, 0));
 
   auto version = circle_config(2);
-  version.version = 2;
+  version.version = mpic::controller_config_t::VERSION + 1;
   auto symmetric = circle_config(3);
   symmetric.end_effector.K[0][1] = 1.0;
   auto timeout = circle_config(4);

@@ -15,7 +15,8 @@ from mpic_ref import ctl_config, firmware, hil, scenarios
 from mpic_ref.controller import ControllerConfig
 
 ALL = list(scenarios.SCENARIOS)
-LCM_ONLY = {"utime", "seq", "version", "timeout_periods", "safe_damping_Nms", "safe_tau_max_Nm"}
+LCM_ONLY = {"utime", "seq", "version", "timeout_periods", "saturation_steps", "safe_damping_Nms",
+            "safe_tau_max_Nm"}
 
 
 def _plain(x):
@@ -52,6 +53,9 @@ def test_both_encodings_carry_the_record(name, what, cfg):
     msg = t.controller_config_t.decode(hil.encode_config(cfg, seq=3, timeout_periods=7).encode())
     assert _plain(msg) == rec
     assert (msg.seq, msg.version, msg.timeout_periods) == (3, t.controller_config_t.VERSION, 7)
+    assert msg.saturation_steps == hil.SATURATION_STEPS == 3
+    msg = t.controller_config_t.decode(hil.encode_config(cfg, saturation_steps=1).encode())
+    assert msg.saturation_steps == 1
     n = cfg.num_joints
     assert list(msg.safe_damping_Nms) == [hil.SAFE_DAMPING_NMS] * n + [0.0] * (6 - n)
     assert list(msg.safe_tau_max_Nm) == [hil.SAFE_TAU_MAX_NM] * n + [0.0] * (6 - n)

@@ -108,7 +108,8 @@ def _firmware_lines(r: Result) -> list[str]:
 
 HIL_TELEMETRY_KEYS = (
     "utime", "mode", "faults", "steps", "overruns", "rejected_decode", "rejected_size",
-    "rejected_not_finite", "rejected_range", "rejected_seq", "timeouts", "saturated_steps",
+    "rejected_not_finite", "rejected_range", "rejected_seq", "timeouts", "saturation_trips",
+    "saturated_steps",
     "torque_limit_steps", "slew_limit_steps", "near_singular_steps", "configs_accepted",
     "configs_rejected", "compute_mean_ns", "compute_max_ns", "channels")
 

@@ -36,6 +36,7 @@ DEFAULT_BUILD = Path(os.environ.get(BUILD_ENV) or REPO / "build" / "host")
 
 # Loop settings sent with every scenario configuration (controller_config_t, docs/hil.md).
 TIMEOUT_PERIODS = 3            # no valid state for 3 control periods -> safe mode
+SATURATION_STEPS = 3           # 3 saturated control steps in a row -> safe mode
 SAFE_DAMPING_NMS = 2.0         # safe-mode joint damping [N m s/rad]
 SAFE_TAU_MAX_NM = 10.0         # safe-mode torque bound per joint [N m]
 
@@ -73,9 +74,10 @@ def _point_msg(t, src: ctl_config.PointConfig):
 
 
 def encode_config(cfg: ctl_config.Config, seq: int = 1, build_dir: Path = DEFAULT_BUILD,
-                  timeout_periods: int = TIMEOUT_PERIODS):
+                  timeout_periods: int = TIMEOUT_PERIODS,
+                  saturation_steps: int = SATURATION_STEPS):
     """controller_config_t of a configuration record, plus the loop settings (the state
-    timeout and safe mode, which only the LCM message carries)."""
+    timeout, the saturation run and safe mode, which only the LCM message carries)."""
     t = lcmtypes(build_dir)
     m = t.controller_config_t()
     m.utime, m.seq, m.version = 0, int(seq), t.controller_config_t.VERSION
@@ -91,6 +93,7 @@ def encode_config(cfg: ctl_config.Config, seq: int = 1, build_dir: Path = DEFAUL
     m.virtual_points = [_point_msg(t, vp) for vp in cfg.virtual_points]
     m.W_diag = list(cfg.W_diag)
     m.timeout_periods = int(timeout_periods)
+    m.saturation_steps = int(saturation_steps)
     m.safe_damping_Nms = [SAFE_DAMPING_NMS if k < n else 0.0 for k in range(ctl_config.MAX_JOINTS)]
     m.safe_tau_max_Nm = [SAFE_TAU_MAX_NM if k < n else 0.0 for k in range(ctl_config.MAX_JOINTS)]
     return m

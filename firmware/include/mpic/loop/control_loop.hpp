@@ -12,7 +12,8 @@
 //   4. the schedule: interval, deadline, overrun                        schedule.hpp
 //   5. the supervisor: re-arm, state timeout                            supervisor.hpp
 //   6. the command: safe mode, nothing (no valid sample), zero torque (unconfigured), or
-//      the control step with its limits (Controller::step)
+//      the control step with its limits (Controller::step); the step that completes a run of
+//      saturation_steps saturated steps enters safe mode and publishes its command instead
 //
 // Firmware discipline: no heap, sizes fixed at compile time, bounded loops, templated on the
 // controller's scalar (float, double, fx::Fixed<F>). The tick is integer-only in the
@@ -151,6 +152,11 @@ class ControlLoop {
     typename Ctl::Command cmd{};
     ctl_.step(gate_.sample(), cmd);
     ++counters_.steps;
+    const bool saturated = (cmd.status & control::kStatusSaturated) != 0u;
+    if (supervisor_.after_step(saturated, s.saturation_steps, counters_)) {
+      out.faults |= supervisor_.latched();
+      return safe_command(out, control::kStatusSaturated);
+    }
     out.tau_Nm = cmd.tau_Nm;
     out.status = (cmd.status & ~std::uint32_t{control::kStatusConfigRejected}) | config_flag();
     count_command(out.status);
@@ -162,7 +168,8 @@ class ControlLoop {
   /// The statistics window since the last call, and a new window.
   WindowStats take_window() { return schedule_.take_window(); }
   Mode mode() const { return supervisor_.safe() ? Mode::kSafe : (configured() ? Mode::kRun : Mode::kUnconfigured); }
-  /// Latched faults (kFaultSafeMode, kFaultStateTimeout) and kFaultStateRejected.
+  /// Latched faults (kFaultSafeMode, kFaultStateTimeout, kFaultSaturation) and
+  /// kFaultStateRejected.
   std::uint32_t faults() const {
     return supervisor_.latched() | (gate_.last_rejected() ? std::uint32_t{kFaultStateRejected} : 0u);
   }
@@ -182,6 +189,7 @@ class ControlLoop {
     std::int64_t config_seq;      ///< seq of the request
     std::int64_t period_us;       ///< control period [us]
     std::int64_t timeout_us;      ///< state timeout: timeout_periods periods [us]
+    std::int32_t saturation_steps;  ///< saturated steps in a row that enter safe mode
     SafeSettings<Scalar, N> safe;
   };
 
@@ -199,6 +207,8 @@ class ControlLoop {
     const LoopSettings& ls = r.loop;
     if (ls.timeout_periods < kTimeoutPeriodsMin || ls.timeout_periods > kTimeoutPeriodsMax)
       return kConfigErrorLoopSettings;
+    if (ls.saturation_steps < kSaturationStepsMin || ls.saturation_steps > kSaturationStepsMax)
+      return kConfigErrorLoopSettings;
     for (int k = 0; k < N; ++k) {
       const double d = ls.safe_damping_Nms[k], t = ls.safe_tau_max_Nm[k];
       if (!(d >= 0.0 && d <= kSafeDampingMaxNms)) return kConfigErrorLoopSettings;
@@ -212,6 +222,7 @@ class ControlLoop {
     s.config_seq = r.seq;
     s.period_us = static_cast<std::int64_t>(std::llround(1e6 / r.config.rate_hz));
     s.timeout_us = r.loop.timeout_periods * s.period_us;
+    s.saturation_steps = r.loop.saturation_steps;
     for (int k = 0; k < N; ++k) {
       ok &= control::convert(r.loop.safe_damping_Nms[k], s.safe.damping_Nms[k]);
       ok &= control::convert(r.loop.safe_tau_max_Nm[k], s.safe.tau_max_Nm[k]);
@@ -232,8 +243,11 @@ class ControlLoop {
   }
 
   /// Safe mode: tau = -d o qd of the latest valid sample, bounded; every tick publishes one.
-  Outcome safe_command(Command& out) {
-    out.status = config_flag() | (configured() ? 0u : std::uint32_t{control::kStatusNotConfigured});
+  /// extra_status: flags of the step this command replaces (kStatusSaturated on the step
+  /// that entered safe mode by saturation).
+  Outcome safe_command(Command& out, std::uint32_t extra_status = 0u) {
+    out.status = extra_status | config_flag() |
+                 (configured() ? 0u : std::uint32_t{control::kStatusNotConfigured});
     if (configured()) {
       const bool clipped = Supervisor::safe_torque(settings_.value().safe, gate_.last_qd(), out.tau_Nm);
       out.status |= clipped ? std::uint32_t{control::kStatusTorqueLimit} : 0u;

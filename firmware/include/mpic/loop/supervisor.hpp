@@ -7,7 +7,12 @@
 //            after a longer gap, as in lockstep where lost states make no tick, still trips
 //            it), with half a period of tolerance for jitter; not on the tick whose sample
 //            re-armed (the gap it ends is the safe mode's, already answered)
-//   safe     entered by timeout or by request, latched (kFaultSafeMode, kFaultStateTimeout);
+//   saturation  saturation_steps control steps in a row whose command carries
+//            kStatusSaturated (a fixed-point value left its format: the torque is bounded
+//            but not the law's) -> safe mode on the step that completes the run, whose
+//            torque is then not published; a step without the flag ends the run
+//   safe     entered by timeout, saturation or request, latched (kFaultSafeMode with
+//            kFaultStateTimeout or kFaultSaturation);
 //            every tick then publishes tau = -d o qd (qd of the latest valid sample), clipped
 //            to +-safe_tau_max (control::clip, the controller's torque limit)
 //   re-arm   a request in safe mode waits at most the timeout for a fresh valid sample, which
@@ -88,6 +93,7 @@ class Supervisor {
         if (safe_) ++counters.rearms;
         safe_ = false;
         latched_ = 0;
+        saturated_run_ = 0;
         reset_controller = true;  // no slew limit against the torque before safe mode
       } else if (now_us > rearm_deadline_us_) {
         rearm_pending_ = false;
@@ -102,6 +108,20 @@ class Supervisor {
       ++counters.timeouts;
     }
     return reset_controller;
+  }
+
+  /// The outcome of a control step: saturated (its command carries kStatusSaturated),
+  /// limit the configuration's saturation_steps. True if this step completes a run of limit
+  /// saturated steps: safe mode is then entered, latched, and the step's torque must not be
+  /// published.
+  bool after_step(bool saturated, std::int32_t limit, LoopCounters& counters) {
+    saturated_run_ = saturated ? saturated_run_ + 1 : 0;
+    if (saturated_run_ < limit) return false;
+    saturated_run_ = 0;
+    safe_ = true;
+    latched_ |= kFaultSafeMode | kFaultSaturation;
+    ++counters.saturation_trips;
+    return true;
   }
 
   /// The safe-mode command: tau = -d o qd clipped to +-tau_max; true if a joint was clipped.
@@ -120,7 +140,7 @@ class Supervisor {
   }
 
   bool safe() const { return safe_; }
-  /// The latched faults (kFaultSafeMode, kFaultStateTimeout).
+  /// The latched faults (kFaultSafeMode, kFaultStateTimeout, kFaultSaturation).
   std::uint32_t latched() const { return latched_; }
 
  private:
@@ -128,6 +148,7 @@ class Supervisor {
   bool rearm_pending_ = false;
   std::int64_t rearm_deadline_us_ = 0;
   std::uint32_t latched_ = 0;
+  std::int32_t saturated_run_ = 0;  ///< consecutive saturated steps so far
   bool armed_ = false;             ///< a valid sample of a configured loop was seen
   std::int64_t last_valid_us_ = 0;  ///< loop time of the latest valid sample [us]
 };

@@ -46,6 +46,11 @@ inline constexpr std::int64_t kClockLimitUs = std::int64_t{1} << 61;
 /// has no default here: the configuration always carries it (the launcher sends 3).
 inline constexpr std::int32_t kTimeoutPeriodsMin = 1;
 inline constexpr std::int32_t kTimeoutPeriodsMax = 10000;
+/// saturation_steps range: that many consecutive steps with kStatusSaturated -> safe mode
+/// (kFaultSaturation). No default here either: the launcher sends kSaturationStepsDefault.
+inline constexpr std::int32_t kSaturationStepsMin = 1;
+inline constexpr std::int32_t kSaturationStepsMax = 10000;
+inline constexpr std::int32_t kSaturationStepsDefault = 3;
 inline constexpr double kSafeDampingMaxNms = 100.0;  ///< safe_damping_Nms in [0, 100]
 inline constexpr double kSafeTauMaxNm = 1000.0;      ///< safe_tau_max_Nm in (0, 1000]
 /// Control rates the loop's microsecond clock supports [Hz] (period 1 s .. 10 us).
@@ -56,7 +61,7 @@ inline constexpr double kRateMaxHz = 100000.0;
 inline constexpr std::int64_t kTrajectoryTimeMaxUs = 500000000;
 
 /// Version of the configuration layout (controller_config_t.VERSION).
-inline constexpr std::int32_t kConfigVersion = 1;
+inline constexpr std::int32_t kConfigVersion = 2;
 
 // ------------------------------------------------------------------ inputs and outputs
 /// Why a sample was rejected (kNone: accepted). kDecode is the adapter's (the message did
@@ -114,6 +119,7 @@ struct RawSample {
 /// Loop settings of a configuration (controller_config_t's loop fields).
 struct LoopSettings {
   std::int32_t timeout_periods;                  ///< no valid state this long -> safe mode
+  std::int32_t saturation_steps;                 ///< this many saturated steps in a row -> safe mode
   double safe_damping_Nms[kMaxJoints];           ///< safe mode joint damping [N m s/rad]
   double safe_tau_max_Nm[kMaxJoints];            ///< safe mode torque bound [N m]
 };
@@ -168,6 +174,7 @@ enum FaultBit : std::uint32_t {
   kFaultStateTimeout = 1u << 1,   ///< latched: no valid state within the timeout
   kFaultStateRejected = 1u << 2,  ///< the last state received was rejected
   kFaultOverrun = 1u << 3,        ///< this tick started after its deadline
+  kFaultSaturation = 1u << 4,     ///< latched: saturation_steps consecutive saturated steps
 };
 
 /// Mode of the loop (telemetry_t.MODE_*).
@@ -206,6 +213,7 @@ struct LoopCounters {
   std::int64_t mode_requests_unknown;    ///< mode requests of an unknown kind
   std::int64_t overruns;                 ///< ticks that started after their deadline
   std::int64_t saturated_steps;          ///< commands with kStatusSaturated
+  std::int64_t saturation_trips;         ///< entries into safe mode by saturation
   std::int64_t torque_limit_steps;       ///< ... kStatusTorqueLimit
   std::int64_t slew_limit_steps;         ///< ... kStatusSlewLimit
   std::int64_t near_singular_steps;      ///< ... kStatusNearSingular
