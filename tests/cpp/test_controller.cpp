@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <limits>
 #include <new>
@@ -316,6 +317,55 @@ struct Plant {
     }
   }
 };
+
+// The pivot floor of M(q)'s Cholesky factor is a quarter of min_j I_j / 4, a lower bound on
+// every pivot at every posture (params.hpp): over random arms of the envelope's extremes
+// (inertias down to 1e-5 kg m^2, masses and lengths over their whole ranges, the centre of
+// mass anywhere on the link) and random postures, every pivot is at least 4 times the floor.
+TEST(ControllerConfig, ThePivotFloorOfMIsBelowEveryPivotOfEveryArm) {
+  constexpr int kJ = 6;
+  std::uint32_t rng = 2024u;
+  const auto uniform = [&rng](double lo, double hi) {
+    rng = rng * 1664525u + 1013904223u;
+    return lo + (hi - lo) * static_cast<double>(rng >> 8) / 16777216.0;
+  };
+  const auto log_uniform = [&uniform](double lo, double hi) { return std::exp(uniform(std::log(lo), std::log(hi))); };
+  double worst_ratio = std::numeric_limits<double>::infinity();
+  for (int arm = 0; arm < 200; ++arm) {
+    Config c{};
+    c.num_joints = kJ;
+    model::DynamicsParams<double, kJ> dyn{};
+    for (int k = 0; k < kJ; ++k) {
+      const double l = log_uniform(0.05, 1.0), m = log_uniform(0.05, 20.0);
+      dyn.geometry.length_m[k] = c.length_m[k] = l;
+      dyn.mass_kg[k] = c.mass_kg[k] = m;
+      dyn.com_m[k] = c.com_m[k] = uniform(0.0, l);
+      dyn.inertia_kgm2[k] = c.inertia_kgm2[k] = log_uniform(1e-5, std::fmin(5.0, m * l * l));
+    }
+    const double floor = control::min_pivot_of<double, kJ>(c);
+    for (int posture = 0; posture < 50; ++posture) {
+      linalg::Vec<double, kJ> q{}, qd{};
+      for (int k = 0; k < kJ; ++k) q(k) = uniform(-3.14159, 3.14159);
+      const auto d = model::dynamics(dyn, q, qd);
+      // Cholesky pivots of M in double.
+      double l[kJ][kJ] = {};
+      for (int j = 0; j < kJ; ++j) {
+        double pivot = d.mass_matrix(j, j);
+        for (int k = 0; k < j; ++k) pivot -= l[j][k] * l[j][k];
+        worst_ratio = std::fmin(worst_ratio, pivot / floor);
+        ASSERT_GT(pivot, 4.0 * floor) << "arm " << arm << " posture " << posture << " pivot " << j;
+        l[j][j] = std::sqrt(pivot);
+        for (int i = j + 1; i < kJ; ++i) {
+          double v = d.mass_matrix(i, j);
+          for (int k = 0; k < j; ++k) v -= l[i][k] * l[j][k];
+          l[i][j] = v / l[j][j];
+        }
+      }
+    }
+  }
+  EXPECT_GT(worst_ratio, 4.0);
+  std::printf("smallest pivot / floor over the arms and postures: %.2f\n", worst_ratio);
+}
 
 TEST(ControllerHeap, HundredThousandClosedLoopStepsAllocateNothing) {
   static FixedCtl ctl;  // static storage, as on the target

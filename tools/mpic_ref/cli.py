@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import accuracy, commands, engines, firmware, hil, metrics, report, runio, scenarios, sim
+from . import accuracy, commands, engines, envelope, firmware, hil, metrics, report, runio, scenarios, sim
 
 SCALARS = engines.SCALARS
 DEFAULT_SCALAR = engines.DEFAULT_SCALAR
@@ -199,11 +199,16 @@ def _db(x: float) -> str:
 
 
 def cmd_accuracy(a) -> int:
-    names = list(dict.fromkeys(a.scenario or scenarios.SCENARIOS))
     try:
         firmware.load_library()
     except firmware.FirmwareLibraryError as exc:
         return _error(str(exc))
+    if a.arms is not None:
+        if a.scenario:
+            return _error("--arms and --scenario exclude each other")
+        return _envelope_accuracy(a)
+    a.states = accuracy.DEFAULT_STATES if a.states is None else a.states
+    names = list(dict.fromkeys(a.scenario or scenarios.SCENARIOS))
     print(f"accuracy: {len(names)} scenario(s) x {a.states} states (seed {a.seed}), firmware "
           f"builds {', '.join(accuracy.BUILDS)} vs the float64 reference, {a.jobs} processes ...",
           flush=True)
@@ -243,6 +248,53 @@ def cmd_accuracy(a) -> int:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps(_json(doc), indent=2) + "\n")
         print(f"wrote {out}")
+    return 0 if ok else 1
+
+
+WORST_SHOWN = 10
+
+
+def _envelope_accuracy(a) -> int:
+    states = envelope.DEFAULT_STATES if a.states is None else a.states
+    print(f"accuracy: {a.arms} random configurations of the envelope x {states} states (seed "
+          f"{a.seed}), firmware builds {', '.join(envelope.BUILDS)} vs the double build and the "
+          f"float64 reference, {a.jobs} processes ...", flush=True)
+    out = envelope.sweep(a.arms, states, a.seed, a.jobs, progress=envelope.progress_line)
+    sm = out["summary"]
+    rows = []
+    for kind, label in (("fixed_vs_double", "fixed vs double build"), ("fixed_vs_ref", "fixed vs reference"),
+                        ("float_vs_double", "float vs double build (float32 inputs)"),
+                        ("double_vs_ref", "double build vs reference")):
+        if kind in sm:
+            v = sm[kind]
+            rows.append([label, v["n"], _db(v["min_db"]), _db(v["p5_db"]), _db(v["median_db"])])
+    print(report.table(rows, ["SNR per configuration", "configurations", "min [dB]", "p5 [dB]",
+                              "median [dB]"]))
+    ok = True
+    for b, bar in envelope.BARS_DB.items():
+        below = sm[f"{b}_below_bar"]
+        ok &= below == 0 and sm["rejected"][b] == 0
+        print(f"{b}: {below} configuration(s) below the {bar:g}-dB bar, {sm['rejected'][b]} rejected")
+    ok &= sm["fixed_saturated_configs"] == 0
+    print(f"fixed: {sm['fixed_saturated_configs']} configuration(s) with a SATURATED state; "
+          f"double: {sm['rejected']['double']} rejected")
+    worst = sorted(out["cases"], key=lambda r: min(r["snr_db"].values(), default=-math.inf))[:WORST_SHOWN]
+    wrows = [[r["case"], r["joints"], r["virtual"], r["law"], " ".join(r["points"]),
+              "yes" if r["turn"] else "", r["gravity_mps2"], "yes" if r["friction"] else "",
+              "yes" if r["weighted"] else "", r["rate_hz"],
+              _db(r["snr_db"]["fixed_vs_double"]) if "fixed_vs_double" in r["snr_db"] else "rejected",
+              _db(r["snr_db"].get("float_vs_double", -math.inf)), _db(r["snr_db"].get("double_vs_ref", -math.inf))]
+             for r in worst]
+    print("\nworst configurations (by their lowest SNR):")
+    print(report.table(wrows, ["case", "N", "NV", "law", "points (coords dim @ link)", "turn", "g",
+                               "friction", "W", "rate [Hz]", "fixed [dB]", "float [dB]", "double vs ref [dB]"]))
+    print(f"\n{'all bars PASS' if ok else 'some bars FAIL'} (goal: fixed median "
+          f"{envelope.GOALS_DB['fixed']:g} dB); {out['wall_time_s']:.0f} s")
+    if a.out:
+        path = Path(a.out)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(_json(out), indent=2) + "\n")
+        print(f"wrote {path}")
     return 0 if ok else 1
 
 
@@ -322,6 +374,15 @@ tau_ref^2 / sum (tau_fw - tau_ref)^2), max |dtau| [N m], max |dtau| / rms(tau_re
 number of states whose firmware status had NEAR_SINGULAR or SATURATED.
 Bars: fixed >= {_A.BARS_DB['fixed']:g} dB (goal {_A.GOALS_DB['fixed']:g} dB), float >= {_A.BARS_DB['float']:g} dB.
 --out FILE.json also gets every number, the status counts and each build's worst state.
+
+--arms N: instead of the scenarios, N random configurations of the firmware's declared
+envelope (docs/envelope.md: arms of 2..6 joints, task layouts, targets, gravity, friction,
+weights, rates; tools/mpic_ref/envelope.py), --states states each (default
+{envelope.DEFAULT_STATES} with --arms), configuration i drawn by default_rng([seed, i]). Printed:
+per build the minimum, 5th percentile and median of the per-configuration SNR (fixed and
+float against the double build, fixed and double against the reference), the configurations
+below each bar, those with a SATURATED state and those a build rejected, and the worst
+configurations; a progress line on stderr while it runs.
 Exit status: 0 all bars pass, 1 a bar fails, 2 bad arguments or no firmware library."""
 
 
@@ -426,8 +487,11 @@ def build_parser() -> argparse.ArgumentParser:
         description=ACCURACY_HELP)
     ac.add_argument("--scenario", action="append", choices=list(scenarios.SCENARIOS),
                     metavar="NAME", help="a scenario (repeatable; default: all seven)")
-    ac.add_argument("--states", type=_positive(int), default=accuracy.DEFAULT_STATES, metavar="N",
-                    help="states per scenario (default %(default)d)")
+    ac.add_argument("--states", type=_positive(int), default=None, metavar="N",
+                    help=f"states per scenario (default {accuracy.DEFAULT_STATES}; with --arms: per "
+                         f"configuration, default {envelope.DEFAULT_STATES})")
+    ac.add_argument("--arms", type=_positive(int), default=None, metavar="N",
+                    help="N random configurations of the envelope instead of the scenarios")
     ac.add_argument("--seed", type=int, default=accuracy.DEFAULT_SEED, metavar="S",
                     help="random seed of the perturbations (default %(default)d)")
     ac.add_argument("--out", default=None, metavar="FILE.json", help="also write the numbers here")

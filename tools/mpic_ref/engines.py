@@ -14,7 +14,7 @@ prints, how runs are spread over processes -- is the data of ENGINES.
 from __future__ import annotations
 
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -189,6 +189,17 @@ def pool_map(fn, tasks, jobs):
         return [fn(t) for t in tasks]
     with ProcessPoolExecutor(max_workers=min(jobs, len(tasks))) as ex:
         return list(ex.map(fn, tasks))
+
+
+def pool_imap(fn, tasks, jobs):
+    """fn(t) for t in tasks as each finishes (in any order), in up to jobs worker processes."""
+    if jobs <= 1 or len(tasks) <= 1:
+        for t in tasks:
+            yield fn(t)
+        return
+    with ProcessPoolExecutor(max_workers=min(jobs, len(tasks))) as ex:
+        for f in as_completed([ex.submit(fn, t) for t in tasks]):
+            yield f.result()
 
 
 def _task(name: str, engine: str, s: Settings, duration_s: float):

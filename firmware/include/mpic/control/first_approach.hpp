@@ -10,6 +10,9 @@
 // dropped columns are replaced by the identity).
 #pragma once
 
+#include <limits>
+#include <type_traits>
+
 #include "mpic/control/levels.hpp"
 #include "mpic/control/params.hpp"
 #include "mpic/control/step_data.hpp"
@@ -18,6 +21,9 @@
 namespace mpic::control {
 
 namespace detail {
+
+/// Relative pivot floor of masked_spd_inverse.
+inline constexpr double kSpdRelFloor = 1e-12;
 
 /// The inverse of the SPD block of a on the kept rows and columns (zero elsewhere), by
 /// Cholesky with the dropped rows and columns replaced by the identity: the same
@@ -37,9 +43,20 @@ void masked_spd_inverse(const Mat<T, N, N>& a, const bool (&keep)[linalg::detail
       id(i, j) = eye;
     }
   }
+  // The pivot floor, relative to the largest kept diagonal entry (the matrix's own scale):
+  // H_A, E and U^T S U are positive definite on the kept columns by construction, so a pivot
+  // at the floor is a numerically broken factor whatever the units (a stiff target under a
+  // small weight has H_K ~ 1e-7 m/N). Fixed point: at least one LSB.
+  W scale = TOps::zero();
+  for (int i = 0; i < N; ++i) scale = TOps::select(keep[i] && scale < m(i, i), m(i, i), scale);
+  W floor = linalg::multiply<W>(konst<RelTol<S>>(kSpdRelFloor), scale);
+  if constexpr (std::is_floating_point_v<W>) {
+    floor = TOps::select(floor > TOps::zero(), floor, std::numeric_limits<W>::min());
+  } else {
+    floor = TOps::select(floor.raw() < 1, W::epsilon(), floor);
+  }
   linalg::CholeskyFactor<W, N> f{};
-  constexpr W kFloor = konst<W>(1e-6);
-  (void)linalg::cholesky_factor(m, kFloor, f);
+  (void)linalg::cholesky_factor(m, floor, f);
   Mat<TI, N, N> inv{};
   linalg::cholesky_solve<CholTmp<S>>(f, id, inv);
   using IOps = linalg::ScalarOps<TI>;

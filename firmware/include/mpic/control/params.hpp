@@ -12,6 +12,10 @@
 // (ConfigError::kRange), never a saturation in every step.
 #pragma once
 
+#include <cmath>
+#include <limits>
+#include <type_traits>
+
 #include "mpic/control/block3.hpp"
 #include "mpic/control/config.hpp"
 #include "mpic/control/precise_deviation.hpp"
@@ -50,6 +54,7 @@ struct Params {
   static constexpr int kVR = kVirtualBlock<NV>;
   model::DynamicsParams<S, N> dyn;
   model::DynamicsConstants<S, N> dyn_constants;  ///< dynamics_constants(dyn)
+  Inertia<S> min_pivot_kgm2;         ///< Cholesky pivot floor of M(q): min_pivot_of(config)
   Law law;
   bool use_52;                       ///< dissipation (52) rather than (51)
   Damping<S> d_Nms;                  ///< d of (51), (52) [N m s/rad]
@@ -130,6 +135,28 @@ bool compile_point(const PointConfig& pc, double dt_s, PointParams<S>& pp) {
 
 }  // namespace detail
 
+/// The pivot floor of M(q)'s Cholesky factor [kg m^2], a quarter of a rigorous lower bound
+/// on every pivot at every posture. Every pivot of M is at least its smallest eigenvalue, and
+/// M(q) >= M_rot = sum_j I_j w_j w_j^T (the links' rotational energy about their centres, w_j
+/// the row of ones up to link j: the translational energy only adds a PSD term), whose
+/// inverse is tridiagonal, U^-1 diag(1 / I) U^-T with U^-1 bidiagonal (1, -1), with absolute
+/// row sums at most 4 / min_j I_j (Gershgorin): lambda_min(M(q)) >= min_j I_j / 4. A pivot at
+/// the floor therefore means a numerically broken factor, never a light arm. Positive: an arm
+/// with a link of zero inertia gets the smallest positive value of the type (its M can be
+/// singular).
+template <typename S, int N>
+Inertia<S> min_pivot_of(const Config& c) {
+  double i_min = c.inertia_kgm2[0];
+  for (int k = 1; k < N; ++k) i_min = std::fmin(i_min, c.inertia_kgm2[k]);
+  Inertia<S> floor{};
+  const bool fits = convert(i_min / 16.0, floor);
+  if constexpr (std::is_floating_point_v<Inertia<S>>) {
+    return fits && floor > Inertia<S>(0) ? floor : std::numeric_limits<Inertia<S>>::min();
+  } else {
+    return fits && floor.raw() > 0 ? floor : Inertia<S>::epsilon();
+  }
+}
+
 /// Compile the validated configuration c (validate_config) into p: kOk, or kRange if a
 /// parameter does not fit its format (p is then partly written: compile into a staging copy).
 template <typename S, int N, int NV>
@@ -151,6 +178,7 @@ ConfigError compile_params(const Config& c, Params<S, N, NV>& p) {
   }
   cv(c.gravity_mps2, p.dyn.gravity_mps2);
   model::dynamics_constants(p.dyn, p.dyn_constants);
+  p.min_pivot_kgm2 = min_pivot_of<S, N>(c);
   p.law = c.law;
   p.use_52 = c.law != Law::kConventional && NV > 0;
   cv(c.d_Nms, p.d_Nms);

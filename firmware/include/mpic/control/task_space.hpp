@@ -70,9 +70,8 @@ MPIC_STAGE void task_mobility(const Params<S, N, NV>& p, const model::ArmMotion<
                    const Vec<Rate<S>, N>& qd_radps, StepData<S, N, NV>& d) {
   constexpr int kRows = kTaskRows<NV>;
   model::dynamics(p.dyn, p.dyn_constants, motion, qd_radps, d.dyn);
-  constexpr Inertia<S> kMinPivot = detail::konst<Inertia<S>>(1e-4);  // [kg m^2]
   linalg::CholeskyFactor<Inertia<S>, N> chol;
-  d.m_ok = linalg::cholesky_factor(d.dyn.mass_matrix, kMinPivot, chol) == linalg::Status::kOk;
+  d.m_ok = linalg::cholesky_factor(d.dyn.mass_matrix, p.min_pivot_kgm2, chol) == linalg::Status::kOk;
   Mat<S, N, kRows> jt;
   linalg::transpose(d.jc, jt);
   Mat<HalfMobility<S>, N, kRows> y_half;

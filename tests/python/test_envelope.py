@@ -1,0 +1,119 @@
+"""The envelope's random configurations (tools/mpic_ref/envelope.py) against the firmware builds
+and the float64 reference, at a fixed seed: the generator stays inside the envelope and what the
+firmware's validation accepts, the double build realises the reference's law on every state
+where both find the same ranks (gravity, friction, two virtual end-points, weights, polar
+turns, rates 100 Hz..10 kHz included), and the fixed build never gives a wrong torque without
+flagging it."""
+import json
+
+import numpy as np
+import pytest
+
+from mpic_ref import cli, envelope, firmware
+from mpic_ref import controller as ctl
+
+SEED = 0
+CASES = 60
+STATES = 12
+# Found by the sweep and fixed: an absolute pivot floor of M's Cholesky factor (1e-4 kg m^2:
+# case 19's light arm) and of the first approach's SPD inverses (1e-6: case 69's stiff target
+# under a small weight).
+REGRESSION_CASES = (19, 69)
+AGREE_REL = 1e-8  # |tau_double - tau_ref| / |tau_ref| per state
+
+
+def _case(i: int, states: int = STATES) -> envelope.Case:
+    return envelope.random_case(np.random.default_rng([SEED, i]), i, states)
+
+
+@pytest.fixture(scope="module")
+def cases():
+    return [_case(i) for i in (*range(CASES), *REGRESSION_CASES)]
+
+
+def test_the_draw_is_inside_the_envelope_and_reproducible(cases):
+    for c in cases:
+        arm = c.scenario.arm
+        L = np.array([l.length_m for l in arm.links])
+        m = np.array([l.mass_kg for l in arm.links])
+        I = np.array([l.inertia_kgm2 for l in arm.links])
+        assert envelope.JOINTS[0] <= arm.n <= envelope.JOINTS[1]
+        assert np.all((L >= envelope.LENGTH_M[0]) & (L <= envelope.LENGTH_M[1]))
+        assert L.max() / L.min() <= envelope.LENGTH_RATIO * (1 + 1e-12)
+        assert np.all((m >= envelope.MASS_KG[0]) & (m <= envelope.MASS_KG[1]))
+        assert m.max() / m.min() <= envelope.MASS_RATIO * (1 + 1e-12)
+        assert np.all((I >= envelope.INERTIA_KGM2[0]) & (I <= np.minimum(envelope.INERTIA_KGM2[1], m * L * L)))
+        assert 0 <= arm.gravity_mps2 <= envelope.GRAVITY_MPS2
+        assert envelope.RATE_HZ[0] <= c.rate_hz <= envelope.RATE_HZ[1]
+        assert len(c.cfg.virtual_points) <= min(envelope.MAX_VIRTUAL, arm.n - 1)
+        assert np.all(np.abs(c.QD) <= envelope.QD_MAX_RADPS)
+    again = _case(7)
+    assert np.array_equal(again.Q, cases[7].Q) and again.describe() == cases[7].describe()
+    kinds = {(c.cfg.law, len(c.cfg.virtual_points)) for c in cases}
+    assert {(law, nv) for law in (ctl.CONVENTIONAL, ctl.FIRST, ctl.SECOND) for nv in (0, 1, 2)} <= kinds
+    assert any(c.scenario.arm.gravity_mps2 > 0 for c in cases)
+    assert any(any(b > 0 for b in c.scenario.arm.friction_Nms) for c in cases)
+    assert any(c.cfg.W is not None for c in cases)
+    assert any(c.cfg.end_effector.point.coords == "polar" for c in cases)
+
+
+def test_the_double_build_realises_the_reference_law(cases):
+    """Every case is accepted by the float and double builds (every shape), and the double
+    build's torque agrees with the reference's to AGREE_REL wherever the two find the same
+    ranks. (Where they do not, the rank thresholds differ by design: docs/controller.md.)"""
+    compared = mismatched = 0
+    for c in cases:
+        args = (c.t, c.Q, c.QD, c.FE, c.FV)
+        with firmware.FirmwareController(c.scenario, c.rate_hz, "float", cfg=c.cfg):
+            pass
+        with firmware.FirmwareController(c.scenario, c.rate_hz, "double", cfg=c.cfg) as fd:
+            C = fd.evaluate_samples(fd.samples(*args))
+        tau = C["tau_Nm"][:, : c.scenario.arm.n]
+        ref = ctl.Controller(c.scenario.arm, c.cfg, np.asarray(c.scenario.q0))
+        for s in range(c.t.size):
+            tr, info = ref.evaluate(c.t[s], c.Q[s], c.QD[s], c.FE[s], c.FV[s], return_info=True)
+            if list(C["level_rank"][s][: len(info.level_ranks)]) != list(info.level_ranks):
+                mismatched += 1
+                continue
+            compared += 1
+            err = np.linalg.norm(tau[s] - tr) / max(np.linalg.norm(tr), 1e-300)
+            assert err <= AGREE_REL, (f"case {c.index} state {s}: relative torque error {err:.3g}",
+                                      c.describe())
+    assert compared >= 0.9 * (compared + mismatched)
+
+
+def test_the_fixed_build_flags_every_wrong_torque(cases):
+    """Where the fixed build accepts a configuration, a state whose torque is more than 1 % off
+    the double build's carries SATURATED: a wrong torque is never silent."""
+    accepted = 0
+    for c in cases:
+        args = (c.t, c.Q, c.QD, c.FE, c.FV)
+        try:
+            with firmware.FirmwareController(c.scenario, c.rate_hz, "fixed", cfg=c.cfg) as ff:
+                tf, sf = ff.evaluate_many(*args)
+        except ValueError as exc:
+            assert "out_of_range" in str(exc)  # the fixed formats' range check, nothing else
+            continue
+        accepted += 1
+        with firmware.FirmwareController(c.scenario, c.rate_hz, "double", cfg=c.cfg) as fd:
+            td, _ = fd.evaluate_many(*args)
+        err = np.linalg.norm(tf - td, axis=1) / np.maximum(np.linalg.norm(td, axis=1), 1e-300)
+        silent = (err > 1e-2) & ((sf & firmware.STATUS_SATURATED) == 0)
+        assert not silent.any(), (c.index, err[silent], c.describe())
+    assert accepted > 0
+
+
+def test_the_sweep_command_reports_and_writes_json(tmp_path, capsys):
+    out = tmp_path / "sweep.json"
+    code = cli.main(["accuracy", "--arms", "4", "--states", "5", "--seed", "3", "--jobs", "1",
+                     "--out", str(out)])
+    text = capsys.readouterr().out
+    doc = json.loads(out.read_text())
+    assert doc["arms"] == 4 and doc["states_per_arm"] == 5 and len(doc["cases"]) == 4
+    assert "double build vs reference" in text and "worst configurations" in text
+    sm = doc["summary"]
+    ok = all(sm[f"{b}_below_bar"] == 0 and sm["rejected"][b] == 0 for b in envelope.BARS_DB) \
+        and sm["fixed_saturated_configs"] == 0
+    assert code == (0 if ok else 1)
+    assert doc["summary"]["double_vs_ref"]["n"] == 4
+    assert cli.main(["accuracy", "--arms", "2", "--scenario", "fig7"]) == 2
