@@ -24,8 +24,8 @@ const char* usage_text() {
          "  --mode M          lockstep (default): a command per state, on sample time;\n"
          "                    realtime: own periodic loop at --rate\n"
          "  --rate HZ         realtime loop rate [Hz], default 1000\n"
-         "  --scalar S        fixed (default, the firmware's build; all shapes), float or double\n"
-         "                    (3 or 6 joints with 1 virtual end-point)\n"
+         "  --scalar S        fixed (default, the firmware's build), float or double (every\n"
+         "                    shape in each)\n"
          "  --max-idle-s S    exit after S seconds without any message (default 0: never)\n"
          "  --spin            lockstep: poll LCM without sleeping (one busy core; lower latency)\n"
          "Exits on SIGINT/SIGTERM, publishing a final telemetry_t on MPIC_TELEMETRY.\n";

@@ -62,7 +62,7 @@ enum class NodeMode { kLockstep, kRealtime };
 struct FirmwareNodeOptions {
   int joints = 6;                      ///< N, 2..6 (must match the configuration and states)
   int virtual_points = 1;              ///< NV, 0..2
-  NodeScalar scalar = NodeScalar::kFixed;  ///< fixed: all shapes; float/double: (3, 1), (6, 1)
+  NodeScalar scalar = NodeScalar::kFixed;  ///< every shape in each scalar
   NodeMode mode = NodeMode::kLockstep;
   double rate_hz = 1000.0;             ///< realtime: the loop's rate [Hz]; a configuration
                                        ///< of another rate_hz is rejected (ERROR_LOOP_SETTINGS)

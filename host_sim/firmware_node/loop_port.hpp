@@ -50,24 +50,15 @@ class LoopPort {
   virtual std::int64_t clock_us() const = 0;
 };
 
-/// The scenarios' shapes: 3 joints and 6 joints, each with 1 virtual end-point.
-using ScenarioShapes = host::ShapeList<host::Shape<3, 1>, host::Shape<6, 1>>;
-
-/// The loops built per scalar. Fixed<25> (the firmware's build): every shape, N 2..6 x NV
-/// 0..2. float and double: the scenarios' shapes (3, 1) and (6, 1) (build time: each
-/// instantiation costs ~25 s of compiler).
+/// The loops built per scalar: every shape, N 2..6 x NV 0..2, for Fixed<25> (the firmware's
+/// build), float and double alike, so that a user compares the builds on their own arm.
 template <host::ScalarKind K>
 struct NodeShapes {
-  using type = ScenarioShapes;
-};
-template <>
-struct NodeShapes<host::ScalarKind::kFixed> {
   using type = host::AllShapes;
 };
 
 /// NodeShapes in words, for the error of a shape that is not built.
-inline constexpr const char* kNodeShapesText =
-    "fixed: 2..6 joints x 0..2 virtual; float and double: 3 or 6 joints with 1 virtual end-point";
+inline constexpr const char* kNodeShapesText = "every scalar: 2..6 joints x 0..2 virtual end-points";
 
 /// A new loop of (Scalar, N, NV) (defined in loop_port_impl.hpp, instantiated in
 /// loop_port_*.cpp).

@@ -513,8 +513,7 @@ TEST(FirmwareNodeShapes, TheNodeBuildsExactlyTheListedShapesAndNamesTheOthers) {
         o.scalar = s;
         o.joints = n;
         o.virtual_points = nv;
-        const bool built = s == NodeScalar::kFixed ? n >= 2 && n <= 6 && nv >= 0 && nv <= 2
-                                                   : (n == 3 || n == 6) && nv == 1;
+        const bool built = n >= 2 && n <= 6 && nv >= 0 && nv <= 2;
         if (built) {
           EXPECT_NO_THROW({ FirmwareNode node(lcm, o); }) << n << " " << nv;
           continue;
@@ -526,8 +525,7 @@ TEST(FirmwareNodeShapes, TheNodeBuildsExactlyTheListedShapesAndNamesTheOthers) {
           EXPECT_EQ(std::string(e.what()),
                     std::string("no ") + mpic::host::scalar_name(s) + " control loop for " + std::to_string(n) +
                         " joints and " + std::to_string(nv) +
-                        " virtual end-points (fixed: 2..6 joints x 0..2 virtual; float and double: 3 or 6 "
-                        "joints with 1 virtual end-point)");
+                        " virtual end-points (every scalar: 2..6 joints x 0..2 virtual end-points)");
         }
       }
     }
@@ -538,10 +536,10 @@ TEST(FirmwareNodeShapes, EachShapeAnswersAStateWithItsJoints) {
   // The loop picked for (n, nv) is that shape's: an unconfigured state of n joints and nv
   // virtual end-points is answered with zero torque on n joints (a wrong shape would reject it).
   using mpic::hil::NodeScalar;
-  const std::pair<NodeScalar, std::pair<int, int>> shapes[] = {
-      {NodeScalar::kFixed, {2, 0}}, {NodeScalar::kFixed, {4, 2}}, {NodeScalar::kFixed, {6, 1}},
-      {NodeScalar::kFloat, {3, 1}}, {NodeScalar::kFloat, {6, 1}}, {NodeScalar::kDouble, {3, 1}},
-      {NodeScalar::kDouble, {6, 1}}};
+  std::vector<std::pair<NodeScalar, std::pair<int, int>>> shapes;
+  for (NodeScalar s : {NodeScalar::kFixed, NodeScalar::kFloat, NodeScalar::kDouble})
+    for (int n = 2; n <= 6; ++n)
+      for (int nv = 0; nv <= 2; ++nv) shapes.push_back({s, {n, nv}});
   for (const auto& [scalar, shape] : shapes) {
     lcm::LCM lcm("memq://");
     Recorder rec;
