@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <string>
 
 #include "mpic/host/shapes.hpp"
 #include "mpic_ctl.h"
@@ -20,6 +21,8 @@ class ControllerBase {
   virtual std::int32_t configure(const mpic_ctl_config& c) = 0;
   virtual std::uint32_t run(const mpic_ctl_sample& s, mpic_ctl_command& out, bool memory) = 0;
   virtual void reset() = 0;
+  /// The last configure()'s envelope violation in words ("" if none).
+  virtual std::string config_detail() const = 0;
 };
 
 /// The shapes of every scalar: N = 2..6 x NV = 0..2 (MPIC_CTL_MAX_JOINTS, MPIC_CTL_MAX_VIRTUAL).

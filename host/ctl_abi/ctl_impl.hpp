@@ -11,6 +11,7 @@
 #include "ctl_base.hpp"
 #include "mpic/control/config_copy.hpp"
 #include "mpic/control/controller.hpp"
+#include "mpic/host/envelope_text.hpp"
 #include "mpic/loop/wire.hpp"
 #include "mpic_ctl.h"
 
@@ -58,6 +59,7 @@ class ControllerImpl final : public ControllerBase {
     return out.status;
   }
   void reset() override { ctl_.reset(); }
+  std::string config_detail() const override { return host::envelope_text(ctl_.last_violation()); }
 
  private:
   Ctl ctl_{};

@@ -3,7 +3,10 @@
 // the handle's controller.
 #include "mpic_ctl.h"
 
+#include <algorithm>
+#include <cstring>
 #include <new>
+#include <string>
 
 #include "ctl_base.hpp"
 #include "mpic/control/config.hpp"
@@ -62,8 +65,18 @@ void mpic_ctl_reset(mpic_ctl* ctl) {
 }
 
 const char* mpic_ctl_error_name(int32_t code) {
-  if (code < 0 || code > MPIC_CTL_E_MODEL) return "unknown";
+  if (code < 0 || code > MPIC_CTL_E_ENVELOPE) return "unknown";
   return mpic::control::config_error_name(static_cast<mpic::control::ConfigError>(code));
+}
+
+int32_t mpic_ctl_config_detail(const mpic_ctl* ctl, char* buf, int32_t size) {
+  const std::string text = ctl != nullptr ? ctl->impl->config_detail() : std::string();
+  if (buf != nullptr && size > 0) {
+    const std::size_t n = std::min(text.size(), static_cast<std::size_t>(size - 1));
+    std::memcpy(buf, text.data(), n);
+    buf[n] = '\0';
+  }
+  return static_cast<int32_t>(text.size());
 }
 
 }  // extern "C"

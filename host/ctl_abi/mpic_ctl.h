@@ -109,7 +109,8 @@ enum {
   MPIC_CTL_E_LAW = 9,             /* unknown law */
   MPIC_CTL_E_RATE = 10,           /* rate_hz <= 0 */
   MPIC_CTL_E_WEIGHT = 11,         /* W_diag has a zero among non-zero entries */
-  MPIC_CTL_E_MODEL = 12           /* a link length or mass <= 0, or the centre of mass off the link */
+  MPIC_CTL_E_MODEL = 12,          /* a link length or mass <= 0, or the centre of mass off the link */
+  MPIC_CTL_E_ENVELOPE = 13        /* outside the declared envelope: mpic_ctl_config_detail says where */
 };
 
 typedef struct mpic_ctl mpic_ctl;
@@ -132,6 +133,10 @@ uint32_t mpic_ctl_evaluate_many(mpic_ctl* ctl, const mpic_ctl_sample* samples,
 void mpic_ctl_reset(mpic_ctl* ctl);
 /* Name of an error code of configure ("ok", "not_symmetric", ...); never NULL. */
 const char* mpic_ctl_error_name(int32_t code);
+/* Why the last configure was rejected with MPIC_CTL_E_ENVELOPE, in words (the parameter, where,
+ * its value and the limit), NUL-terminated into buf of size bytes (truncated); "" otherwise.
+ * Returns the length of the whole text. */
+int32_t mpic_ctl_config_detail(const mpic_ctl* ctl, char* buf, int32_t size);
 
 #ifdef __cplusplus
 }

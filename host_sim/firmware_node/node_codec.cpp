@@ -8,6 +8,7 @@
 #include <lcm/lcm-cpp.hpp>
 
 #include "mpic/control/config_copy.hpp"
+#include "mpic/host/envelope_text.hpp"
 
 namespace mpic::hil::codec {
 
@@ -115,6 +116,7 @@ mpic::config_ack_t ack_message(const loop::ConfigAck& a, std::int64_t utime_us) 
   ack.accepted = a.accepted ? 1 : 0;
   ack.error = a.error;
   ack.error_name = a.error_name;
+  ack.detail = host::envelope_text(a.violation);
   return ack;
 }
 

@@ -202,7 +202,8 @@ int PlantNode::configure() {
     stats_.config_error = ack_.error;
     stats_.config_error_name = ack_.error_name;
     return fail(kExitConfigRejected, "the firmware rejected configuration seq " + std::to_string(config_seq_) +
-                                         ": error " + std::to_string(ack_.error) + " (" + ack_.error_name + ")");
+                                         ": error " + std::to_string(ack_.error) + " (" + ack_.error_name + ")" +
+                                         (ack_.detail.empty() ? std::string() : ": " + ack_.detail));
   }
   return kExitOk;
 }

@@ -858,13 +858,19 @@ TYPED_TEST(ControlLoopTyped, RejectedConfigKeepsTheRunningOneAndAnswersItsCode) 
        loop::kConfigErrorLoopSettings},
       {"NaN safe torque bound", [](loop::ConfigRequest& r) { r.loop.safe_tau_max_Nm[0] = std::nan(""); },
        loop::kConfigErrorLoopSettings},
-      {"rate 1 MHz", [](loop::ConfigRequest& r) { r.config.rate_hz = 1e6; }, loop::kConfigErrorLoopSettings},
+      {"rate 1 MHz (outside the envelope)", [](loop::ConfigRequest& r) { r.config.rate_hz = 1e6; },
+       static_cast<std::int32_t>(control::ConfigError::kEnvelope)},
+      {"link mass 25 kg (outside the envelope)", [](loop::ConfigRequest& r) { r.config.mass_kg[1] = 25.0; },
+       static_cast<std::int32_t>(control::ConfigError::kEnvelope)},
       {"non-symmetric K", [](loop::ConfigRequest& r) { r.config.end_effector.K[0][1] = 1.0; },
        static_cast<std::int32_t>(control::ConfigError::kNotSymmetric)},
       {"num_joints 4", [](loop::ConfigRequest& r) { r.config.num_joints = 4; },
        static_cast<std::int32_t>(control::ConfigError::kSize)},
-      {"stiffness beyond the Q format", [](loop::ConfigRequest& r) { r.config.end_effector.K[1][1] = 1e9; },
-       std::is_floating_point_v<TypeParam> ? 0 : static_cast<std::int32_t>(control::ConfigError::kRange)},
+      // Inside the envelope, beyond the fixed formats: M_eff^-1 K_t = 8e5 1/s^2 (Q14: +-32768).
+      {"stiffness beyond the Q format", [](loop::ConfigRequest& r) {
+         r.config.end_effector.M[1][1] = 0.01;
+         r.config.end_effector.K[1][1] = 20000.0;
+       }, std::is_floating_point_v<TypeParam> ? 0 : static_cast<std::int32_t>(control::ConfigError::kRange)},
   };
   auto a = configured_loop<TypeParam>();
   auto b = configured_loop<TypeParam>();
@@ -918,7 +924,8 @@ TEST(ControlLoopConfig, ARangeRejectionDoesNotDisturbAnAcceptedPendingConfigurat
   ASSERT_TRUE(a->configure(first).accepted);
   ASSERT_TRUE(b->configure(first).accepted);
   loop::ConfigRequest bad = circle_request(2);
-  bad.config.end_effector.K[1][1] = 1e9;
+  bad.config.end_effector.M[1][1] = 0.01;  // inside the envelope, M_eff^-1 K_t beyond its format
+  bad.config.end_effector.K[1][1] = 20000.0;
   const loop::ConfigAck ack = a->configure(bad);
   EXPECT_EQ(ack.error, static_cast<std::int32_t>(control::ConfigError::kRange));
   Loop<S>::Command ca{}, cb{};

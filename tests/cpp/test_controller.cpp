@@ -156,10 +156,12 @@ TEST(ControllerConfig, RejectsWithSpecificCodesAndKeepsThePrevious) {
       {"link out of range", [](Config& c) { c.end_effector.link = 7; }, ConfigError::kPoint},
       {"more joints than compiled", [](Config& c) { c.num_joints = 7; }, ConfigError::kSize},
       {"virtual points differ", [](Config& c) { c.num_virtual = 2; }, ConfigError::kSize},
-      {"stiffness out of Q range", [](Config& c) { c.end_effector.K[1][1] = 1e9; }, ConfigError::kRange},
-      // Fixed point holds a link as a Q27 vector in the dynamics (+-4 m): 5 m is out of range
-      // there although it fits the lengths' Q25 (+-16 m).
-      {"link beyond the dynamics' range", [](Config& c) { c.length_m[5] = 5.0; }, ConfigError::kRange},
+      // Inside the envelope, beyond the fixed formats: M_eff^-1 K_t = 1.25e6 1/s^2 (Q14: +-32768).
+      {"stiffness out of Q range", [](Config& c) {
+         c.end_effector.M[1][1] = 0.01;
+         c.end_effector.K[1][1] = 20000.0;
+       }, ConfigError::kRange},
+      {"link outside the envelope", [](Config& c) { c.length_m[5] = 5.0; }, ConfigError::kEnvelope},
       {"rate 0", [](Config& c) { c.rate_hz = 0.0; }, ConfigError::kRate},
       {"unknown law", [](Config& c) { c.law = static_cast<control::Law>(7); }, ConfigError::kLaw},
       {"polar with dim 3", [](Config& c) { c.end_effector.coords = control::Coords::kPolar; }, ConfigError::kTask},
@@ -188,6 +190,92 @@ TEST(ControllerConfig, RejectsWithSpecificCodesAndKeepsThePrevious) {
   EXPECT_EQ(cmd.status & control::kStatusConfigRejected, 0u);
 }
 
+// Every limit of the envelope (envelope.hpp) rejects with kEnvelope and says where: the
+// parameter, the joint or the point and axis, the value and the limit it crossed; a
+// configuration at the limits is accepted. Float: the envelope does not depend on the scalar.
+TEST(ControllerConfig, OutsideTheEnvelopeIsRejectedNamingTheParameterValueAndLimit) {
+  using control::EnvelopeParam;
+  struct Case {
+    const char* what;
+    void (*mutate)(Config&);
+    EnvelopeParam param;
+    int joint, point, axis;
+    double value, limit;
+    bool above;
+  };
+  const Case cases[] = {
+      {"long link", [](Config& c) { c.length_m[2] = 1.5; }, EnvelopeParam::kLength, 3, -1, 0, 1.5, 1.0, true},
+      {"short link", [](Config& c) {
+         c.length_m[0] = 0.04;
+         c.com_m[0] = 0.02;
+       }, EnvelopeParam::kLength, 1, -1, 0, 0.04, 0.05, false},
+      {"heavy link", [](Config& c) { c.mass_kg[1] = 25.0; }, EnvelopeParam::kMass, 2, -1, 0, 25.0, 20.0, true},
+      {"mass ratio", [](Config& c) {
+         c.mass_kg[0] = 20.0;
+         c.mass_kg[5] = 0.3;
+         c.inertia_kgm2[5] = 0.01;
+       },
+       EnvelopeParam::kMassRatio, 0, -1, 0, 20.0 / 0.3, 50.0, true},
+      {"tiny inertia", [](Config& c) { c.inertia_kgm2[5] = 1e-6; }, EnvelopeParam::kInertia, 6, -1, 0, 1e-6, 1e-5, false},
+      {"inertia above m L^2", [](Config& c) { c.inertia_kgm2[3] = 0.5; },
+       EnvelopeParam::kInertiaOverMl2, 4, -1, 0, 0.5, 3.0 * 0.4 * 0.4, true},
+      {"friction", [](Config& c) { c.friction_Nms[2] = 6.0; }, EnvelopeParam::kFriction, 3, -1, 0, 6.0, 5.0, true},
+      {"gravity", [](Config& c) { c.gravity_mps2 = 10.0; }, EnvelopeParam::kGravity, 0, -1, 0, 10.0, 9.81, true},
+      {"d", [](Config& c) { c.d_Nms = 11.0; }, EnvelopeParam::kDissipation, 0, -1, 0, 11.0, 10.0, true},
+      {"slow rate", [](Config& c) { c.rate_hz = 50.0; }, EnvelopeParam::kRate, 0, -1, 0, 50.0, 100.0, false},
+      {"fast rate", [](Config& c) { c.rate_hz = 20000.0; }, EnvelopeParam::kRate, 0, -1, 0, 20000.0, 10000.0, true},
+      {"light target", [](Config& c) { c.end_effector.M[1][1] = 0.005; },
+       EnvelopeParam::kTargetMass, 0, 0, 2, 0.005, 0.01, false},
+      {"heavy angular target", [](Config& c) { c.virtual_points[0].M[2][2] = 3.0; },
+       EnvelopeParam::kTargetMass, 0, 1, 3, 3.0, 2.0, true},
+      {"viscous target", [](Config& c) { c.end_effector.B[0][0] = 2500.0; },
+       EnvelopeParam::kTargetViscosity, 0, 0, 1, 2500.0, 2000.0, true},
+      {"stiff target", [](Config& c) { c.virtual_points[0].K[1][1] = 25000.0; },
+       EnvelopeParam::kTargetStiffness, 0, 1, 2, 25000.0, 20000.0, true},
+      {"small weight", [](Config& c) { for (int i = 0; i < 6; ++i) c.W_diag[i] = 1.0; c.W_diag[4] = 0.1; },
+       EnvelopeParam::kWeight, 0, -1, 5, 0.1, 0.2, false},
+  };
+  for (const auto& bc : cases) {
+    Config c = fig7_config();
+    bc.mutate(c);
+    control::Controller<double, kN, 1> ctl;
+    EXPECT_EQ(ctl.configure(c), ConfigError::kEnvelope) << bc.what;
+    const control::EnvelopeViolation& v = ctl.last_violation();
+    EXPECT_EQ(v.param, bc.param) << bc.what;
+    EXPECT_EQ(v.joint, bc.joint) << bc.what;
+    EXPECT_EQ(v.point, bc.point) << bc.what;
+    EXPECT_EQ(v.axis, bc.axis) << bc.what;
+    EXPECT_NEAR(v.value, bc.value, 1e-12 * bc.value) << bc.what;
+    EXPECT_EQ(v.limit, bc.limit) << bc.what;
+    EXPECT_EQ(v.above, bc.above) << bc.what;
+  }
+  // At the limits: accepted, and no violation is left behind.
+  Config edge = fig7_config();
+  edge.length_m[0] = 1.0;
+  edge.length_m[1] = 0.05;
+  edge.com_m[1] = 0.025;
+  edge.mass_kg[0] = 20.0;
+  edge.mass_kg[1] = 0.4;
+  edge.inertia_kgm2[1] = 1e-5;
+  edge.gravity_mps2 = 9.81;
+  edge.rate_hz = 10000.0;
+  edge.end_effector.K[0][0] = 20000.0;
+  control::Controller<double, kN, 1> ctl;
+  EXPECT_EQ(ctl.configure(edge), ConfigError::kOk);
+  EXPECT_EQ(ctl.last_violation().param, EnvelopeParam::kNone);
+  // A rejection for another reason leaves no violation behind.
+  Config other = fig7_config();
+  other.mass_kg[1] = 25.0;
+  ASSERT_EQ(ctl.configure(other), ConfigError::kEnvelope);
+  other.com_m[1] = 0.5;  // off its 0.4-m link: kModel, found before the envelope
+  EXPECT_EQ(ctl.configure(other), ConfigError::kModel);
+  EXPECT_EQ(ctl.last_violation().param, EnvelopeParam::kNone);
+  // A free axis (no M, B, K) has no target inertia to check.
+  Config free_axis = fig7_config();
+  free_axis.virtual_points[0].M[0][0] = free_axis.virtual_points[0].B[0][0] = free_axis.virtual_points[0].K[0][0] = 0.0;
+  EXPECT_EQ(ctl.configure(free_axis), ConfigError::kOk);
+}
+
 // An accepted configuration waits in the pending slot until the next step; a later one that
 // fails part-way through its conversion (kRange) must not leave any of itself there.
 TEST(ControllerConfig, ARangeRejectionDoesNotTouchAPendingConfiguration) {
@@ -195,7 +283,8 @@ TEST(ControllerConfig, ARangeRejectionDoesNotTouchAPendingConfiguration) {
   a.end_effector.K[1][1] = 50.0;  // differs from fig7 where the bad one will differ too
   a.virtual_points[0].B[0][0] = 3.0;
   Config bad = fig7_config();
-  bad.end_effector.K[1][1] = 1e9;  // beyond its Q format: kRange, after the other fields converted
+  bad.end_effector.M[1][1] = 0.01;  // inside the envelope, M_eff^-1 K_t beyond its Q format:
+  bad.end_effector.K[1][1] = 20000.0;  // kRange, after the other fields converted
   static FixedCtl ctl;
   static FixedCtl twin;
   ASSERT_EQ(ctl.configure(a), ConfigError::kOk);    // pending, no step yet

@@ -117,3 +117,43 @@ def test_the_sweep_command_reports_and_writes_json(tmp_path, capsys):
     assert code == (0 if ok else 1)
     assert doc["summary"]["double_vs_ref"]["n"] == 4
     assert cli.main(["accuracy", "--arms", "2", "--scenario", "fig7"]) == 2
+
+
+def test_the_limits_are_the_firmwares():
+    """envelope.py draws from the limits configure() checks (firmware's envelope.hpp)."""
+    import re
+    from pathlib import Path
+    text = (Path(__file__).resolve().parents[2] / "firmware/include/mpic/control/envelope.hpp").read_text()
+    cxx = {m[0]: float(m[1]) for m in re.findall(r"inline constexpr double (k\w+) = ([0-9.e+-]+);", text)}
+    pairs = {
+        ("kLengthMinM", "kLengthMaxM"): envelope.LENGTH_M, ("kMassMinKg", "kMassMaxKg"): envelope.MASS_KG,
+        ("kInertiaMinKgm2", "kInertiaMaxKgm2"): envelope.INERTIA_KGM2,
+        ("kTargetMassMinKg", "kTargetMassMaxKg"): envelope.TARGET_M_KG,
+        ("kTargetInertiaMinKgm2", "kTargetInertiaMaxKgm2"): envelope.TARGET_M_KGM2,
+        ("kWeightMin", "kWeightMax"): envelope.WEIGHT, ("kRateMinHz", "kRateMaxHz"): envelope.RATE_HZ,
+    }
+    for (lo, hi), want in pairs.items():
+        assert (cxx[lo], cxx[hi]) == want, (lo, hi)
+    assert cxx["kMassRatioMax"] == envelope.MASS_RATIO
+    assert cxx["kGravityMaxMps2"] == envelope.GRAVITY_MPS2
+    assert cxx["kFrictionMaxNms"] == envelope.FRICTION_NMS
+    assert cxx["kTargetViscosityMax"] == envelope.TARGET_B[1]
+    assert cxx["kTargetStiffnessMax"] == envelope.TARGET_K[1]
+    assert cxx["kDissipationMaxNms"] == envelope.D_NMS[1]
+    assert envelope.LENGTH_M[1] / envelope.LENGTH_M[0] == envelope.LENGTH_RATIO
+
+
+def test_a_configuration_outside_the_envelope_is_rejected_naming_the_parameter():
+    import dataclasses
+    from mpic_ref import scenarios
+    from mpic_ref.arm import Arm, TABLE_I_LINK
+    sc = scenarios.get("fig7")
+    heavy = dataclasses.replace(TABLE_I_LINK, mass_kg=25.0)
+    arm = Arm(links=(TABLE_I_LINK, TABLE_I_LINK, heavy) + (TABLE_I_LINK,) * 3)
+    bad = dataclasses.replace(sc, arm=arm)
+    for scalar in ("fixed", "float", "double"):
+        with pytest.raises(ValueError) as exc:
+            firmware.FirmwareController(bad, 1000.0, scalar)
+        assert "outside_envelope (code 13): link 3: link mass [kg] = 25 is above the envelope's 20" in str(exc.value)
+    with pytest.raises(ValueError, match=r"control rate \[Hz\] = 20000 is above the envelope's 10000"):
+        firmware.FirmwareController(sc, 20000.0, "double")

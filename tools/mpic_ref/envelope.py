@@ -53,7 +53,7 @@ from .scenarios import Scenario
 # The envelope (docs/envelope.md).
 JOINTS = (2, 6)
 LENGTH_M = (0.05, 1.0)
-LENGTH_RATIO = 20.0
+LENGTH_RATIO = 20.0  # implied by LENGTH_M: the firmware checks the range
 MASS_KG = (0.05, 20.0)
 MASS_RATIO = 50.0
 INERTIA_KGM2 = (1e-5, 5.0)

@@ -63,7 +63,7 @@ STATUS_NO_TORQUE = STATUS_NOT_CONFIGURED | STATUS_BAD_SAMPLE
 ERROR_CODES = {
     "OK": 0, "E_SIZE": 1, "E_NOT_FINITE": 2, "E_NEGATIVE": 3, "E_POINT": 4, "E_TASK": 5,
     "E_NOT_SYMMETRIC": 6, "E_NOT_POSITIVE": 7, "E_RANGE": 8, "E_LAW": 9, "E_RATE": 10,
-    "E_WEIGHT": 11, "E_MODEL": 12,
+    "E_WEIGHT": 11, "E_MODEL": 12, "E_ENVELOPE": 13,
 }
 
 
@@ -185,6 +185,7 @@ def load_library(path: Path | str | None = None) -> ctypes.CDLL:
              [c_void_p, POINTER(MpicCtlSample), POINTER(MpicCtlCommand), c_int32]),
             ("mpic_ctl_reset", None, [c_void_p]),
             ("mpic_ctl_error_name", c_char_p, [c_int32]),
+            ("mpic_ctl_config_detail", c_int32, [c_void_p, c_char_p, c_int32]),
         )
         for name, restype, argtypes in proto:
             fn = getattr(lib, name)
@@ -280,13 +281,21 @@ class FirmwareController:
         self._h = c_void_p(h)
         code = self._lib.mpic_ctl_configure(self._h, ctypes.byref(self.config))
         if code != 0:
+            detail = self.config_detail()
             self.close()
             raise ValueError(f"firmware ({scalar}) rejected the configuration of "
-                             f"{scenario.name}: {error_name(code, self._lib)} (code {code})")
+                             f"{scenario.name}: {error_name(code, self._lib)} (code {code})"
+                             + (f": {detail}" if detail else ""))
         self._sample = MpicCtlSample()
         self._command = MpicCtlCommand()
         self.last_status = 0
         self.last_level_rank = (0, 0)
+
+    def config_detail(self) -> str:
+        """Why the last configuration was outside the envelope, in words ("" otherwise)."""
+        buf = ctypes.create_string_buffer(512)
+        self._lib.mpic_ctl_config_detail(self._handle(), buf, len(buf))
+        return buf.value.decode()
 
     # ------------------------------------------------------------------ lifetime
     def close(self) -> None:

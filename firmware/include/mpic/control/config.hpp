@@ -18,6 +18,7 @@
 #include <initializer_list>
 
 #include "mpic/control/block3.hpp"
+#include "mpic/control/envelope.hpp"
 #include "mpic/model/planar_kinematics.hpp"
 #include "mpic/model/polar_task.hpp"
 
@@ -59,6 +60,7 @@ enum class ConfigError : std::int32_t {
   kRate = 10,            ///< rate_hz not > 0
   kWeight = 11,          ///< W_diag has zeros among non-zero entries
   kModel = 12,           ///< a link length or mass <= 0, or a centre of mass off its link
+  kEnvelope = 13,        ///< outside the declared envelope (envelope.hpp): an EnvelopeViolation says where
 };
 
 /// Name of an error code, for messages.
@@ -77,6 +79,7 @@ constexpr const char* config_error_name(ConfigError e) {
     case ConfigError::kRate: return "rate";
     case ConfigError::kWeight: return "weight";
     case ConfigError::kModel: return "model";
+    case ConfigError::kEnvelope: return "outside_envelope";
   }
   return "unknown";
 }
@@ -218,9 +221,66 @@ inline ConfigError validate_point(const Config& c, const PointConfig& p, bool ne
 
 }  // namespace detail
 
+/// The first place where structurally valid configuration c leaves the envelope
+/// (envelope.hpp), in v; false if it is inside.
+inline bool outside_envelope(const Config& c, int joints, int virtual_points, EnvelopeViolation& v) {
+  namespace env = envelope;
+  v = EnvelopeViolation{EnvelopeParam::kNone, 0, -1, 0, 0.0, 0.0, false};
+  const auto at = [&v](EnvelopeParam p, int joint, int point, int axis) {
+    v.param = p;
+    v.joint = joint;
+    v.point = point;
+    v.axis = axis;
+    return true;
+  };
+  double m_min = c.mass_kg[0], m_max = c.mass_kg[0];
+  for (int k = 0; k < joints; ++k) {
+    const double l = c.length_m[k], m = c.mass_kg[k], i = c.inertia_kgm2[k];
+    if (detail::outside(l, env::kLengthMinM, env::kLengthMaxM, v)) return at(EnvelopeParam::kLength, k + 1, -1, 0);
+    if (detail::outside(m, env::kMassMinKg, env::kMassMaxKg, v)) return at(EnvelopeParam::kMass, k + 1, -1, 0);
+    if (detail::outside(i, env::kInertiaMinKgm2, env::kInertiaMaxKgm2, v))
+      return at(EnvelopeParam::kInertia, k + 1, -1, 0);
+    if (detail::outside(i, 0.0, m * l * l, v)) return at(EnvelopeParam::kInertiaOverMl2, k + 1, -1, 0);
+    if (detail::outside(c.friction_Nms[k], 0.0, env::kFrictionMaxNms, v))
+      return at(EnvelopeParam::kFriction, k + 1, -1, 0);
+    m_min = std::fmin(m_min, m);
+    m_max = std::fmax(m_max, m);
+  }
+  if (detail::outside(m_max / m_min, 1.0, env::kMassRatioMax, v)) return at(EnvelopeParam::kMassRatio, 0, -1, 0);
+  if (detail::outside(c.gravity_mps2, 0.0, env::kGravityMaxMps2, v)) return at(EnvelopeParam::kGravity, 0, -1, 0);
+  if (detail::outside(c.d_Nms, 0.0, env::kDissipationMaxNms, v)) return at(EnvelopeParam::kDissipation, 0, -1, 0);
+  if (detail::outside(c.rate_hz, env::kRateMinHz, env::kRateMaxHz, v)) return at(EnvelopeParam::kRate, 0, -1, 0);
+  // Targets: a targeted axis has its inertia in the range of its kind (angular or linear);
+  // a free axis (no M, B, K on it) has none.
+  for (int j = 0; j <= virtual_points; ++j) {
+    const PointConfig& pc = j == 0 ? c.end_effector : c.virtual_points[j - 1];
+    const PointAxes axes = point_axes(pc);
+    for (int r = 0; r < pc.dim; ++r) {
+      if (!axes.target[r]) continue;
+      const bool angular = axes.angular[r];
+      if (detail::outside(pc.M[r][r], angular ? env::kTargetInertiaMinKgm2 : env::kTargetMassMinKg,
+                          angular ? env::kTargetInertiaMaxKgm2 : env::kTargetMassMaxKg, v))
+        return at(EnvelopeParam::kTargetMass, 0, j, r + 1);
+      if (detail::outside(pc.B[r][r], 0.0, env::kTargetViscosityMax, v))
+        return at(EnvelopeParam::kTargetViscosity, 0, j, r + 1);
+      if (detail::outside(pc.K[r][r], 0.0, env::kTargetStiffnessMax, v))
+        return at(EnvelopeParam::kTargetStiffness, 0, j, r + 1);
+    }
+  }
+  int rows = c.end_effector.dim;
+  for (int j = 0; j < virtual_points; ++j) rows += c.virtual_points[j].dim;
+  if (c.W_diag[0] != 0.0) {  // all 0 (the identity) or all non-zero (the structural check)
+    for (int i = 0; i < rows; ++i)
+      if (detail::outside(c.W_diag[i], env::kWeightMin, env::kWeightMax, v)) return at(EnvelopeParam::kWeight, 0, -1, i + 1);
+  }
+  return false;
+}
+
 /// Checks of a configuration that do not depend on the scalar type (the fixed-point range
-/// checks are compile_params'). N and NV are the compile-time sizes.
-inline ConfigError validate_config(const Config& c, int joints, int virtual_points) {
+/// checks are compile_params'), the envelope's last (kEnvelope, with where in *why if given).
+/// N and NV are the compile-time sizes.
+inline ConfigError validate_config(const Config& c, int joints, int virtual_points, EnvelopeViolation* why = nullptr) {
+  if (why != nullptr) *why = EnvelopeViolation{EnvelopeParam::kNone, 0, -1, 0, 0.0, 0.0, false};
   if (c.num_joints != joints || c.num_virtual != virtual_points) return ConfigError::kSize;
   if (joints < model::kMinJoints || joints > model::kMaxJoints || virtual_points < 0 ||
       virtual_points > kMaxVirtual)
@@ -258,7 +318,10 @@ inline ConfigError validate_config(const Config& c, int joints, int virtual_poin
     else if (c.W_diag[i] != 0.0) return ConfigError::kWeight;
   }
   if (zeros != 0 && zeros != rows) return ConfigError::kWeight;
-  return ConfigError::kOk;
+  EnvelopeViolation v{};
+  const bool outside = outside_envelope(c, joints, virtual_points, v);
+  if (why != nullptr) *why = v;
+  return outside ? ConfigError::kEnvelope : ConfigError::kOk;
 }
 
 }  // namespace mpic::control

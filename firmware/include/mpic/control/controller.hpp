@@ -81,7 +81,7 @@ class Controller {
     // Compiled into a staging copy first: a compilation that fails part-way (kRange) must not
     // leave half of it staged. (On the stack: configure() runs outside the control step.)
     Params staged{};
-    ConfigError e = validate(cfg);
+    ConfigError e = validate(cfg, &violation_);
     if (e == ConfigError::kOk) e = compile(cfg, staged);
     rejected_ = e != ConfigError::kOk;
     if (!rejected_) stage(staged);
@@ -91,7 +91,9 @@ class Controller {
   /// configure() in its three parts, for a caller with checks of its own between them (the
   /// control loop): validate_config for this controller's sizes; compile_params of a
   /// validated configuration; stage the compiled parameters (in force from the next step).
-  static ConfigError validate(const Config& cfg) { return validate_config(cfg, N, NV); }
+  static ConfigError validate(const Config& cfg, EnvelopeViolation* why = nullptr) {
+    return validate_config(cfg, N, NV, why);
+  }
   static ConfigError compile(const Config& validated, Params& out) { return compile_params(validated, out); }
   void stage(const Params& compiled) {
     params_.stage(compiled);
@@ -125,6 +127,9 @@ class Controller {
   void reset() { memory_.valid = false; }
 
   bool configured() const { return params_.active() || params_.pending(); }
+  /// Where the last configure() found its configuration outside the envelope (kNone if it
+  /// did not: accepted, or rejected for another reason).
+  const EnvelopeViolation& last_violation() const { return violation_; }
   /// The configuration in force (after apply_pending(); value-initialised before any).
   const Params& params() const { return params_.value(); }
 
@@ -165,6 +170,7 @@ class Controller {
 
   Staged<Params> params_{};
   bool rejected_ = false;  ///< the last configure() was rejected
+  EnvelopeViolation violation_{};  ///< of the last configure()
   SlewMemory<Scalar, N> memory_{};
   StepData<Scalar, N, NV> data_{};  ///< the step's workspace (static storage with the object)
 };

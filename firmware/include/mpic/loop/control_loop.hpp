@@ -67,7 +67,8 @@ class ControlLoop {
     Settings settings{};
     typename Ctl::Params compiled{};  // on the stack: configure() runs between ticks
     std::int32_t e = check_loop_settings(r);
-    if (e == kConfigOk) e = static_cast<std::int32_t>(Ctl::validate(r.config));
+    control::EnvelopeViolation violation{};
+    if (e == kConfigOk) e = static_cast<std::int32_t>(Ctl::validate(r.config, &violation));
     if (e == kConfigOk && !(r.config.rate_hz >= kRateMinHz && r.config.rate_hz <= kRateMaxHz))
       e = kConfigErrorLoopSettings;
     if (e == kConfigOk) e = compile_settings(r, settings);
@@ -80,7 +81,8 @@ class ControlLoop {
       ++counters_.configs_rejected;
     }
     config_rejected_ = e != kConfigOk;
-    return ConfigAck{r.seq, e == kConfigOk, e, config_ack_error_name(e)};
+    if (e != static_cast<std::int32_t>(control::ConfigError::kEnvelope)) violation = control::EnvelopeViolation{};
+    return ConfigAck{r.seq, e == kConfigOk, e, config_ack_error_name(e), violation};
   }
 
   /// An operator request; takes effect at the next tick.

@@ -144,8 +144,9 @@ enum LoopConfigError : std::int32_t {
 struct ConfigAck {
   std::int64_t config_seq;  ///< seq of the request
   bool accepted;            ///< true: in force from the next tick
-  std::int32_t error;       ///< 0, ConfigError 1..12, or LoopConfigError 100+
+  std::int32_t error;       ///< 0, ConfigError 1..13, or LoopConfigError 100+
   const char* error_name;   ///< e.g. "not_positive_definite" (static storage)
+  control::EnvelopeViolation violation;  ///< error kEnvelope: where (else param kNone)
 };
 
 /// Name of an ack's error code.
