@@ -166,6 +166,39 @@ def test_rejected_configuration_is_reported(tmp_path, transport):
     assert not (tmp_path / "trajectory.csv").exists()
 
 
+def _light_outer_links():
+    """fig7's layout on an arm with lighter, shorter outer links (masses 2.5 .. 0.4 kg,
+    inertias 0.03 .. 0.002 kg m^2): inside the envelope, and the fixed-point step saturates
+    from the first state."""
+    from mpic_ref.arm import Arm, Link
+    sc = scenarios.get("fig7")
+    L = np.linspace(0.4, 0.25, 6)
+    arm = Arm(tuple(Link(length_m=float(l), mass_kg=float(m), com_m=float(l / 2), inertia_kgm2=float(i))
+                    for l, m, i in zip(L, np.geomspace(2.5, 0.4, 6), np.geomspace(0.03, 0.002, 6))))
+    ee = dataclasses.replace(sc.end_effector, point=dataclasses.replace(sc.end_effector.point, s_m=float(L[-1])))
+    vp = sc.virtual_points[0]
+    vp = dataclasses.replace(vp, point=dataclasses.replace(vp.point, s_m=float(L[2] / 2)))
+    return dataclasses.replace(sc, name="light-outer-links", arm=arm, end_effector=ee, virtual_points=(vp,))
+
+
+@pytest.mark.parametrize("transport", TRANSPORTS)
+def test_saturated_steps_enter_latched_safe_mode(tmp_path, transport):
+    """Closed loop over LCM: the fixed-point node saturates from the first step on this arm;
+    after saturation_steps (3) of them it is in latched safe mode (FAULT_SATURATION), damping
+    the arm with bounded torque instead of driving it: the run stays bounded."""
+    run, info = hil.run_hil(_light_outer_links(), 1000.0, 0.2, 2, tmp_path, transport=transport)
+    tel = info["telemetry"]
+    assert tel["mode"] == 2  # MODE_SAFE
+    assert tel["faults"] & 16 and tel["faults"] & 1  # FAULT_SATURATION | FAULT_SAFE_MODE
+    # Two saturated commands published, then the third step's safe-mode command (flagged too);
+    # every later tick is safe mode, where the controller does not run.
+    assert tel["saturation_trips"] == 1 and tel["saturated_steps"] == 3
+    assert np.all(np.isfinite(run.tau))
+    # From the third command on, the safe-mode torque: -d qd within the safe bound.
+    assert np.max(np.abs(run.tau[2:])) <= hil.SAFE_TAU_MAX_NM
+    assert np.max(np.abs(run.qd)) < 1.0
+
+
 def test_bad_arguments(tmp_path):
     r = subprocess.run([sys.executable, "-m", "mpic_ref.cli", "sim", "--scenario", "fig7",
                         "--engine", "reference", "--mode", "lockstep", "--out", str(tmp_path / "x")],

@@ -58,16 +58,17 @@ def cmd_sim(a) -> int:
     """One scenario on the engine (engines.run_scenario): its files, criteria and lines."""
     if a.scalar is not None and a.engine not in ("firmware", "hil"):
         return _error("--scalar applies to --engine firmware and hil only")
-    if (a.mode is not None or a.transport is not None or a.timeout_periods is not None) \
-            and a.engine != "hil":
-        return _error("--mode, --transport and --timeout-periods apply to --engine hil only")
+    if (a.mode is not None or a.transport is not None or a.timeout_periods is not None
+            or a.saturation_steps is not None) and a.engine != "hil":
+        return _error("--mode, --transport, --timeout-periods and --saturation-steps apply to "
+                      "--engine hil only")
     eng = engines.ENGINES[a.engine]
     sc = scenarios.get(a.scenario)
     settings = engines.Settings(
         rate_hz=a.rate, duration_s=a.duration if a.duration is not None else sc.duration_s,
         substeps=a.substeps, scalar=a.scalar or DEFAULT_SCALAR, mode=a.mode or "lockstep",
         transport=a.transport or "auto", timeout_periods=a.timeout_periods or hil.TIMEOUT_PERIODS,
-        jobs=a.jobs)
+        saturation_steps=a.saturation_steps or hil.SATURATION_STEPS, jobs=a.jobs)
     out = Path(a.out)
     try:
         res = engines.run_scenario(a.engine, a.scenario, settings, out_dir=out)
@@ -456,6 +457,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="--engine hil: no valid state for K control periods -> safe mode "
                         f"(default {hil.TIMEOUT_PERIODS}; a real-time run on a loaded, non-real-time "
                         "host may need more)")
+    s.add_argument("--saturation-steps", type=_positive(int), default=None, metavar="K",
+                   help="--engine hil: K fixed-point steps in a row flagged SATURATED -> latched "
+                        f"safe mode (default {hil.SATURATION_STEPS}; docs/hil.md)")
     s.add_argument("--out", required=True, metavar="DIR")
     s.add_argument("--duration", type=_positive(float), default=None, metavar="S",
                    help="simulated time [s] (default: the scenario's, 2 s)")

@@ -38,6 +38,7 @@ class Settings:
     mode: str = "lockstep"  # hil: lockstep or realtime
     transport: str = "auto"  # hil: auto, netns or inproc
     timeout_periods: int = hil.TIMEOUT_PERIODS  # hil: the firmware's state timeout
+    saturation_steps: int = hil.SATURATION_STEPS  # hil: saturated steps in a row -> safe mode
     jobs: int = 1  # worker processes
 
     @property
@@ -226,7 +227,8 @@ def _run_all(engine: Engine, names: list[str], compare: list[str], s: Settings, 
             t0 = time.perf_counter()
             run, info = hil.run_hil(scenarios.get(n), s.rate_hz, s.duration_s, s.substeps,
                                     out_dirs[n], mode=s.mode, transport=s.transport,
-                                    scalar=s.scalar, timeout_periods=s.timeout_periods)
+                                    scalar=s.scalar, timeout_periods=s.timeout_periods,
+                                    saturation_steps=s.saturation_steps)
             out[n] = Result(n, engine.name, s, run, time.perf_counter() - t0, info=info)
         return out
 

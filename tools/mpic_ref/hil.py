@@ -100,11 +100,12 @@ def encode_config(cfg: ctl_config.Config, seq: int = 1, build_dir: Path = DEFAUL
 
 
 def config_message(sc: Scenario, rate_hz: float, seq: int = 1, build_dir: Path = DEFAULT_BUILD,
-                   timeout_periods: int = TIMEOUT_PERIODS, **limits):
+                   timeout_periods: int = TIMEOUT_PERIODS, saturation_steps: int = SATURATION_STEPS,
+                   **limits):
     """controller_config_t of a scenario: the configuration record the firmware engine encodes
     too (ctl_config.from_scenario), plus the loop settings."""
     return encode_config(ctl_config.from_scenario(sc, rate_hz, **limits), seq, build_dir,
-                         timeout_periods)
+                         timeout_periods, saturation_steps)
 
 
 def point_list(sc: Scenario) -> list[dict]:
@@ -284,7 +285,8 @@ def last_telemetry(log_path: Path, build_dir: Path = DEFAULT_BUILD) -> dict | No
 
 def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_dir: Path,
             mode: str = "lockstep", transport: str = "auto", build_dir: Path = DEFAULT_BUILD,
-            scalar: str = "fixed", timeout_periods: int = TIMEOUT_PERIODS):
+            scalar: str = "fixed", timeout_periods: int = TIMEOUT_PERIODS,
+            saturation_steps: int = SATURATION_STEPS):
     """One HIL run of a scenario. Returns (sim.Run of the plant's true trajectory, info dict:
     transport, plant summary (steps/s, latency), the firmware's last telemetry, files)."""
     import json
@@ -318,7 +320,10 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
     log_path.unlink(missing_ok=True)
     if not (isinstance(timeout_periods, int) and timeout_periods >= 1):
         raise HilError(f"the state timeout must be >= 1 control period, got {timeout_periods!r}")
-    msg = config_message(sc, rate_hz, build_dir=build_dir, timeout_periods=timeout_periods)
+    if not (isinstance(saturation_steps, int) and 1 <= saturation_steps <= 10000):
+        raise HilError(f"the saturation run must be 1..10000 steps, got {saturation_steps!r}")
+    msg = config_message(sc, rate_hz, build_dir=build_dir, timeout_periods=timeout_periods,
+                         saturation_steps=saturation_steps)
     (work / "config.lcmbin").write_bytes(msg.encode())
     spec = plant_spec(sc, rate_hz, duration_s, substeps, mode, work, log_path)
     # Two processes in lockstep: both poll without sleeping (one busy core each, yielding to
