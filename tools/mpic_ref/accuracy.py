@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import math
 import time
+import zlib
 
 import numpy as np
 
@@ -68,6 +69,14 @@ BARS_DB = {"fixed": 80.0, "float": 120.0}  # builds without a bar are reported o
 GOALS_DB = {"fixed": 100.0}
 # Builds whose inputs are rounded before the reference is evaluated for their bar (see 3.).
 INPUT_ROUNDING = {"float": lambda x: np.asarray(x, dtype=np.float32).astype(np.float64)}
+
+
+def _stream(name: str) -> int:
+    """The random stream of a scenario: its index among the paper's, or for a scenario file
+    a number from its path (CRC-32), beyond them."""
+    if name in scenarios.SCENARIOS:
+        return list(scenarios.SCENARIOS).index(name)
+    return len(scenarios.SCENARIOS) + zlib.crc32(name.encode())
 
 
 def _snr_db(ref: np.ndarray, other: np.ndarray) -> float:
@@ -139,10 +148,11 @@ def scenario_accuracy(name: str, n_states: int = DEFAULT_STATES, seed: int = DEF
     """Everything `accuracy` reports for one scenario (runs in a worker process)."""
     t0 = time.perf_counter()
     sc = scenarios.get(name)
+    rate_hz = sc.rate_hz or rate_hz  # a scenario file's own rate
     run = sim.simulate(sc, rate_hz=rate_hz)
     if run.diverged:
         raise RuntimeError(f"{name}: the reference run diverged; no trajectory to sample")
-    rng = np.random.default_rng([seed, list(scenarios.SCENARIOS).index(name)])
+    rng = np.random.default_rng([seed, _stream(name)])
     drawn = sample_states(sc, run, int(math.ceil(n_states * OVERSAMPLE)), rng)
     with firmware.FirmwareController(sc, rate_hz, builds[0]):
         pass  # a library or configuration problem shows before the slow reference

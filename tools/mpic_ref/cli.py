@@ -28,7 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import accuracy, commands, engines, envelope, firmware, hil, metrics, report, runio, scenarios, sim
+from . import (accuracy, commands, engines, envelope, firmware, hil, metrics, report, runio,
+               scenario_file, scenarios, sim)
 
 SCALARS = engines.SCALARS
 DEFAULT_SCALAR = engines.DEFAULT_SCALAR
@@ -54,6 +55,21 @@ def _error(msg: str, code: int = 2) -> int:
     return code
 
 
+def _scenario_of(a):
+    """(name, Scenario, None) of --scenario NAME or --config FILE, or (None, None, exit status)
+    after an error."""
+    if (a.scenario is None) == (a.config is None):
+        return None, None, _error("give one of --scenario NAME and --config FILE")
+    if a.scenario is not None:
+        return a.scenario, scenarios.get(a.scenario), None
+    if not scenarios.is_file(a.config):
+        return None, None, _error(f"--config takes a scenario file ending in .json, got {a.config!r}")
+    try:
+        return a.config, scenario_file.load(a.config), None
+    except scenario_file.ScenarioFileError as exc:
+        return None, None, _error(str(exc))
+
+
 def cmd_sim(a) -> int:
     """One scenario on the engine (engines.run_scenario): its files, criteria and lines."""
     if a.scalar is not None and a.engine not in ("firmware", "hil"):
@@ -63,15 +79,19 @@ def cmd_sim(a) -> int:
         return _error("--mode, --transport, --timeout-periods and --saturation-steps apply to "
                       "--engine hil only")
     eng = engines.ENGINES[a.engine]
-    sc = scenarios.get(a.scenario)
+    name, sc, err = _scenario_of(a)
+    if err is not None:
+        return err
     settings = engines.Settings(
-        rate_hz=a.rate, duration_s=a.duration if a.duration is not None else sc.duration_s,
+        rate_hz=a.rate or sc.rate_hz or sim.DEFAULT_RATE_HZ,
+        duration_s=a.duration if a.duration is not None else sc.duration_s,
         substeps=a.substeps, scalar=a.scalar or DEFAULT_SCALAR, mode=a.mode or "lockstep",
-        transport=a.transport or "auto", timeout_periods=a.timeout_periods or hil.TIMEOUT_PERIODS,
-        saturation_steps=a.saturation_steps or hil.SATURATION_STEPS, jobs=a.jobs)
+        transport=a.transport or "auto",
+        timeout_periods=a.timeout_periods or sc.timeout_periods or hil.TIMEOUT_PERIODS,
+        saturation_steps=a.saturation_steps or sc.saturation_steps or hil.SATURATION_STEPS, jobs=a.jobs)
     out = Path(a.out)
     try:
-        res = engines.run_scenario(a.engine, a.scenario, settings, out_dir=out)
+        res = engines.run_scenario(a.engine, name, settings, out_dir=out)
     except eng.errors as exc:
         return _error(str(exc))
     extra = {"criteria_window_s": settings.window_s, "wall_time_s": res.wall_s, **res.extra}
@@ -171,11 +191,14 @@ def cmd_probe(a) -> int:
     if a.scalar is not None and a.engine != "firmware":
         return _error("--scalar applies to --engine firmware only")
     scalar = a.scalar or DEFAULT_SCALAR
-    sc = scenarios.get(a.scenario)
+    _, sc, err = _scenario_of(a)
+    if err is not None:
+        return err
     out = Path(a.out)
     try:
         data = runio.read_probe_states(Path(a.states), sc)
-        TAU, status = engines.probe_torques(sc, a.engine, scalar, a.time, data)
+        TAU, status = engines.probe_torques(sc, a.engine, scalar, a.time, data,
+                                            rate_hz=sc.rate_hz or sim.DEFAULT_RATE_HZ)
         runio.write_csv_atomic(out, [f"tau{i}" for i in range(1, sc.arm.n + 1)], TAU)
     except (runio.ProbeInputError, firmware.FirmwareLibraryError, ValueError) as exc:
         return _error(str(exc))  # bad input, no library, a configuration the firmware rejects
@@ -205,11 +228,16 @@ def cmd_accuracy(a) -> int:
     except firmware.FirmwareLibraryError as exc:
         return _error(str(exc))
     if a.arms is not None:
-        if a.scenario:
-            return _error("--arms and --scenario exclude each other")
+        if a.scenario or a.config:
+            return _error("--arms excludes --scenario and --config")
         return _envelope_accuracy(a)
     a.states = accuracy.DEFAULT_STATES if a.states is None else a.states
-    names = list(dict.fromkeys(a.scenario or scenarios.SCENARIOS))
+    for path in a.config or []:
+        try:
+            scenario_file.load(path)
+        except scenario_file.ScenarioFileError as exc:
+            return _error(str(exc))
+    names = list(dict.fromkeys((a.scenario or []) + (a.config or []))) or list(scenarios.SCENARIOS)
     print(f"accuracy: {len(names)} scenario(s) x {a.states} states (seed {a.seed}), firmware "
           f"builds {', '.join(accuracy.BUILDS)} vs the float64 reference, {a.jobs} processes ...",
           flush=True)
@@ -393,9 +421,9 @@ def cmd_demo(a) -> int:
     the firmware-engine run; --engine reference: the float64 engine alone."""
     out = Path(a.out)
     names = list(scenarios.SCENARIOS)
-    settings = engines.Settings(rate_hz=a.rate, duration_s=a.duration, substeps=a.substeps,
-                                scalar=DEFAULT_SCALAR, mode="lockstep", transport=a.transport,
-                                jobs=a.jobs)
+    settings = engines.Settings(rate_hz=a.rate or sim.DEFAULT_RATE_HZ, duration_s=a.duration,
+                                substeps=a.substeps, scalar=DEFAULT_SCALAR, mode="lockstep",
+                                transport=a.transport, jobs=a.jobs)
     t0 = time.perf_counter()
     print(report.demo_intro(a.engine, settings, len(names)), flush=True)
     try:
@@ -419,8 +447,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="./tools/mpic", description="MPIC reference engine")
     sub = p.add_subparsers(dest="cmd", required=True)
     common = argparse.ArgumentParser(add_help=False)
-    common.add_argument("--rate", type=_positive(float), default=sim.DEFAULT_RATE_HZ, metavar="HZ",
-                        help="control rate [Hz] (default %(default)g)")
+    common.add_argument("--rate", type=_positive(float), default=None, metavar="HZ",
+                        help=f"control rate [Hz] (default: the scenario file's, else {sim.DEFAULT_RATE_HZ:g})")
     common.add_argument("--substeps", type=_positive(int), default=sim.DEFAULT_SUBSTEPS,
                         help="RK4 sub-steps per control period (default %(default)d)")
     common.add_argument("--jobs", type=_positive(int), default=os.cpu_count() or 1,
@@ -442,7 +470,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "also against the firmware-engine run by the same rule; DIR/run.lcmlog holds "
                     "every message. Exit 0 all criteria pass, 1 one fails, 2 bad arguments, no "
                     "build or a rejected configuration.")
-    s.add_argument("--scenario", required=True, choices=list(scenarios.SCENARIOS))
+    s.add_argument("--scenario", choices=list(scenarios.SCENARIOS), default=None,
+                   help="a paper scenario")
+    s.add_argument("--config", default=None, metavar="FILE.json",
+                   help="or a scenario file: your own arm (docs/scenario_file.md)")
     commands.add_engine_argument(s, "sim")
     s.add_argument("--scalar", choices=SCALARS, default=None,
                    help=f"firmware build (--engine firmware or hil; default {DEFAULT_SCALAR})")
@@ -477,7 +508,8 @@ def build_parser() -> argparse.ArgumentParser:
         "probe", help="the controller's torque at every state of a CSV file",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description=PROBE_HELP)
-    pr.add_argument("--scenario", required=True, choices=list(scenarios.SCENARIOS))
+    pr.add_argument("--scenario", choices=list(scenarios.SCENARIOS), default=None)
+    pr.add_argument("--config", default=None, metavar="FILE.json", help="or a scenario file")
     commands.add_engine_argument(pr, "probe")
     pr.add_argument("--states", required=True, metavar="IN.csv", help="the states (see above)")
     pr.add_argument("--out", required=True, metavar="OUT.csv", help="the torques tau1..tauN")
@@ -491,6 +523,8 @@ def build_parser() -> argparse.ArgumentParser:
         description=ACCURACY_HELP)
     ac.add_argument("--scenario", action="append", choices=list(scenarios.SCENARIOS),
                     metavar="NAME", help="a scenario (repeatable; default: all seven)")
+    ac.add_argument("--config", action="append", default=None, metavar="FILE.json",
+                    help="a scenario file (repeatable; with --scenario or alone)")
     ac.add_argument("--states", type=_positive(int), default=None, metavar="N",
                     help=f"states per scenario (default {accuracy.DEFAULT_STATES}; with --arms: per "
                          f"configuration, default {envelope.DEFAULT_STATES})")
@@ -501,6 +535,17 @@ def build_parser() -> argparse.ArgumentParser:
     ac.add_argument("--out", default=None, metavar="FILE.json", help="also write the numbers here")
     ac.add_argument("--jobs", type=_positive(int), default=os.cpu_count() or 1,
                     help="parallel processes, one scenario each (default: the number of CPUs)")
+    ck = sub.add_parser("check", help="validate a scenario file against the firmware's envelope",
+                        description="Read a scenario file (docs/scenario_file.md) and say what the "
+                                    "firmware does with it: each build's configure() (accepted, or "
+                                    "rejected naming the parameter, its value and the limit), the "
+                                    "fixed and float builds against the double build at states "
+                                    "around q0, the step's cost; --write-config writes the "
+                                    "LCM-encoded controller_config_t for your own host program. "
+                                    "Exit 0 every build accepts it, 1 one rejects it, 2 a bad file.")
+    ck.add_argument("file", metavar="FILE.json")
+    ck.add_argument("--write-config", default=None, metavar="OUT.lcmbin",
+                    help="write the configuration message (controller_config_t, encoded) here")
     b = sub.add_parser("bench", help="host benchmarks: HIL lockstep throughput and latency",
                        description="Wall-clock benchmarks on this host (never asserted by a test): "
                                    "HIL lockstep throughput [control steps/s] and command round-trip "
@@ -522,10 +567,89 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+# ---------------------------------------------------------------------------------- check
+CHECK_STATES = 100
+# Cortex-M4 instructions of one fixed-point step, measured (`./tools/mpic target count`,
+# docs/target_step.md) for the paper's shapes: (N, NV, law) -> count.
+MEASURED_STEP_COUNTS_M4 = {(6, 1, "conventional"): 17_869, (6, 1, "first"): 145_147,
+                           (6, 1, "second"): 26_844, (3, 1, "conventional"): 14_092,
+                           (3, 1, "second"): 22_603}
+
+
+def cmd_check(a) -> int:
+    """A scenario file against the firmware: the file's own checks, then configure() in each
+    build (accepted, or the rejection with where it left the envelope), the fixed and float
+    builds against the double build at states around q0, the step's cost; --write-config."""
+    try:
+        sc = scenario_file.load(a.file)
+    except scenario_file.ScenarioFileError as exc:
+        return _error(str(exc))
+    try:
+        firmware.load_library()
+    except firmware.FirmwareLibraryError as exc:
+        return _error(str(exc))
+    rate = sc.rate_hz or sim.DEFAULT_RATE_HZ
+    n, nv = sc.arm.n, len(sc.virtual_points)
+    print(f"{a.file}: {sc.name}, {n} joints, {nv} virtual end-point(s), {sc.law} law, {rate:g} Hz")
+    accepted = {}
+    for scalar in ("fixed", "float", "double"):
+        try:
+            with firmware.FirmwareController(sc, rate, scalar):
+                pass
+            accepted[scalar] = True
+            print(f"  {scalar}: accepted")
+        except ValueError as exc:
+            accepted[scalar] = False
+            print(f"  {scalar}: REJECTED: {str(exc).split(': ', 1)[1]}")
+    if accepted["double"]:
+        rng = np.random.default_rng(0)
+        q0 = np.asarray(sc.q0, float)
+        Q = q0 + rng.uniform(-envelope.Q_SPREAD_RAD, envelope.Q_SPREAD_RAD, (CHECK_STATES, n))
+        QD = rng.uniform(-envelope.QD_MAX_RADPS, envelope.QD_MAX_RADPS, (CHECK_STATES, n))
+        FE = np.asarray(sc.F_e, float) + rng.uniform(-envelope.F_MAX, envelope.F_MAX, (CHECK_STATES, len(sc.F_e)))
+        FV = np.asarray(sc.F_v, float) + rng.uniform(-envelope.F_MAX, envelope.F_MAX, (CHECK_STATES, len(sc.F_v)))
+        with firmware.FirmwareController(sc, rate, "double") as fd:
+            td, _ = fd.evaluate_many(0.0, Q, QD, FE, FV)
+        print(f"  at {CHECK_STATES} states around q0 (+-{envelope.Q_SPREAD_RAD:g} rad, |qd| <= "
+              f"{envelope.QD_MAX_RADPS:g} rad/s, forces +-{envelope.F_MAX:g}):")
+        for scalar, bar in (("fixed", envelope.BARS_DB["fixed"]), ("float", envelope.BARS_DB["float"])):
+            if not accepted[scalar]:
+                continue
+            args = (0.0, Q, QD, FE, FV) if scalar == "fixed" else \
+                (0.0, *(np.asarray(x, np.float32).astype(float) for x in (Q, QD, FE, FV)))
+            with firmware.FirmwareController(sc, rate, scalar) as fc:
+                tau, st = fc.evaluate_many(*args)
+            ref = td if scalar == "fixed" else firmware_double_at(sc, rate, args)
+            snr = envelope._snr_db(ref, tau)
+            sat = int(np.count_nonzero(st & firmware.STATUS_SATURATED))
+            print(f"    {scalar}: SNR {_db(snr)} dB against the double build (bar {bar:g} dB: "
+                  f"{'met' if snr >= bar else 'NOT met'}), {sat} state(s) SATURATED")
+    print("  fixed-point formats: the compile-time Q formats of docs/fixed_point.md (they do not "
+          "follow the configuration yet: docs/envelope.md)")
+    count = MEASURED_STEP_COUNTS_M4.get((n, nv, sc.law))
+    print("  step cost: " + (f"{count:,} Cortex-M4 instructions per step (measured for this shape "
+                             f"and law, docs/target_step.md)" if count else
+                             "not measured for this shape and law (the paper's shapes are in "
+                             "docs/target_step.md)"))
+    if a.write_config:
+        out = Path(a.write_config)
+        msg = hil.config_message(sc, rate, timeout_periods=sc.timeout_periods or hil.TIMEOUT_PERIODS,
+                                 saturation_steps=sc.saturation_steps or hil.SATURATION_STEPS)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_bytes(msg.encode())
+        print(f"  wrote the LCM-encoded controller_config_t to {out} ({out.stat().st_size} bytes)")
+    return 0 if all(accepted.values()) else 1
+
+
+def firmware_double_at(sc, rate, args):
+    with firmware.FirmwareController(sc, rate, "double") as fd:
+        return fd.evaluate_many(*args)[0]
+
+
 def main(argv=None) -> int:
     a = build_parser().parse_args(argv)
     return {"sim": cmd_sim, "demo": cmd_demo, "probe": cmd_probe, "accuracy": cmd_accuracy,
-            "bench": cmd_bench}[a.cmd](a)
+            "bench": cmd_bench, "check": cmd_check}[a.cmd](a)
 
 
 if __name__ == "__main__":

@@ -56,6 +56,9 @@ COMMANDS: dict[str, Command] = {c.name: c for c in (
             engines=("reference", "firmware")),
     Command("accuracy", "torque agreement of the firmware builds with the float64 reference "
                         "(SNR table, bars)", always_build=True),
+    Command("check", "validate a scenario file against the firmware's envelope and say what the "
+                     "firmware does with it, e.g. `check my_arm.json [--write-config OUT.lcmbin]`",
+            always_build=True),
     Command("bench", "host benchmarks: HIL lockstep throughput, command round-trip latency, "
                      "real-time jitter (--realtime)", always_build=True),
 )}

@@ -118,8 +118,11 @@ def point_config(arm, q0: np.ndarray, pt: ctl.PointTarget) -> PointConfig:
 def from_scenario(sc, rate_hz: float, cfg: ctl.ControllerConfig | None = None,
                   tau_max_Nm=None, slew_max_Nm_per_s=None) -> Config:
     """The configuration of a scenario (cfg: its controller_config(rate_hz) unless given),
-    with per-joint torque and slew-rate limits (a scalar or N values; None = no limit)."""
+    with per-joint torque and slew-rate limits (a scalar or N values; None = the scenario's,
+    and no limit if it has none)."""
     cfg = sc.controller_config(rate_hz) if cfg is None else cfg
+    tau_max_Nm = sc.tau_max_Nm if tau_max_Nm is None else tau_max_Nm
+    slew_max_Nm_per_s = sc.slew_max_Nm_per_s if slew_max_Nm_per_s is None else slew_max_Nm_per_s
     if not cfg.discrete:
         raise ValueError("the firmware controller realises the discrete-time law only")
     arm = sc.arm

@@ -248,7 +248,8 @@ def judge(res: Result, baseline: Result | None, compared: sim.Run | None) -> Non
     res.window = runio.window(res.run, s.window_s)
     res.errs = metrics.axis_errors(res.window)
     base = runio.window(baseline.run, s.window_s) if baseline is not None else None
-    res.criteria = metrics.criteria(res.name, res.window, res.errs, baseline=base)
+    # By the scenario's own name: a paper scenario read from its file is judged as the paper's.
+    res.criteria = metrics.criteria(res.run.scenario.name, res.window, res.errs, baseline=base)
     res.criteria.append(metrics.bounded(res.run))
     engine = ENGINES[res.engine]
     if compared is not None:

@@ -217,6 +217,8 @@ def criteria(name: str, run: Run, errs: list[dict], baseline: Run | None = None)
     """
     out: list[Criterion] = []
     ee_rel = _max_rel(errs, "xe")
+    if name not in PAPER_SCENARIOS:
+        return generic_criteria(run, errs)
     if name in ("fig5", "fig6", "fig7", "fig9"):
         out.append(Criterion("end-effector error / peak", ee_rel, REL_ERR_LIMIT, ee_rel < REL_ERR_LIMIT,
                              f"max over axes {ee_rel:.2e} < {REL_ERR_LIMIT:g}"))
@@ -250,6 +252,27 @@ def criteria(name: str, run: Run, errs: list[dict], baseline: Run | None = None)
             ratio = y / y11
             out.append(Criterion(f"joint-3 y deviation vs {base}", ratio, VP_Y_RATIO_LIMIT, ratio < VP_Y_RATIO_LIMIT,
                                  f"{y * 1e3:.3g} mm vs {base}'s {y11 * 1e3:.3g} mm: ratio {ratio:.2e} < 1/20"))
+    return out
+
+
+PAPER_SCENARIOS = ("fig5", "fig6", "fig7", "fig8", "fig9", "fig11", "fig12")
+
+
+def generic_criteria(run: Run, errs: list[dict]) -> list[Criterion]:
+    """The criteria of a scenario file (the user's own arm): every point the law controls follows
+    its target impedance within REL_ERR_LIMIT of peak (the end-effector always; the virtual
+    end-points under the first and the second approach)."""
+    sc = run.scenario
+    ee_rel = _max_rel(errs, "xe")
+    out = [Criterion("end-effector error / peak", ee_rel, REL_ERR_LIMIT, ee_rel < REL_ERR_LIMIT,
+                     f"max over axes {ee_rel:.2e} < {REL_ERR_LIMIT:g}")]
+    if sc.law != "conventional":
+        for j in range(len(sc.virtual_points)):
+            v = _max_rel(errs, f"xv{j + 1}")
+            if not np.isfinite(v):
+                continue  # every axis free: no target to follow
+            out.append(Criterion(f"virtual end-point {j + 1} error / peak", v, REL_ERR_LIMIT, v < REL_ERR_LIMIT,
+                                 f"max over axes {v:.2e} < {REL_ERR_LIMIT:g}"))
     return out
 
 

@@ -16,7 +16,7 @@ Choices the paper leaves open (the postures, the circle's centre, gravity), reco
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -64,10 +64,18 @@ class Scenario:
     d_Nms: float = D_DISSIP_NMS
     center_m: tuple[float, float] | None = None
     duration_s: float = DEFAULT_DURATION_S
+    # A scenario file's own settings (scenario_file.py; None: the command's default). Not
+    # compared: W is an array.
+    rate_hz: float | None = None  # control rate [Hz]
+    W: np.ndarray | None = field(default=None, compare=False)  # weight of (22); None = I
+    tau_max_Nm: tuple[float, ...] | None = None  # firmware torque limits per joint
+    slew_max_Nm_per_s: tuple[float, ...] | None = None  # firmware slew-rate limits per joint
+    timeout_periods: int | None = None  # hil: the state timeout
+    saturation_steps: int | None = None  # hil: saturated steps in a row -> safe mode
 
     def controller_config(self, rate_hz: float, discrete: bool = True) -> ControllerConfig:
         return ControllerConfig(law=self.law, end_effector=self.end_effector,
-                                virtual_points=self.virtual_points, d_Nms=self.d_Nms,
+                                virtual_points=self.virtual_points, d_Nms=self.d_Nms, W=self.W,
                                 rate_hz=rate_hz, discrete=discrete)
 
 
@@ -125,8 +133,18 @@ def baseline(name: str) -> str | None:
     return BASELINES.get(name)
 
 
+def is_file(name: str) -> bool:
+    """True if name is a scenario file's path (scenario_file.py) rather than a paper scenario."""
+    return name.endswith(".json")
+
+
 def get(name: str) -> Scenario:
+    """A paper scenario by name, or the scenario of a file (a path ending in .json)."""
+    if is_file(name):
+        from . import scenario_file
+        return scenario_file.load(name)
     try:
         return SCENARIOS[name]
     except KeyError:
-        raise ValueError(f"unknown scenario {name!r}; choose one of: {', '.join(SCENARIOS)}") from None
+        raise ValueError(f"unknown scenario {name!r}; choose one of: {', '.join(SCENARIOS)}, "
+                         "or a scenario file (.json)") from None
