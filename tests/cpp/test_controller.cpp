@@ -364,6 +364,17 @@ TEST(ControllerStep, FloatBuildNeverOutputsNaN) {
   ctl.step(s, cmd);
   EXPECT_TRUE(cmd.status & control::kStatusSaturated);
   for (int k = 0; k < kN; ++k) EXPECT_TRUE(std::isfinite(cmd.tau_Nm(k))) << k;
+  // A finite but huge force (no torque limit configured): the torque is clipped to the bound
+  // of every build, flagged, never unbounded.
+  static FloatCtl unlimited;
+  ASSERT_EQ(unlimited.configure(fig7_config()), ConfigError::kOk);
+  s = rest_sample<FloatCtl>();
+  s.f_e(0) = 1e7f;
+  unlimited.evaluate(s, cmd);
+  EXPECT_TRUE(cmd.status & control::kStatusSaturated);
+  float largest = 0.0f;
+  for (int k = 0; k < kN; ++k) largest = std::fmax(largest, std::fabs(cmd.tau_Nm(k)));
+  EXPECT_EQ(largest, static_cast<float>(control::kTorqueBoundNm));
 }
 
 TEST(ControllerStep, HugeInputsSaturateFlaggedAndWithinTheTorqueLimit) {

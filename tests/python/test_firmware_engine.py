@@ -241,6 +241,11 @@ void mpic_ctl_reset(mpic_ctl* c) { c->memory = 0.0; }
 const char* mpic_ctl_error_name(int32_t code) {
   switch (code) { case 0: return "ok"; case 1: return "size"; case 10: return "rate"; default: return "other"; }
 }
+int32_t mpic_ctl_config_detail(const mpic_ctl* c, char* buf, int32_t size) {
+  (void)c;
+  if (buf != 0 && size > 0) buf[0] = 0;  /* the stand-in has no envelope */
+  return 0;
+}
 """
 
 

@@ -1,8 +1,10 @@
 // The limits applied to a command, last: the slew-rate limit against the previous command,
 // then the torque limit, each clipping and flagging (kStatusSlewLimit, kStatusTorqueLimit);
-// in floating point a non-finite torque (which finite inputs never give) becomes 0 and is
-// flagged kStatusSaturated: the controller never outputs NaN. clip() is also the loop's
-// safe-mode torque bound.
+// in floating point a non-finite torque (which finite inputs never give) becomes 0 and a torque
+// beyond kTorqueBoundNm (the fixed-point torque format's range) is clipped to it, both flagged
+// kStatusSaturated: no build outputs NaN or an unbounded torque, configured limits or not, and
+// a saturated float or double step counts for the loop's saturation run as a fixed-point one.
+// clip() is also the loop's safe-mode torque bound.
 #pragma once
 
 #include <cstdint>
@@ -30,6 +32,10 @@ Clipped<T> clip(T t, T lo, T hi, bool on) {
   return {Ops::select(above, hi, Ops::select(below, lo, t)), static_cast<bool>(above | below)};
 }
 
+/// The bound of every build's torque [N m]: the range of the fixed-point torque format
+/// (ControlTypes<Fixed>::torque_type, Q16: +-8192 N m, less one LSB).
+inline constexpr double kTorqueBoundNm = 8191.0;
+
 /// The previous command, for the slew-rate limit.
 template <typename S, int N>
 struct SlewMemory {
@@ -51,6 +57,10 @@ MPIC_STAGE void apply_limits(const Params<S, N, NV>& p, const SlewMemory<S, N>* 
         t = TOps::zero();
         status |= kStatusSaturated;
       }
+      constexpr T kBound = static_cast<T>(kTorqueBoundNm);
+      const Clipped<T> b = clip(t, -kBound, kBound, true);
+      status |= flag(b.clipped, kStatusSaturated);
+      t = b.value;
     }
     if (memory != nullptr && memory->valid) {
       const T slew = p.slew_max_per_step_Nm[k];
