@@ -369,12 +369,12 @@ TEST(ControllerStep, FloatBuildNeverOutputsNaN) {
   static FloatCtl unlimited;
   ASSERT_EQ(unlimited.configure(fig7_config()), ConfigError::kOk);
   s = rest_sample<FloatCtl>();
-  s.f_e(0) = 1e7f;
+  s.f_e(0) = 1e8f;
   unlimited.evaluate(s, cmd);
   EXPECT_TRUE(cmd.status & control::kStatusSaturated);
   float largest = 0.0f;
   for (int k = 0; k < kN; ++k) largest = std::fmax(largest, std::fabs(cmd.tau_Nm(k)));
-  EXPECT_EQ(largest, static_cast<float>(control::kTorqueBoundNm));
+  EXPECT_EQ(largest, static_cast<float>(control::kFloatTorqueBoundNm));
 }
 
 TEST(ControllerStep, HugeInputsSaturateFlaggedAndWithinTheTorqueLimit) {

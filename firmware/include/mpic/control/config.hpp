@@ -246,7 +246,14 @@ inline bool outside_envelope(const Config& c, int joints, int virtual_points, En
     m_min = std::fmin(m_min, m);
     m_max = std::fmax(m_max, m);
   }
-  if (detail::outside(m_max / m_min, 1.0, env::kMassRatioMax, v)) return at(EnvelopeParam::kMassRatio, 0, -1, 0);
+  // The ratio within rounding of its limit passes (m_min = m_max / 50 may divide to 50 + 1 ulp).
+  const double ratio = m_max / m_min;
+  if (ratio > env::kMassRatioMax * (1.0 + env::kRatioRoundingRel)) {
+    v.value = ratio;
+    v.limit = env::kMassRatioMax;
+    v.above = true;
+    return at(EnvelopeParam::kMassRatio, 0, -1, 0);
+  }
   if (detail::outside(c.gravity_mps2, 0.0, env::kGravityMaxMps2, v)) return at(EnvelopeParam::kGravity, 0, -1, 0);
   if (detail::outside(c.d_Nms, 0.0, env::kDissipationMaxNms, v)) return at(EnvelopeParam::kDissipation, 0, -1, 0);
   if (detail::outside(c.rate_hz, env::kRateMinHz, env::kRateMaxHz, v)) return at(EnvelopeParam::kRate, 0, -1, 0);

@@ -22,6 +22,7 @@ inline constexpr double kLengthMaxM = 1.0;          ///< (so at most 20:1 betwee
 inline constexpr double kMassMinKg = 0.05;           ///< link mass [kg]
 inline constexpr double kMassMaxKg = 20.0;
 inline constexpr double kMassRatioMax = 50.0;        ///< heaviest / lightest link of one arm
+inline constexpr double kRatioRoundingRel = 1e-12;   ///< a ratio this close above its limit passes
 inline constexpr double kInertiaMinKgm2 = 1e-5;      ///< inertia about the centre [kg m^2], also <= m L^2
 inline constexpr double kInertiaMaxKgm2 = 5.0;
 inline constexpr double kGravityMaxMps2 = 9.81;      ///< [m/s^2]

@@ -1,9 +1,10 @@
 // The limits applied to a command, last: the slew-rate limit against the previous command,
 // then the torque limit, each clipping and flagging (kStatusSlewLimit, kStatusTorqueLimit);
 // in floating point a non-finite torque (which finite inputs never give) becomes 0 and a torque
-// beyond kTorqueBoundNm (the fixed-point torque format's range) is clipped to it, both flagged
-// kStatusSaturated: no build outputs NaN or an unbounded torque, configured limits or not, and
-// a saturated float or double step counts for the loop's saturation run as a fixed-point one.
+// beyond kFloatTorqueBoundNm is clipped to it, both flagged kStatusSaturated: no build outputs
+// NaN or an unbounded torque, configured limits or not (fixed point is bounded by its torque
+// format, +-8192 N m), and such a float or double step counts for the loop's saturation run
+// as a saturated fixed-point one.
 // clip() is also the loop's safe-mode torque bound.
 #pragma once
 
@@ -32,9 +33,11 @@ Clipped<T> clip(T t, T lo, T hi, bool on) {
   return {Ops::select(above, hi, Ops::select(below, lo, t)), static_cast<bool>(above | below)};
 }
 
-/// The bound of every build's torque [N m]: the range of the fixed-point torque format
-/// (ControlTypes<Fixed>::torque_type, Q16: +-8192 N m, less one LSB).
-inline constexpr double kTorqueBoundNm = 8191.0;
+/// The bound of a floating-point build's torque [N m]: far beyond any actuator and any arm of
+/// the envelope at its operating states (docs/envelope.md: the heaviest hold ~3.5e3 N m against
+/// gravity), so it only ever catches a numerical blow-up (the sweep found float first-approach
+/// torques of 1e29 N m).
+inline constexpr double kFloatTorqueBoundNm = 1e6;
 
 /// The previous command, for the slew-rate limit.
 template <typename S, int N>
@@ -57,7 +60,7 @@ MPIC_STAGE void apply_limits(const Params<S, N, NV>& p, const SlewMemory<S, N>* 
         t = TOps::zero();
         status |= kStatusSaturated;
       }
-      constexpr T kBound = static_cast<T>(kTorqueBoundNm);
+      constexpr T kBound = static_cast<T>(kFloatTorqueBoundNm);
       const Clipped<T> b = clip(t, -kBound, kBound, true);
       status |= flag(b.clipped, kStatusSaturated);
       t = b.value;
