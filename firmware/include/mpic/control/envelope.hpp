@@ -8,13 +8,9 @@
 // Configuration path only (double), never in a step.
 #pragma once
 
-#include <cmath>
 #include <cstdint>
 
 namespace mpic::control {
-
-struct Config;
-struct PointConfig;
 
 namespace envelope {
 inline constexpr double kLengthMinM = 0.05;          ///< link length [m]
