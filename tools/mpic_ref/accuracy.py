@@ -68,7 +68,12 @@ BUILDS = ("fixed", "float", "double")
 BARS_DB = {"fixed": 80.0, "float": 120.0}  # builds without a bar are reported only
 GOALS_DB = {"fixed": 100.0}
 # Builds whose inputs are rounded before the reference is evaluated for their bar (see 3.).
-INPUT_ROUNDING = {"float": lambda x: np.asarray(x, dtype=np.float32).astype(np.float64)}
+def as_float32(x) -> np.ndarray:
+    """x rounded to float32 (as the float build receives it), back in float64."""
+    return np.asarray(x, dtype=np.float32).astype(np.float64)
+
+
+INPUT_ROUNDING = {"float": as_float32}
 
 
 def _stream(name: str) -> int:
@@ -79,7 +84,8 @@ def _stream(name: str) -> int:
     return len(scenarios.SCENARIOS) + zlib.crc32(name.encode())
 
 
-def _snr_db(ref: np.ndarray, other: np.ndarray) -> float:
+def snr_db(ref: np.ndarray, other: np.ndarray) -> float:
+    """10 log10(sum ref^2 / sum (other - ref)^2) [dB] (inf when equal)."""
     sig, err = float(np.sum(ref**2)), float(np.sum((other - ref) ** 2))
     return math.inf if err == 0 else (10 * math.log10(sig / err) if sig > 0 else -math.inf)
 
@@ -180,8 +186,8 @@ def scenario_accuracy(name: str, n_states: int = DEFAULT_STATES, seed: int = DEF
             ref_b = reference_torques(sc, st_b, rate_hz)
         r = compare(ref_b, tau, status)
         ok = (status & firmware.STATUS_SATURATED) == 0  # as compare(): saturated states apart
-        r["snr_vs_exact_state_db"] = _snr_db(tau_ref[ok], tau[ok])
-        r["input_rounding_snr_db"] = _snr_db(tau_ref, ref_b) if rounding is not None else None
+        r["snr_vs_exact_state_db"] = snr_db(tau_ref[ok], tau[ok])
+        r["input_rounding_snr_db"] = snr_db(tau_ref, ref_b) if rounding is not None else None
         i = r.pop("worst_state")
         r["worst"] = {"t": st["t"][i], "q": st["Q"][i], "qd": st["QD"][i], "f_e": st["FE"][i],
                       "f_v": st["FV"][i], "tau_ref": tau_ref[i], "tau_fw": tau[i],

@@ -608,19 +608,18 @@ def cmd_check(a) -> int:
         QD = rng.uniform(-envelope.QD_MAX_RADPS, envelope.QD_MAX_RADPS, (CHECK_STATES, n))
         FE = np.asarray(sc.F_e, float) + rng.uniform(-envelope.F_MAX, envelope.F_MAX, (CHECK_STATES, len(sc.F_e)))
         FV = np.asarray(sc.F_v, float) + rng.uniform(-envelope.F_MAX, envelope.F_MAX, (CHECK_STATES, len(sc.F_v)))
+        states = {"fixed": (0.0, Q, QD, FE, FV),  # each build's states, the double build's torques there
+                  "float": (0.0, *(accuracy.as_float32(x) for x in (Q, QD, FE, FV)))}
         with firmware.FirmwareController(sc, rate, "double") as fd:
-            td, _ = fd.evaluate_many(0.0, Q, QD, FE, FV)
+            ref = {b: fd.evaluate_many(*args)[0] for b, args in states.items()}
         print(f"  at {CHECK_STATES} states around q0 (+-{envelope.Q_SPREAD_RAD:g} rad, |qd| <= "
               f"{envelope.QD_MAX_RADPS:g} rad/s, forces +-{envelope.F_MAX:g}):")
         for scalar, bar in (("fixed", envelope.BARS_DB["fixed"]), ("float", envelope.BARS_DB["float"])):
             if not accepted[scalar]:
                 continue
-            args = (0.0, Q, QD, FE, FV) if scalar == "fixed" else \
-                (0.0, *(np.asarray(x, np.float32).astype(float) for x in (Q, QD, FE, FV)))
             with firmware.FirmwareController(sc, rate, scalar) as fc:
-                tau, st = fc.evaluate_many(*args)
-            ref = td if scalar == "fixed" else firmware_double_at(sc, rate, args)
-            snr = envelope._snr_db(ref, tau)
+                tau, st = fc.evaluate_many(*states[scalar])
+            snr = accuracy.snr_db(ref[scalar], tau)
             sat = int(np.count_nonzero(st & firmware.STATUS_SATURATED))
             print(f"    {scalar}: SNR {_db(snr)} dB against the double build (bar {bar:g} dB: "
                   f"{'met' if snr >= bar else 'NOT met'}), {sat} state(s) SATURATED")
@@ -639,11 +638,6 @@ def cmd_check(a) -> int:
         out.write_bytes(msg.encode())
         print(f"  wrote the LCM-encoded controller_config_t to {out} ({out.stat().st_size} bytes)")
     return 0 if all(accepted.values()) else 1
-
-
-def firmware_double_at(sc, rate, args):
-    with firmware.FirmwareController(sc, rate, "double") as fd:
-        return fd.evaluate_many(*args)[0]
 
 
 def main(argv=None) -> int:

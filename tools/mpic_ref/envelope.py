@@ -45,8 +45,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import accuracy, firmware, tasks
 from . import controller as ctl
-from . import firmware, tasks
 from .arm import Arm, Link
 from .scenarios import Scenario
 
@@ -223,17 +223,6 @@ def cases(arms: int, states: int = DEFAULT_STATES, seed: int = 0):
         yield random_case(np.random.default_rng([seed, i]), i, states)
 
 
-def _snr_db(ref: np.ndarray, other: np.ndarray) -> float:
-    sig, err = float(np.sum(ref**2)), float(np.sum((other - ref) ** 2))
-    if err == 0:
-        return math.inf
-    return 10 * math.log10(sig / err) if sig > 0 else -math.inf
-
-
-def _f32(x: np.ndarray) -> np.ndarray:
-    return np.asarray(x, dtype=np.float32).astype(np.float64)
-
-
 def evaluate_case(case: Case) -> dict:
     """The builds and the reference at the case's states (module docstring)."""
     out = case.describe()
@@ -248,19 +237,19 @@ def evaluate_case(case: Case) -> dict:
             with firmware.FirmwareController(sc, case.rate_hz, b, cfg=cfg) as fc:
                 tau[b], status[b] = fc.evaluate_many(*args)
                 if b == "double":
-                    tau["double@f32"], _ = fc.evaluate_many(*(_f32(a) for a in args))
+                    tau["double@f32"], _ = fc.evaluate_many(*(accuracy.as_float32(a) for a in args))
         except ValueError as exc:
             rejected[b] = str(exc)
     out["rejected"] = rejected
     out["tau_ref_rms_Nm"] = float(np.sqrt(np.mean(tau_ref**2)))
     snr = {}
     if "double" in tau:
-        snr["double_vs_ref"] = _snr_db(tau_ref, tau["double"])
+        snr["double_vs_ref"] = accuracy.snr_db(tau_ref, tau["double"])
         if "fixed" in tau:
-            snr["fixed_vs_double"] = _snr_db(tau["double"], tau["fixed"])
-            snr["fixed_vs_ref"] = _snr_db(tau_ref, tau["fixed"])
+            snr["fixed_vs_double"] = accuracy.snr_db(tau["double"], tau["fixed"])
+            snr["fixed_vs_ref"] = accuracy.snr_db(tau_ref, tau["fixed"])
         if "float" in tau:
-            snr["float_vs_double"] = _snr_db(tau["double@f32"], tau["float"])
+            snr["float_vs_double"] = accuracy.snr_db(tau["double@f32"], tau["float"])
     out["snr_db"] = snr
     out["saturated_states"] = {b: int(np.count_nonzero(s & firmware.STATUS_SATURATED)) for b, s in status.items()}
     return out

@@ -205,6 +205,11 @@ def _max_rel(errs, point):
     return max(vals) if vals else float("nan")
 
 
+def _follows_target(what: str, rel: float) -> Criterion:
+    """A point follows its target impedance: its largest axis error / peak below REL_ERR_LIMIT."""
+    return Criterion(what, rel, REL_ERR_LIMIT, rel < REL_ERR_LIMIT, f"max over axes {rel:.2e} < {REL_ERR_LIMIT:g}")
+
+
 def _axis(errs, point, axis, key):
     return next(e[key] for e in errs if e["point"] == point and e["axis"] == axis)
 
@@ -220,12 +225,9 @@ def criteria(name: str, run: Run, errs: list[dict], baseline: Run | None = None)
     if name not in PAPER_SCENARIOS:
         return generic_criteria(run, errs)
     if name in ("fig5", "fig6", "fig7", "fig9"):
-        out.append(Criterion("end-effector error / peak", ee_rel, REL_ERR_LIMIT, ee_rel < REL_ERR_LIMIT,
-                             f"max over axes {ee_rel:.2e} < {REL_ERR_LIMIT:g}"))
+        out.append(_follows_target("end-effector error / peak", ee_rel))
     if name in ("fig6", "fig7"):
-        v = _max_rel(errs, "xv1")
-        out.append(Criterion("virtual end-point error / peak", v, REL_ERR_LIMIT, v < REL_ERR_LIMIT,
-                             f"max over axes {v:.2e} < {REL_ERR_LIMIT:g}"))
+        out.append(_follows_target("virtual end-point error / peak", _max_rel(errs, "xv1")))
     if name == "fig5":
         v = _max_rel(errs, "xv1")
         out.append(Criterion("virtual end-point departs from target", v, CONVENTIONAL_DEPART_MIN,
@@ -263,16 +265,12 @@ def generic_criteria(run: Run, errs: list[dict]) -> list[Criterion]:
     its target impedance within REL_ERR_LIMIT of peak (the end-effector always; the virtual
     end-points under the first and the second approach)."""
     sc = run.scenario
-    ee_rel = _max_rel(errs, "xe")
-    out = [Criterion("end-effector error / peak", ee_rel, REL_ERR_LIMIT, ee_rel < REL_ERR_LIMIT,
-                     f"max over axes {ee_rel:.2e} < {REL_ERR_LIMIT:g}")]
+    out = [_follows_target("end-effector error / peak", _max_rel(errs, "xe"))]
     if sc.law != "conventional":
         for j in range(len(sc.virtual_points)):
             v = _max_rel(errs, f"xv{j + 1}")
-            if not np.isfinite(v):
-                continue  # every axis free: no target to follow
-            out.append(Criterion(f"virtual end-point {j + 1} error / peak", v, REL_ERR_LIMIT, v < REL_ERR_LIMIT,
-                                 f"max over axes {v:.2e} < {REL_ERR_LIMIT:g}"))
+            if np.isfinite(v):  # (every axis free: no target to follow)
+                out.append(_follows_target(f"virtual end-point {j + 1} error / peak", v))
     return out
 
 

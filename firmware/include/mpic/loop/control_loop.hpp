@@ -81,7 +81,6 @@ class ControlLoop {
       ++counters_.configs_rejected;
     }
     config_rejected_ = e != kConfigOk;
-    if (e != static_cast<std::int32_t>(control::ConfigError::kEnvelope)) violation = control::EnvelopeViolation{};
     return ConfigAck{r.seq, e == kConfigOk, e, config_ack_error_name(e), violation};
   }
 
