@@ -22,6 +22,11 @@ constexpr std::int64_t kNsPerS = 1000000000;
 constexpr double kRateMatch = 1e-9;
 /// error_name of that rejection (error ERROR_LOOP_SETTINGS).
 constexpr const char* kErrorRateMismatch = "loop_settings: rate_hz differs from the node's --rate";
+/// Messages each subscription holds between two handling passes (LCM's default is 30, so a
+/// burst of 30 junk messages on MPIC_STATE evicted the period's valid state). A flood of 1,000
+/// messages per period on one channel is the documented tolerance (docs/timing.md); this is
+/// eight times that. The queue is the host adapter's (LCM allocates it), never the firmware's.
+constexpr int kSubscriptionQueueMessages = 8192;
 
 std::unique_ptr<LoopPort> make_port(const FirmwareNodeOptions& o, FirmwareNode::ComputeClock clock) {
   loop::LoopOptions lo{};
@@ -66,6 +71,7 @@ FirmwareNode::FirmwareNode(lcm::LCM& lcm, const FirmwareNodeOptions& options, Co
   subscriptions_[2] = lcm_.subscribeFunction(
       kChannelMode, +[](const lcm::ReceiveBuffer* b, const std::string& c, FirmwareNode* n) { n->on_mode(b, c); },
       this);
+  for (lcm::Subscription* sub : subscriptions_) sub->setQueueCapacity(kSubscriptionQueueMessages);
 }
 
 FirmwareNode::~FirmwareNode() {

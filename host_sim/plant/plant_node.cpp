@@ -27,6 +27,9 @@ namespace {
 constexpr int64_t kNsPerS = 1000000000;
 constexpr double kUsPerS = 1e6;
 constexpr int64_t kReserveRecords = 100000;  // rows reserved up front (a 100-s run at 1 kHz)
+/// Messages each subscription holds between two handling passes (LCM's default: 30); eight
+/// times the documented junk-flood tolerance of 1,000 messages per period (docs/timing.md).
+constexpr int kSubscriptionQueueMessages = 8192;
 
 
 int64_t mono_ns() {
@@ -94,6 +97,9 @@ PlantNode::PlantNode(lcm::LCM& lcm, const RunSpec& spec, Clock clock)
   }
   subs_.push_back(lcm_.subscribeFunction(kChannelCommand, &PlantNode::command_cb, this));
   subs_.push_back(lcm_.subscribeFunction(kChannelConfigAck, &PlantNode::ack_cb, this));
+  // LCM's default queue of 30 messages per subscription would let a burst of junk on
+  // MPIC_COMMAND evict the period's command (the firmware node sizes its own the same way).
+  for (lcm::Subscription* s : subs_) s->setQueueCapacity(kSubscriptionQueueMessages);
 }
 
 // Plain-function trampolines (subscribeFunction), not lcm-cpp's member-pointer subscriptions:

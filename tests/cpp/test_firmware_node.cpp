@@ -8,8 +8,15 @@
 // deterministic.
 #include <gtest/gtest.h>
 
+#include <sched.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
+#include <thread>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -191,6 +198,136 @@ TEST_F(FirmwareNodeTest, GarbageBytesOnStateAreCountedAsDecodeFailuresWithNoComm
   ASSERT_EQ(rec_.telemetry.size(), 1u);
   EXPECT_EQ(rec_.telemetry[0].rejected_decode, 3);
   EXPECT_EQ(node.counters().states_received, 4);
+}
+
+/// Junk messages per flood: at least a thousand per control period on any one channel.
+constexpr int kJunkPerFlood = 1000;
+
+TEST_F(FirmwareNodeTest, AJunkFloodOnAnyChannelCostsNoValidState) {
+  FirmwareNode node(lcm_, options());
+  send(mpic::hil::kChannelConfig, circle_config(1));
+  ASSERT_EQ(rec_.acks.size(), 1u);
+  ASSERT_TRUE(rec_.acks[0].accepted);
+  const std::vector<std::uint8_t> junk(48, 0x5A);
+  const char* channels[] = {mpic::hil::kChannelState, mpic::hil::kChannelConfig, mpic::hil::kChannelMode,
+                            "MPIC_JUNK"};
+  std::int64_t seq = 0;
+  for (const char* channel : channels) {
+    // Per period: the flood, then the period's valid state, all queued before the node runs.
+    for (int period = 0; period < 2; ++period) {
+      for (int i = 0; i < kJunkPerFlood; ++i)
+        lcm_.publish(channel, junk.data(), static_cast<unsigned>(junk.size()));
+      ++seq;
+      const mpic::joint_state_t s = state(seq, seq * kPeriodUs);
+      lcm_.publish(mpic::hil::kChannelState, &s);
+    }
+    drain();
+    ASSERT_EQ(rec_.commands.size(), static_cast<std::size_t>(seq)) << "flood on " << channel;
+    EXPECT_EQ(rec_.commands.back().state_seq, seq) << "flood on " << channel;
+  }
+  EXPECT_EQ(node.counters().config_decode_failures, 2 * kJunkPerFlood);
+  EXPECT_EQ(node.counters().mode_decode_failures, 2 * kJunkPerFlood);
+  // Every junk configuration is answered by an ack (the flood's acks are the node's own
+  // publications: they must not evict anything either).
+  EXPECT_EQ(rec_.acks.size(), 1u + 2u * kJunkPerFlood);
+  node.publish_final_telemetry();
+  drain();
+  ASSERT_FALSE(rec_.telemetry.empty());
+  EXPECT_EQ(rec_.telemetry.back().rejected_decode, 2 * kJunkPerFlood);
+  EXPECT_EQ(rec_.telemetry.back().steps, seq);
+}
+
+/// What a junk flood over UDP multicast left: commands received, the seq of the last one.
+struct FloodResult {
+  std::int32_t setup_ok;  ///< the private namespace was made (else: skipped)
+  std::int32_t acked;
+  std::int32_t commands;
+  std::int64_t last_state_seq;
+  std::int64_t states_received;  ///< by the node, junk included
+};
+
+/// Runs `flood` in a child process inside its own network namespace (unshare(CLONE_NEWNET),
+/// loopback up, 224.0.0.0/4 routed on lo: udpm:// traffic with ttl=0 never leaves it) and
+/// returns what it wrote. Root only: setup_ok = 0 elsewhere.
+template <typename Fn>
+FloodResult in_private_netns(Fn flood) {
+  int fds[2];
+  if (pipe(fds) != 0) return FloodResult{};
+  const pid_t pid = fork();
+  if (pid == 0) {
+    close(fds[0]);
+    FloodResult r{};
+    if (unshare(CLONE_NEWNET) == 0 &&
+        std::system("ip link set lo up && ip route add 224.0.0.0/4 dev lo") == 0) {
+      r.setup_ok = 1;
+      flood(r);
+    }
+    const ssize_t w = write(fds[1], &r, sizeof r);
+    _exit(w == static_cast<ssize_t>(sizeof r) ? 0 : 1);
+  }
+  close(fds[1]);
+  FloodResult r{};
+  const ssize_t got = read(fds[0], &r, sizeof r);
+  close(fds[0]);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  if (got != static_cast<ssize_t>(sizeof r)) return FloodResult{};
+  return r;
+}
+
+/// The launcher's URL inside the namespace (tools/mpic_ref/hil.py NETNS_LCM_URL): a 2 MiB
+/// socket receive buffer (the kernel's default, 208 KiB, overflowed under a 1,000-datagram
+/// burst: RcvbufErrors in /proc/net/snmp, and a third of the flood and valid states lost).
+constexpr const char* kNetnsUrl = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=2097152";
+
+TEST(FirmwareNodeUdpm, AJunkFloodOnAnyChannelCostsNoValidState) {
+  constexpr int kPeriods = 3;
+  const char* channels[] = {mpic::hil::kChannelState, mpic::hil::kChannelConfig, mpic::hil::kChannelMode,
+                            "MPIC_JUNK"};
+  for (const char* channel : channels) {
+    const FloodResult r = in_private_netns([channel](FloodResult& out) {
+      lcm::LCM node_lcm(kNetnsUrl), host(kNetnsUrl);
+      if (!node_lcm.good() || !host.good()) return;
+      Recorder rec;
+      rec.subscribe(host);
+      FirmwareNodeOptions o{};
+      o.joints = kN;
+      o.virtual_points = 1;
+      FirmwareNode node(node_lcm, o);
+      const auto serve = [&] {
+        // Both sides handle until a quiet 100 ms (the datagrams are all sent by then).
+        for (int idle = 0; idle < 10;) {
+          const int a = node_lcm.handleTimeout(10), b = host.handleTimeout(0);
+          idle = (a > 0 || b > 0) ? 0 : idle + 1;
+        }
+      };
+      const mpic::controller_config_t c = circle_config(1);
+      host.publish(mpic::hil::kChannelConfig, &c);
+      serve();
+      out.acked = static_cast<std::int32_t>(rec.acks.size());
+      const std::vector<std::uint8_t> junk(48, 0x5A);
+      for (int period = 1; period <= kPeriods; ++period) {
+        for (int i = 0; i < kJunkPerFlood; ++i)
+          host.publish(channel, junk.data(), static_cast<unsigned>(junk.size()));
+        const mpic::joint_state_t s = state(period, period * kPeriodUs);
+        host.publish(mpic::hil::kChannelState, &s);
+        // The flood of the period arrives while the node is busy elsewhere (a control
+        // period's sleep): nothing is handled until the period's valid state is in.
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        serve();
+      }
+      out.commands = static_cast<std::int32_t>(rec.commands.size());
+      out.last_state_seq = rec.commands.empty() ? 0 : rec.commands.back().state_seq;
+      out.states_received = node.counters().states_received;
+    });
+    if (!r.setup_ok) GTEST_SKIP() << "no private network namespace can be made here (root needed)";
+    EXPECT_EQ(r.acked, 1) << "flood on " << channel;
+    EXPECT_EQ(r.commands, kPeriods) << "flood on " << channel;
+    EXPECT_EQ(r.last_state_seq, kPeriods) << "flood on " << channel;
+    // The node saw every datagram of a flood on its state channel: none lost in the kernel.
+    const bool on_state = std::string(channel) == mpic::hil::kChannelState;
+    EXPECT_EQ(r.states_received, kPeriods * (on_state ? kJunkPerFlood + 1 : 1)) << "flood on " << channel;
+  }
 }
 
 TEST_F(FirmwareNodeTest, ValidConfigIsAcceptedAndEachStateGetsACommandWithItsSeq) {

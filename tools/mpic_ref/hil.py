@@ -127,7 +127,7 @@ def arm_dict(sc: Scenario) -> dict:
 MODES = ("lockstep", "realtime")
 TRANSPORTS = ("auto", "netns", "inproc")
 # UDP multicast group of the two-process run: inside the private namespace only, ttl=0.
-NETNS_LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
+NETNS_LCM_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=2097152"
 # Wall-clock limits of the tooling [s]: one run is seconds; these catch a hung process.
 RUN_TIMEOUT_S = 600.0
 NODE_IDLE_EXIT_S = 5.0   # the firmware node exits after this long without any message
