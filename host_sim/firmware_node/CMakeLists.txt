@@ -3,7 +3,7 @@
 #   mpic_firmware_node_lib
 #     firmware_node.cpp   class FirmwareNode (firmware_node.hpp): handlers, tick and
 #                         publication, telemetry timing
-#     process_loops.cpp   its lockstep and realtime process loops
+#     process_loops.cpp   its lockstep, realtime and triggered process loops
 #     node_codec.cpp      LCM messages <-> the loop's structs (node_codec.hpp)
 #     loop_port.cpp       the loops behind one run-time interface (loop_port.hpp), picked by
 #                         (scalar, N, NV); the instantiations of every shape (2..6 joints x
@@ -29,7 +29,7 @@ add_library(mpic_firmware_node_lib STATIC
   ${mpic_loop_port_instances})
 target_include_directories(mpic_firmware_node_lib PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(mpic_firmware_node_lib
-  PUBLIC mpic::model mpic::lcmtypes_cpp mpic::host_shapes PRIVATE mpic::host_cli)
+  PUBLIC mpic::model mpic::lcmtypes_cpp mpic::host_shapes mpic::host_rt PRIVATE mpic::host_cli)
 mpic_target_warnings(mpic_firmware_node_lib)
 
 add_executable(mpic_firmware_node main.cpp)

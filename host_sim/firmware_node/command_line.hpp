@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "firmware_node.hpp"
+#include "mpic/host/realtime.hpp"
 
 namespace mpic::hil {
 
@@ -15,6 +16,7 @@ struct NodeCommandLine {
   std::string lcm_url;
   double max_idle_s = 0.0;
   bool spin = false;  ///< --spin: lockstep polls without sleeping
+  host::RealtimeRequest realtime;  ///< --rt-priority (with memory locked), --cpu
   bool help = false;
 };
 

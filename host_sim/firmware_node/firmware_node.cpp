@@ -18,6 +18,7 @@ namespace {
 
 constexpr double kUsPerS = 1e6;
 constexpr std::int64_t kNsPerS = 1000000000;
+constexpr std::int64_t kNsPerUs = 1000;
 /// Realtime: a configuration's rate_hz must equal --rate to this relative tolerance.
 constexpr double kRateMatch = 1e-9;
 /// error_name of that rejection (error ERROR_LOOP_SETTINGS).
@@ -28,9 +29,15 @@ constexpr const char* kErrorRateMismatch = "loop_settings: rate_hz differs from 
 /// eight times that. The queue is the host adapter's (LCM allocates it), never the firmware's.
 constexpr int kSubscriptionQueueMessages = 8192;
 
+/// The period of a rate [ns] (1 for a rate the constructor then rejects).
+std::int64_t period_ns_of(double rate_hz) {
+  if (!(rate_hz >= loop::kRateMinHz && rate_hz <= loop::kRateMaxHz)) return 1;
+  return static_cast<std::int64_t>(std::llround(static_cast<double>(kNsPerS) / rate_hz));
+}
+
 std::unique_ptr<LoopPort> make_port(const FirmwareNodeOptions& o, FirmwareNode::ComputeClock clock) {
   loop::LoopOptions lo{};
-  lo.check_deadlines = o.mode == NodeMode::kRealtime;
+  lo.check_deadlines = o.mode != NodeMode::kLockstep;
   lo.sample_clock = o.mode == NodeMode::kLockstep;  // the clock follows valid states only
   return make_loop_port(o.scalar, o.joints, o.virtual_points, lo, std::move(clock));
 }
@@ -46,7 +53,10 @@ FirmwareNode::FirmwareNode(lcm::LCM& lcm, const FirmwareNodeOptions& options)
     : FirmwareNode(lcm, options, steady_clock_ns) {}
 
 FirmwareNode::FirmwareNode(lcm::LCM& lcm, const FirmwareNodeOptions& options, ComputeClock compute_clock)
-    : lcm_(lcm), options_(options), pending_(std::make_unique<Pending>()) {
+    : lcm_(lcm),
+      options_(options),
+      pending_(std::make_unique<Pending>()),
+      watchdog_(period_ns_of(options.rate_hz)) {
   if (!(options.rate_hz >= loop::kRateMinHz && options.rate_hz <= loop::kRateMaxHz))
     throw std::invalid_argument("rate must be in 1 .. 100000 Hz");
   if (!(options.telemetry_period_s > 0.0))
@@ -99,6 +109,12 @@ void FirmwareNode::on_state(const lcm::ReceiveBuffer* rbuf, const std::string&) 
   if (options_.mode == NodeMode::kLockstep) {
     // Sample time: the loop's clock moves to msg.utime only if the state validates.
     tick_and_publish(msg.utime, &w);
+  } else if (options_.mode == NodeMode::kTriggered) {
+    // The tick on the state's arrival, at the monotonic clock.
+    const std::int64_t now_ns = steady_clock_ns();
+    tick_and_publish(now_ns / kNsPerUs, &w);
+    watchdog_.tick(now_ns, true);
+    ++triggered_ticks_;
   } else {
     counters_.states_superseded += pending_->fresh ? 1 : 0;
     pending_->sample = w;
@@ -114,10 +130,10 @@ void FirmwareNode::on_config(const lcm::ReceiveBuffer* rbuf, const std::string&)
   if (!codec::decode(*rbuf, msg)) {
     ++counters_.config_decode_failures;
     ack = codec::decode_failure_ack(last_tick_us_);
-  } else if (options_.mode == NodeMode::kRealtime &&
+  } else if (options_.mode != NodeMode::kLockstep &&
              !(std::fabs(msg.rate_hz - options_.rate_hz) <= kRateMatch * options_.rate_hz)) {
-    // Real time: the node ticks at --rate; a configuration of another rate would make the
-    // loop's deadlines and timeout wrong. Rejected here; the running configuration stays.
+    // Real time and triggered: the node's deadlines (and watchdog) are those of --rate; a
+    // configuration of another rate would make them and the timeout wrong. Rejected here; the running configuration stays.
     ++counters_.configs_rate_mismatch;
     ack = codec::loop_settings_ack(msg.seq, last_tick_us_, kErrorRateMismatch);
   } else {

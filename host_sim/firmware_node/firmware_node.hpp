@@ -20,6 +20,13 @@
 //             counted as superseded), a tick without one counts toward the timeout, late
 //             ticks are overruns. A configuration whose rate_hz differs from rate_hz is
 //             rejected (ERROR_LOOP_SETTINGS).
+//   triggered run_triggered(): the tick runs on each state's arrival, inside its handler, at
+//             CLOCK_MONOTONIC time (as a receive interrupt or a robot's controller callback
+//             would); a timer is the watchdog (mpic::loop::Watchdog): when no state has come a
+//             period and a half after the last one, it ticks without one, then every period,
+//             so the state timeout and safe mode happen whatever arrives. Deadlines are
+//             checked against --rate as in realtime (a configuration of another rate_hz is
+//             rejected); a decode failure never ticks.
 //
 // firmware_node.cpp holds the handlers, the tick and its publication and the telemetry's
 // timing; process_loops.cpp the two process loops; command_line.hpp the command line.
@@ -32,6 +39,7 @@
 #include <string>
 
 #include "mpic/host/shapes.hpp"
+#include "mpic/loop/schedule.hpp"
 
 namespace lcm {
 class LCM;
@@ -57,15 +65,16 @@ inline constexpr const char* kChannelTelemetry = "MPIC_TELEMETRY";
 
 /// The loop's scalar: fixed (the firmware's Fixed<25>), float or double.
 using NodeScalar = host::ScalarKind;
-enum class NodeMode { kLockstep, kRealtime };
+enum class NodeMode { kLockstep, kRealtime, kTriggered };
 
 struct FirmwareNodeOptions {
   int joints = 6;                      ///< N, 2..6 (must match the configuration and states)
   int virtual_points = 1;              ///< NV, 0..2
   NodeScalar scalar = NodeScalar::kFixed;  ///< every shape in each scalar
   NodeMode mode = NodeMode::kLockstep;
-  double rate_hz = 1000.0;             ///< realtime: the loop's rate [Hz]; a configuration
-                                       ///< of another rate_hz is rejected (ERROR_LOOP_SETTINGS)
+  double rate_hz = 1000.0;             ///< realtime, triggered: the loop's rate [Hz]; a
+                                       ///< configuration of another rate_hz is rejected
+                                       ///< (ERROR_LOOP_SETTINGS)
   double telemetry_period_s = 0.1;     ///< telemetry every this much loop time [s]
 };
 
@@ -73,6 +82,7 @@ struct FirmwareNodeOptions {
 struct NodeCounters {
   std::int64_t states_received;
   std::int64_t states_superseded;   ///< realtime: a newer state arrived before the tick
+  std::int64_t watchdog_ticks;      ///< triggered: ticks of the watchdog (no state in time)
   std::int64_t commands_published;
   std::int64_t configs_received;
   std::int64_t config_decode_failures;
@@ -102,6 +112,13 @@ class FirmwareNode {
   /// a final telemetry_t. Returns the number of ticks run.
   std::int64_t run_realtime(const volatile std::sig_atomic_t* stop, double max_idle_s,
                             std::int64_t max_ticks = 0);
+
+  /// Triggered mode: handles LCM messages, ticking on each state and on the watchdog, until
+  /// *stop becomes non-zero, max_idle_s [s] pass without any message (0: no limit), or
+  /// max_ticks ticks ran (0: no limit); then publishes a final telemetry_t. Returns the
+  /// number of ticks run (states and watchdog).
+  std::int64_t run_triggered(const volatile std::sig_atomic_t* stop, double max_idle_s,
+                             std::int64_t max_ticks = 0);
 
   /// Lockstep mode as a process: handles LCM messages (waiting at most 100 ms at a time) until
   /// *stop or max_idle_s without any message; then publishes a final telemetry_t.
@@ -143,6 +160,8 @@ class FirmwareNode {
   bool have_telemetry_time_ = false;
   std::int64_t next_telemetry_us_ = 0;
   std::int64_t last_message_ns_ = 0;  ///< steady clock [ns]
+  loop::Watchdog watchdog_;           ///< triggered: the watchdog [ns of steady clock]
+  std::int64_t triggered_ticks_ = 0;  ///< triggered: ticks run (states and watchdog)
 };
 
 }  // namespace mpic::hil

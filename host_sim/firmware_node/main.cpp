@@ -1,6 +1,6 @@
 // mpic_firmware_node: the firmware's control loop as a host process on LCM (firmware_node.hpp,
-// docs/hil.md): the command line (command_line.hpp), then the node's lockstep or realtime
-// process loop. Exits on SIGINT/SIGTERM or after --max-idle-s without a message, publishing a
+// docs/hil.md): the command line (command_line.hpp), the real-time settings asked for
+// (mpic/host/realtime.hpp), then the node's lockstep, realtime or triggered process loop. Exits on SIGINT/SIGTERM or after --max-idle-s without a message, publishing a
 // final telemetry_t. Exit codes: 0 done, 1 LCM could not be opened, 2 a bad command line or a
 // shape that is not built.
 #include <csignal>
@@ -13,6 +13,7 @@
 #include "command_line.hpp"
 #include "firmware_node.hpp"
 #include "mpic/cli/args.hpp"
+#include "mpic/host/realtime.hpp"
 
 namespace {
 volatile std::sig_atomic_t g_stop = 0;
@@ -33,6 +34,13 @@ int main(int argc, char** argv) {
   }
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
+  if (cl.realtime.fifo_priority > 0 || !cl.realtime.cpus.empty()) {
+    // Before LCM exists: its receive thread inherits the scheduler and the affinity (both
+    // are per thread).
+    const mpic::host::RealtimeReport rt = mpic::host::apply_realtime(cl.realtime);
+    std::fprintf(stderr, "mpic_firmware_node: real time: %s\n", rt.applied.c_str());
+    if (!rt.all_applied) std::fprintf(stderr, "mpic_firmware_node: not applied: %s\n", rt.refused.c_str());
+  }
   lcm::LCM lcm(cl.lcm_url);
   if (!lcm.good()) {
     std::fprintf(stderr, "mpic_firmware_node: cannot open LCM at '%s'\n", cl.lcm_url.c_str());
@@ -42,6 +50,8 @@ int main(int argc, char** argv) {
     mpic::hil::FirmwareNode node(lcm, cl.options);
     if (cl.options.mode == mpic::hil::NodeMode::kRealtime) {
       node.run_realtime(&g_stop, cl.max_idle_s);
+    } else if (cl.options.mode == mpic::hil::NodeMode::kTriggered) {
+      node.run_triggered(&g_stop, cl.max_idle_s);
     } else {
       node.run_lockstep(&g_stop, cl.max_idle_s, cl.spin);
     }

@@ -11,5 +11,5 @@ target_compile_features(mpic_plant_lib PUBLIC cxx_std_17)
 mpic_target_warnings(mpic_plant_lib)
 
 add_executable(mpic_plant main.cpp)
-target_link_libraries(mpic_plant PRIVATE mpic_plant_lib mpic::host_cli)
+target_link_libraries(mpic_plant PRIVATE mpic_plant_lib mpic::host_cli mpic::host_rt)
 mpic_target_warnings(mpic_plant)

@@ -2,11 +2,12 @@
 // ExitCode (0 done, 1 a timeout, bad command or I/O error, 2 a bad spec or command line, 3 the
 // firmware rejected the configuration).
 //   mpic_plant SPEC.json [--lcm-url URL] [--mode lockstep|realtime] [--csv PATH] [--log PATH]
-//              [--summary PATH]
+//              [--summary PATH] [--rt-priority P] [--cpu LIST]
 //   mpic_plant --check-spec SPEC.json
 //   mpic_plant --eval-dynamics IN.csv OUT.csv      (tests: M, h, qdd of given arms and states)
 //   mpic_plant --open-loop SPEC.json TAU.csv OUT.csv  (tests: the integrator under given torques)
 #include "mpic/cli/args.hpp"
+#include "mpic/host/realtime.hpp"
 #include "plant_node.hpp"
 #include "plant_sim.hpp"
 #include "run_options.hpp"
@@ -26,7 +27,10 @@ using namespace mpic::plant;
 
 constexpr const char* kUsage =
     "usage: mpic_plant SPEC.json [--lcm-url URL] [--mode lockstep|realtime] [--csv PATH]\n"
-    "                  [--log PATH] [--summary PATH]\n"
+    "                  [--log PATH] [--summary PATH] [--rt-priority P] [--cpu LIST]\n"
+    "  --rt-priority P  SCHED_FIFO at priority P (1..99), memory locked, CPUs out of deep idle\n"
+    "                   (PM QoS 0 us), where permitted\n"
+    "  --cpu LIST       run on these CPUs only (e.g. 1 or 0,1)\n"
     "       mpic_plant --check-spec SPEC.json\n"
     "       mpic_plant --eval-dynamics IN.csv OUT.csv\n"
     "       mpic_plant --open-loop SPEC.json TAU.csv OUT.csv\n";
@@ -127,13 +131,20 @@ int open_loop(const std::string& spec_path, const std::string& tau_path, const s
 }
 
 int run_node(int argc, char** argv) {
-  std::string lcm_url, mode;
+  std::string lcm_url, mode, cpus;
   RunFiles files;
+  mpic::host::RealtimeRequest rt;
   mpic::cli::ArgParser args;
   args.text("--lcm-url", &lcm_url).text("--mode", &mode);  // --mode: checked after the spec is read
+  args.integer("--rt-priority", mpic::host::kFifoPriorityMin, mpic::host::kFifoPriorityMax, &rt.fifo_priority)
+      .text("--cpu", &cpus);
   add_run_options(args, files).unknown([](const std::string& a, bool) { return "unknown option " + a; });
   if (args.parse(argc, argv) != mpic::cli::Parse::kOk) throw std::invalid_argument(args.error());
   if (files.spec_path.empty()) throw std::invalid_argument("no spec file");
+  std::string cpu_error;
+  if (!cpus.empty() && !mpic::host::parse_cpu_list(cpus, rt.cpus, cpu_error)) throw std::invalid_argument(cpu_error);
+  rt.lock_memory = rt.fifo_priority > 0;
+  rt.no_deep_idle = rt.fifo_priority > 0;
   RunSpec spec = load_run_spec(files.spec_path);
   if (!lcm_url.empty()) spec.lcm_url = lcm_url;
   apply_run_files(files, spec);
@@ -147,6 +158,12 @@ int run_node(int argc, char** argv) {
   if (spec.lcm_url.empty())
     throw SpecError("spec.lcm_url: missing (give --lcm-url: memq:// needs the firmware in this "
                     "process; udpm://...?ttl=0 only inside a private network namespace)");
+  if (rt.fifo_priority > 0 || !rt.cpus.empty()) {
+    // Before LCM exists: its receive thread inherits the scheduler and the affinity.
+    const mpic::host::RealtimeReport r = mpic::host::apply_realtime(rt);
+    std::fprintf(stderr, "mpic_plant: real time: %s\n", r.applied.c_str());
+    if (!r.all_applied) std::fprintf(stderr, "mpic_plant: not applied: %s\n", r.refused.c_str());
+  }
   lcm::LCM lcm(spec.lcm_url);
   if (!lcm.good()) {
     std::fprintf(stderr, "mpic_plant: cannot open LCM on %s\n", spec.lcm_url.c_str());

@@ -26,6 +26,7 @@ namespace {
 
 constexpr int64_t kNsPerS = 1000000000;
 constexpr double kUsPerS = 1e6;
+constexpr int64_t kNsPerUs = 1000;
 constexpr int64_t kReserveRecords = 100000;  // rows reserved up front (a 100-s run at 1 kHz)
 /// Messages each subscription holds between two handling passes (LCM's default: 30); eight
 /// times the documented junk-flood tolerance of 1,000 messages per period (docs/timing.md).
@@ -165,6 +166,8 @@ void PlantNode::on_command_bytes(const lcm::ReceiveBuffer* rbuf, const std::stri
   if (answers) {
     have_fresh_ = true;
     fresh_latency_ns_ = now - publish_ns_;
+    // Real time: the firmware's command carries its tick's start on CLOCK_MONOTONIC [us].
+    if (spec_.mode == Mode::kRealtime) fresh_node_wake_ns_ = msg->utime * kNsPerUs - publish_ns_;
   } else {
     ++stats_.commands_other;
   }
@@ -309,12 +312,17 @@ int PlantNode::run_realtime() {
   const double period_ns_d = 1e9 / spec_.rate_hz;
   const int fd = lcm_.getFileno();
   const int64_t start = mono_ns();
+  int64_t woke_late_ns = 0;
   for (int64_t k = 0; k < steps; ++k) {
+    // How late the loop woke to the release of period k (measured on waking, before the
+    // physics of the period; 0 for the first, released at the start).
+    const int64_t wake_ns = woke_late_ns;
     const Sample s = sim_.sense();
     const int64_t seq = k + 1;
     awaited_seq_ = seq;
     have_fresh_ = false;
     fresh_latency_ns_ = -1;
+    fresh_node_wake_ns_ = -1;
     publish_ns_ = clock_();
     publish_state(s, seq, std::llround(static_cast<double>(k) * kUsPerS / spec_.rate_hz));
     ++stats_.steps;
@@ -336,6 +344,7 @@ int PlantNode::run_realtime() {
     const timespec until = to_timespec(deadline);
     while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &until, nullptr) == EINTR) {
     }
+    woke_late_ns = mono_ns() - deadline;  // the release of period k + 1
     StepRecord r;
     r.t_s = sim_.t_s();
     r.q_rad = sim_.q();
@@ -347,6 +356,8 @@ int PlantNode::run_realtime() {
     r.latency_ns = fresh_latency_ns_;
     r.command_seq = have_latest_ ? latest_.seq : 0;
     r.fresh = have_fresh_;
+    r.wake_ns = wake_ns;
+    r.node_wake_ns = have_fresh_ ? fresh_node_wake_ns_ : -1;
     if (have_fresh_) latencies_ns_.push_back(fresh_latency_ns_);
     else ++stats_.periods_without_fresh_command;
     records_.push_back(r);
@@ -397,14 +408,15 @@ bool PlantNode::write_csv(const std::string& path, int n, const std::vector<Step
   for (int i = 1; i <= n; ++i) std::fprintf(f, ",q%d_rad", i);
   for (int i = 1; i <= n; ++i) std::fprintf(f, ",qd%d_radps", i);
   for (int i = 1; i <= n; ++i) std::fprintf(f, ",tau%d_Nm", i);
-  std::fputs(",status,faults,compute_ns,latency_ns,command_seq,fresh\n", f);
+  std::fputs(",status,faults,compute_ns,latency_ns,command_seq,fresh,wake_ns,node_wake_ns\n", f);
   for (const auto& r : records) {
     std::fprintf(f, "%.17g", r.t_s);
     for (int i = 0; i < n; ++i) std::fprintf(f, ",%.17g", r.q_rad(i));
     for (int i = 0; i < n; ++i) std::fprintf(f, ",%.17g", r.qd_radps(i));
     for (int i = 0; i < n; ++i) std::fprintf(f, ",%.17g", r.tau_Nm(i));
-    std::fprintf(f, ",%" PRId32 ",%" PRId32 ",%" PRId32 ",%" PRId64 ",%" PRId64 ",%d\n", r.status,
-                 r.faults, r.compute_ns, r.latency_ns, r.command_seq, r.fresh ? 1 : 0);
+    std::fprintf(f, ",%" PRId32 ",%" PRId32 ",%" PRId32 ",%" PRId64 ",%" PRId64 ",%d,%" PRId64 ",%" PRId64 "\n",
+                 r.status, r.faults, r.compute_ns, r.latency_ns, r.command_seq, r.fresh ? 1 : 0, r.wake_ns,
+                 r.node_wake_ns);
   }
   return std::fclose(f) == 0;
 }

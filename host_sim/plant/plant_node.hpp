@@ -53,6 +53,11 @@ struct StepRecord {
                            // -1: no command answered state k
   int64_t command_seq = 0; // torque_command_t.seq held (0: none yet)
   bool fresh = false;      // a command answering state k was received in time
+  int64_t wake_ns = -1;    // realtime: how late the plant woke at the release of period k,
+                           // when it publishes state k (CLOCK_MONOTONIC) [ns]; -1: lockstep
+  int64_t node_wake_ns = -1;  // realtime: publish of state k -> the start of the firmware's
+                              // tick that answered it (the command's utime on the same clock,
+                              // us resolution) [ns]; -1: none, or lockstep
 };
 
 struct RunStats {
@@ -133,6 +138,7 @@ class PlantNode {
   // Set by the handlers.
   int64_t awaited_seq_ = 0;        // seq of the state whose command is awaited
   int64_t publish_ns_ = 0;         // clock_ at its publication
+  int64_t fresh_node_wake_ns_ = -1;  // realtime: the answering command's utime - publish_ns_
   bool have_fresh_ = false;        // the awaited command arrived
   int64_t fresh_latency_ns_ = -1;
   mpic::torque_command_t latest_{};  // the latest good command

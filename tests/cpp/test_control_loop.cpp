@@ -550,6 +550,23 @@ TYPED_TEST(ControlLoopTyped, NoValidStateForThreePeriodsEntersSafeModeWithBounde
 }
 
 // ------------------------------------------------------------------ saturation
+TEST(Watchdog, TicksWithoutAStateHalfAPeriodAfterAMissingOneThenEveryPeriod) {
+  constexpr std::int64_t kP = 1000;  // period [us]
+  mpic::loop::Watchdog w(kP);
+  EXPECT_FALSE(w.started());
+  w.tick(5000, true);  // a state: the next is due within a period and a half
+  EXPECT_TRUE(w.started());
+  EXPECT_EQ(w.due(), 6500);
+  w.tick(6040, true);  // the next state, 40 us late: still on time
+  EXPECT_EQ(w.due(), 7540);
+  w.tick(7540, false);  // none came: the watchdog's tick, and the next a period later
+  EXPECT_EQ(w.due(), 8540);
+  w.tick(8540, false);
+  EXPECT_EQ(w.due(), 9540);
+  w.tick(8900, true);  // a state again: the grace again
+  EXPECT_EQ(w.due(), 10400);
+}
+
 TEST(Supervisor, ARunOfSaturatedStepsEntersLatchedSafeModeAndAReArmClearsIt) {
   loop::Supervisor sup;
   loop::LoopCounters c{};

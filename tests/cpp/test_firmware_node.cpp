@@ -585,6 +585,39 @@ TEST_F(FirmwareNodeTest, RealtimeRunsItsTicksAndPublishesFinalTelemetry) {
   EXPECT_EQ(rec_.telemetry.back().mode, +mpic::telemetry_t::MODE_UNCONFIGURED);
 }
 
+TEST_F(FirmwareNodeTest, TriggeredTicksOnEachStateAndTheWatchdogEntersSafeModeWhenTheyStop) {
+  FirmwareNodeOptions o = options();
+  o.mode = mpic::hil::NodeMode::kTriggered;
+  FirmwareNode node(lcm_, o);
+  send(mpic::hil::kChannelConfig, circle_config(1));
+  ASSERT_EQ(rec_.acks.size(), 1u);
+  ASSERT_TRUE(rec_.acks[0].accepted) << rec_.acks[0].error_name;
+  // Three states queued: each ticks on arrival and is answered; junk never ticks.
+  const std::vector<std::uint8_t> junk(48, 0x5A);
+  for (int k = 1; k <= 3; ++k) {
+    const mpic::joint_state_t s = state(k, k * kPeriodUs);
+    lcm_.publish(mpic::hil::kChannelState, &s);
+    lcm_.publish(mpic::hil::kChannelState, junk.data(), static_cast<unsigned>(junk.size()));
+  }
+  // Then no state: the watchdog ticks every period after the first 1.5; the timeout of
+  // 3 periods passes within the first 4 of them, and safe mode answers each later one.
+  constexpr std::int64_t kTicks = 3 + 8;
+  EXPECT_EQ(node.run_triggered(nullptr, 0.0, kTicks), kTicks);
+  drain();
+  EXPECT_EQ(node.counters().watchdog_ticks, kTicks - 3);
+  ASSERT_GE(rec_.commands.size(), 4u);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(rec_.commands[static_cast<std::size_t>(k)].state_seq, k + 1);
+    EXPECT_EQ(rec_.commands[static_cast<std::size_t>(k)].faults & mpic::torque_command_t::FAULT_SAFE_MODE, 0);
+  }
+  EXPECT_EQ(rec_.commands.back().state_seq, 0);  // a safe-mode command of the watchdog
+  EXPECT_NE(rec_.commands.back().faults & mpic::torque_command_t::FAULT_SAFE_MODE, 0);
+  EXPECT_NE(rec_.commands.back().faults & mpic::torque_command_t::FAULT_STATE_TIMEOUT, 0);
+  ASSERT_FALSE(rec_.telemetry.empty());
+  EXPECT_EQ(rec_.telemetry.back().rejected_decode, 3);
+  EXPECT_EQ(rec_.telemetry.back().timeouts, 1);
+}
+
 /// parse_command_line's error for args ("" if they parse).
 std::string command_line_error(std::vector<const char*> args) {
   args.insert(args.begin(), "node");
@@ -615,6 +648,17 @@ TEST(FirmwareNodeCommandLine, ParsesAndRejectsWithClearErrors) {
   EXPECT_DOUBLE_EQ(cl.options.rate_hz, 1000.0);
   EXPECT_DOUBLE_EQ(cl.max_idle_s, 0.0);
   EXPECT_FALSE(cl.spin);
+  EXPECT_EQ(cl.realtime.fifo_priority, 0);
+  EXPECT_FALSE(cl.realtime.lock_memory);
+  EXPECT_TRUE(cl.realtime.cpus.empty());
+  const char* rt[] = {"node", "--joints", "3", "--virtual", "0", "--lcm-url", "memq://",
+                      "--mode", "triggered", "--rt-priority", "80", "--cpu", "0,1"};
+  ASSERT_TRUE(mpic::hil::parse_command_line(13, rt, cl, err)) << err;
+  EXPECT_EQ(cl.options.mode, mpic::hil::NodeMode::kTriggered);
+  EXPECT_EQ(cl.realtime.fifo_priority, 80);
+  EXPECT_TRUE(cl.realtime.lock_memory);
+  EXPECT_TRUE(cl.realtime.no_deep_idle);
+  EXPECT_EQ(cl.realtime.cpus, (std::vector<int>{0, 1}));
   const char* help[] = {"node", "--spin", "--help", "--joints", "x"};
   ASSERT_TRUE(mpic::hil::parse_command_line(5, help, cl, err));
   EXPECT_TRUE(cl.help);
@@ -626,7 +670,13 @@ TEST(FirmwareNodeCommandLine, ParsesAndRejectsWithClearErrors) {
   EXPECT_EQ(command_line_error({"--joints", "1", "--virtual", "1", "--lcm-url", "memq://"}),
             "--joints wants an integer in 2..6, got '1'");
   EXPECT_EQ(command_line_error({"--virtual", "3"}), "--virtual wants an integer in 0..2, got '3'");
-  EXPECT_EQ(command_line_error({"--mode", "fast"}), "--mode wants lockstep or realtime, got 'fast'");
+  EXPECT_EQ(command_line_error({"--mode", "fast"}), "--mode wants lockstep, realtime or triggered, got 'fast'");
+  EXPECT_EQ(command_line_error({"--rt-priority", "0"}), "--rt-priority wants an integer in 1..99, got '0'");
+  const std::string cpu_error = "--cpu wants CPU numbers separated by commas (e.g. 1 or 0,1), got ";
+  EXPECT_EQ(command_line_error({"--joints", "3", "--virtual", "1", "--lcm-url", "memq://", "--cpu", "1,x"}),
+            cpu_error + "'1,x'");
+  EXPECT_EQ(command_line_error({"--joints", "3", "--virtual", "1", "--lcm-url", "memq://", "--cpu", "-1"}),
+            cpu_error + "'-1'");
   EXPECT_EQ(command_line_error({"--scalar", "int"}), "--scalar wants fixed, float or double, got 'int'");
   EXPECT_EQ(command_line_error({"--rate", "0"}), "--rate wants a number in [1.000000, 100000.000000], got '0'");
   EXPECT_EQ(command_line_error({"--max-idle-s", "-1"}),

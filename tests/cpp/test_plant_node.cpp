@@ -222,7 +222,7 @@ TEST(PlantNode, LockstepAnswersEveryStateAndLogsAllChannels) {
   std::getline(in, header);
   EXPECT_EQ(header,
             "t_s,q1_rad,q2_rad,q3_rad,qd1_radps,qd2_radps,qd3_radps,tau1_Nm,tau2_Nm,tau3_Nm,"
-            "status,faults,compute_ns,latency_ns,command_seq,fresh");
+            "status,faults,compute_ns,latency_ns,command_seq,fresh,wake_ns,node_wake_ns");
   int64_t rows = 0;
   while (std::getline(in, line)) ++rows;
   EXPECT_EQ(rows, steps);

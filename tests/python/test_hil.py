@@ -212,12 +212,20 @@ def test_bad_arguments(tmp_path):
 
 
 @needs_netns
-def test_realtime_runs(tmp_path):
-    """Real time: the firmware runs its own periodic loop on the wall clock. Its timing is not
-    asserted (wall-clock speed is measured by the benchmark, never asserted by a test): the run
-    completes, stays bounded, and commands arrive."""
-    run, info = hil.run_hil(scenarios.get("fig7"), 1000.0, 0.3, 2, tmp_path, mode="realtime",
-                            transport="netns")
+@pytest.mark.parametrize("mode", ["realtime", "triggered"])
+def test_realtime_runs(tmp_path, mode):
+    """Real time: the firmware runs its own periodic loop on the wall clock (realtime), or ticks
+    on each state's arrival with a watchdog (triggered), both processes asking for SCHED_FIFO
+    (said and ignored where not permitted). Their timing is not asserted (wall-clock speed is
+    measured by `bench --jitter`, never asserted by a test): the run completes, stays bounded,
+    commands arrive, and the firmware answers states by their seq (triggered: most of them
+    fresh, the watchdog never in safe mode while the plant runs)."""
+    run, info = hil.run_hil(scenarios.get("fig7"), 1000.0, 0.3, 2, tmp_path, mode=mode,
+                            transport="netns", rt_priority=10)
     assert run.t.size == 301 and not run.diverged
     assert info["plant"]["exit_code"] == 0 and info["plant"]["commands"] > 0
     assert np.all(np.isfinite(run.tau))
+    cols = hil.read_plant_csv(tmp_path / "hil" / "plant.csv", 6)
+    assert cols["wake_ns"].min() >= 0 and np.all(cols["node_wake_ns"][cols["fresh"]] >= 0)
+    launcher = (tmp_path / "hil" / "launcher.log").read_text()
+    assert "mpic_plant: real time:" in launcher

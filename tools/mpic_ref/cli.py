@@ -478,8 +478,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--scalar", choices=SCALARS, default=None,
                    help=f"firmware build (--engine firmware or hil; default {DEFAULT_SCALAR})")
     s.add_argument("--mode", choices=hil.MODES, default=None,
-                   help="--engine hil: lockstep (deterministic, as fast as possible; default) or "
-                        "realtime (wall clock, the firmware runs its own periodic loop)")
+                   help="--engine hil: lockstep (deterministic, as fast as possible; default), "
+                        "realtime (wall clock, the firmware runs its own periodic loop) or triggered "
+                        "(wall clock, the firmware ticks on each state's arrival, a watchdog when "
+                        "none comes)")
     s.add_argument("--transport", choices=hil.TRANSPORTS, default=None,
                    help="--engine hil: netns (two processes, UDP multicast inside a private "
                         "network namespace; needs root), inproc (one process over memq://, "

@@ -35,7 +35,7 @@ class Settings:
     duration_s: float = scenarios.DEFAULT_DURATION_S
     substeps: int = sim.DEFAULT_SUBSTEPS
     scalar: str = DEFAULT_SCALAR  # firmware, hil: the firmware build
-    mode: str = "lockstep"  # hil: lockstep or realtime
+    mode: str = "lockstep"  # hil: lockstep, realtime or triggered (hil.MODES)
     transport: str = "auto"  # hil: auto, netns or inproc
     timeout_periods: int = hil.TIMEOUT_PERIODS  # hil: the firmware's state timeout
     saturation_steps: int = hil.SATURATION_STEPS  # hil: saturated steps in a row -> safe mode
@@ -164,7 +164,7 @@ ENGINES: dict[str, Engine] = {e.name: e for e in (
            compare_with="firmware", compare_what="the firmware-engine run", in_pool=False,
            files="trajectory.csv, target.csv, summary.json, run.lcmlog", normalised_out=True,
            # A real-time run is judged on the criteria, not on agreement: missed periods change it.
-           judge_agreement=lambda r: r.settings.mode != "realtime"),
+           judge_agreement=lambda r: r.settings.mode == "lockstep"),
 )}
 assert set(ENGINES) == set(commands.ENGINES)
 

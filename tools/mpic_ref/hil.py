@@ -124,7 +124,10 @@ def arm_dict(sc: Scenario) -> dict:
 
 
 # ---------------------------------------------------------------------------------- the run
-MODES = ("lockstep", "realtime")
+# lockstep: a command per state on sample time; realtime: the firmware's own periodic loop;
+# triggered: the firmware ticks on each state's arrival, a watchdog when none comes (the plant
+# runs its wall-clock schedule in both of the last two).
+MODES = ("lockstep", "realtime", "triggered")
 TRANSPORTS = ("auto", "netns", "inproc")
 # UDP multicast group of the two-process run: inside the private namespace only, ttl=0.
 NETNS_LCM_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=2097152"
@@ -230,14 +233,16 @@ def read_plant_csv(path: Path, n: int) -> dict[str, np.ndarray]:
     header = rows[0]
     want = (["t_s"] + [f"q{i}_rad" for i in range(1, n + 1)] + [f"qd{i}_radps" for i in range(1, n + 1)]
             + [f"tau{i}_Nm" for i in range(1, n + 1)]
-            + ["status", "faults", "compute_ns", "latency_ns", "command_seq", "fresh"])
+            + ["status", "faults", "compute_ns", "latency_ns", "command_seq", "fresh", "wake_ns",
+               "node_wake_ns"])
     if header != want:
         raise HilError(f"{path}: unexpected header {','.join(header)}")
     data = np.array([[float(x) for x in r] for r in rows[1:] if r], float)
     return {"t": data[:, 0], "q": data[:, 1:1 + n], "qd": data[:, 1 + n:1 + 2 * n],
             "tau": data[:, 1 + 2 * n:1 + 3 * n], "status": data[:, 1 + 3 * n].astype(np.int64),
             "faults": data[:, 2 + 3 * n].astype(np.int64), "compute_ns": data[:, 3 + 3 * n],
-            "latency_ns": data[:, 4 + 3 * n], "fresh": data[:, 6 + 3 * n].astype(bool)}
+            "latency_ns": data[:, 4 + 3 * n], "fresh": data[:, 6 + 3 * n].astype(bool),
+            "wake_ns": data[:, 7 + 3 * n], "node_wake_ns": data[:, 8 + 3 * n]}
 
 
 def run_from_plant(sc: Scenario, rate_hz: float, substeps: int, cols: dict) -> "sim.Run":
@@ -286,9 +291,12 @@ def last_telemetry(log_path: Path, build_dir: Path = DEFAULT_BUILD) -> dict | No
 def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_dir: Path,
             mode: str = "lockstep", transport: str = "auto", build_dir: Path = DEFAULT_BUILD,
             scalar: str = "fixed", timeout_periods: int = TIMEOUT_PERIODS,
-            saturation_steps: int = SATURATION_STEPS):
+            saturation_steps: int = SATURATION_STEPS, rt_priority: int = 0,
+            cpus: str | None = None):
     """One HIL run of a scenario. Returns (sim.Run of the plant's true trajectory, info dict:
-    transport, plant summary (steps/s, latency), the firmware's last telemetry, files)."""
+    transport, plant summary (steps/s, latency), the firmware's last telemetry, files).
+    rt_priority > 0: both processes ask for SCHED_FIFO at that priority with memory locked;
+    cpus ("1", "0,1"): both run on those CPUs (docs/timing.md)."""
     import json
     import subprocess
     if mode not in MODES:
@@ -308,6 +316,8 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
     if transport == "netns" and not netns_ok:
         raise HilError("cannot make a private network namespace (`unshare -n` failed: root "
                        "needed); use --transport inproc (one process over memq://)")
+    if not (isinstance(rt_priority, int) and 0 <= rt_priority <= 99):
+        raise HilError(f"the real-time priority must be 1..99 (0: none), got {rt_priority!r}")
     if transport == "inproc" and mode != "lockstep":
         raise HilError("real-time mode needs two processes in a private network namespace "
                        "(--transport netns, as root); the one-process run is lockstep only")
@@ -325,7 +335,8 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
     msg = config_message(sc, rate_hz, build_dir=build_dir, timeout_periods=timeout_periods,
                          saturation_steps=saturation_steps)
     (work / "config.lcmbin").write_bytes(msg.encode())
-    spec = plant_spec(sc, rate_hz, duration_s, substeps, mode, work, log_path)
+    plant_mode = "lockstep" if mode == "lockstep" else "realtime"
+    spec = plant_spec(sc, rate_hz, duration_s, substeps, plant_mode, work, log_path)
     # Two processes in lockstep: both poll without sleeping (one busy core each, yielding to
     # anyone runnable), so no state or command waits for a scheduler wake-up.
     spin = transport == "netns" and mode == "lockstep"
@@ -340,6 +351,9 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
                     "--max-idle-s", repr(NODE_IDLE_EXIT_S)] + (["--spin"] if spin else [])
         plant_cmd = [str(bins["plant"]), str(spec_path), "--lcm-url", NETNS_LCM_URL,
                      "--summary", str(summary_path)]
+        rt = (["--rt-priority", str(rt_priority)] if rt_priority > 0 else []) + (["--cpu", cpus] if cpus else [])
+        node_cmd += rt
+        plant_cmd += rt
         inner = {"node_cmd": node_cmd, "plant_cmd": plant_cmd, "timeout_s": RUN_TIMEOUT_S,
                  "node_log": str(work / "firmware_node.log")}
         env = dict(os.environ, PYTHONPATH=str(REPO / "tools"))

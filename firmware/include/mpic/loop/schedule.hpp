@@ -29,6 +29,31 @@ constexpr Release next_release(std::int64_t release, std::int64_t period, std::i
   return Release{missed ? now + period : release + period, missed};
 }
 
+/// Triggered ticks: the tick runs on each state's arrival (a receive interrupt's or a robot
+/// controller callback's), and a timer is the watchdog. After a tick on a state the next
+/// state is due within a period, with half a period of grace for its jitter; when none has
+/// come by then, the watchdog ticks without one (the tick that counts toward the loop's state
+/// timeout and, in safe mode, publishes the safe command), and again every period until a
+/// state comes. One time unit throughout.
+class Watchdog {
+ public:
+  explicit constexpr Watchdog(std::int64_t period) : period_(period) {}
+  /// A tick at `now`: on a state (on_state) or the watchdog's own.
+  constexpr void tick(std::int64_t now, bool on_state) {
+    due_ = now + (on_state ? period_ + period_ / 2 : period_);
+    started_ = true;
+  }
+  /// When the watchdog ticks, if no state comes first (meaningful once started()).
+  constexpr std::int64_t due() const { return due_; }
+  /// A tick has run (before the first state the watchdog waits for it as long as it takes).
+  constexpr bool started() const { return started_; }
+
+ private:
+  std::int64_t period_;
+  std::int64_t due_ = 0;
+  bool started_ = false;
+};
+
 /// The loop's schedule and statistics window (loop times in [us]).
 class Schedule {
  public:
