@@ -10,6 +10,7 @@
   accuracy [--scenario NAME ...] [--states N] [--seed S] [--out FILE.json]
        torque agreement of the firmware builds with the float64 reference (mpic_ref/accuracy.py).
   bench [--scenario NAME ...] [--realtime] [--out FILE.json]
+  bench --jitter [--jitter-duration S] [--jitter-rate HZ ...] [--no-load] [--out-dir DIR]
        host benchmarks of the HIL runs (wall clock).
 
 The commands and their engines: commands.py (shared with tools/mpic); the runs behind sim,
@@ -113,7 +114,11 @@ def cmd_bench(a) -> int:
     """Wall-clock benchmarks of the host: HIL lockstep throughput and command round-trip
     latency, the host controller step's compute time, and with --realtime the firmware loop's
     period jitter on the wall clock. Wall-clock speed is measured here, by the benchmark, and
-    never asserted by a test. The runs are engines.run_scenario's, unjudged."""
+    never asserted by a test. The runs are engines.run_scenario's, unjudged. --jitter: the
+    timing benchmark of timing.py instead."""
+    if a.jitter:
+        from . import timing
+        return timing.main_bench(a)
     transports = ["netns", "inproc"] if hil.can_make_netns() else ["inproc"]
     rows, results = [], []
     out = Path(a.out) if a.out else None
@@ -566,6 +571,22 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--timeout-periods", type=_positive(int), default=hil.TIMEOUT_PERIODS, metavar="K",
                    help="real time: the firmware's state timeout [control periods] (default %(default)d)")
     b.add_argument("--out", default=None, metavar="FILE.json", help="also write the numbers here")
+    j = b.add_argument_group("--jitter: the real-time loop's timing beside cyclictest (docs/timing.md)")
+    j.add_argument("--jitter", action="store_true",
+                   help="triggered real-time HIL runs (fig7, fig12 unless --scenario) at 1 and 4 kHz, "
+                        "idle and with stress-ng on the other CPU, each beside cyclictest at the same "
+                        "priority, CPU and period: percentiles, histograms (PNG), misses")
+    j.add_argument("--jitter-duration", type=_positive(float), default=60.0, metavar="S",
+                   help="wall-clock seconds per run and per cyclictest (default %(default)g)")
+    j.add_argument("--jitter-rate", dest="jitter_rates", action="append", type=_positive(float),
+                   metavar="HZ", help="a rate (repeatable; default 1000 and 4000)")
+    j.add_argument("--priority", type=int, choices=range(1, 100), default=80, metavar="P",
+                   help="SCHED_FIFO priority of the plant, the node and cyclictest (default %(default)d)")
+    j.add_argument("--cpu", default="1", help="the CPU they share (default %(default)s; the load "
+                                               "runs on CPU 0)")
+    j.add_argument("--no-load", action="store_true", help="the idle runs only")
+    j.add_argument("--out-dir", default=None, metavar="DIR",
+                   help="where jitter.json and the histograms go (default results/jitter)")
     return p
 
 
