@@ -79,6 +79,12 @@ add_library(mpic_lcmtypes_cpp INTERFACE)
 target_include_directories(mpic_lcmtypes_cpp SYSTEM INTERFACE "${_gen}/cpp")
 target_link_libraries(mpic_lcmtypes_cpp INTERFACE lcm)
 add_dependencies(mpic_lcmtypes_cpp mpic_lcmtypes_gen)
+# LCM's core types (lcm_coretypes.h) move doubles through int64_t pointers
+# (__double_decode_array casts double* to int64_t*), which breaks C++'s strict-aliasing rule:
+# GCC 12 at -O2 then decodes every double of a message as 0 where the decode is inlined next to
+# its reads (a decoded torque_command_t read 0 N m while the bytes held 1.44 N m). Every user
+# of the generated types compiles without that assumption.
+target_compile_options(mpic_lcmtypes_cpp INTERFACE -fno-strict-aliasing)
 add_library(mpic::lcmtypes_cpp ALIAS mpic_lcmtypes_cpp)
 
 set(MPIC_LCMTYPES_PYTHON_DIR "${_gen}/python" CACHE INTERNAL "PYTHONPATH entry of the mpic LCM types")

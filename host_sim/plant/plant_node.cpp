@@ -27,10 +27,14 @@ namespace {
 constexpr int64_t kNsPerS = 1000000000;
 constexpr double kUsPerS = 1e6;
 constexpr int64_t kNsPerUs = 1000;
-constexpr int64_t kReserveRecords = 100000;  // rows reserved up front (a 100-s run at 1 kHz)
 /// Messages each subscription holds between two handling passes (LCM's default: 30); eight
 /// times the documented junk-flood tolerance of 1,000 messages per period (docs/timing.md).
 constexpr int kSubscriptionQueueMessages = 8192;
+/// Commands in a row saying "not configured" after the ack that make the plant send the
+/// configuration again (a restarted firmware).
+constexpr int kNotConfiguredToResend = 2;
+/// Simulated periods: messages handled per period at most (a flood of junk included).
+constexpr int64_t kMaxHandledPerPeriod = 1000000;
 
 
 int64_t mono_ns() {
@@ -171,8 +175,14 @@ void PlantNode::on_command_bytes(const lcm::ReceiveBuffer* rbuf, const std::stri
   } else {
     ++stats_.commands_other;
   }
-  // Lockstep holds only the command answering the state; realtime the latest one.
-  if (answers || spec_.mode == Mode::kRealtime) {
+  // A firmware that had accepted the configuration and now answers "not configured" in
+  // kNotConfiguredToResend commands in a row was restarted: it gets the configuration again.
+  // (One such command may be a corrupted one: LCM carries no checksum of its own.)
+  const bool not_configured = (msg->status & mpic::torque_command_t::STATUS_NOT_CONFIGURED) != 0;
+  not_configured_run_ = not_configured ? not_configured_run_ + 1 : 0;
+  if (ack_received_ && ack_.accepted && not_configured_run_ >= kNotConfiguredToResend) resend_config_ = true;
+  // Lockstep holds only the command answering the state; realtime and simulated the latest.
+  if (answers || spec_.mode != Mode::kLockstep) {
     latest_ = *msg;
     have_latest_ = true;
   }
@@ -241,9 +251,16 @@ void PlantNode::publish_state(const Sample& s, int64_t seq, int64_t utime_us) {
 int PlantNode::run() {
   if (ran_) return fail(kExitError, "PlantNode::run() runs once (the plant's state is consumed)");
   ran_ = true;
-  records_.reserve(static_cast<std::size_t>(std::min<int64_t>(spec_.steps(), kReserveRecords)));
+  // Every row reserved up front: no reallocation in the loop (with memory locked, a new block
+  // would be populated page by page there: a 240,000-row run stalled 50 ms at each one).
+  records_.reserve(static_cast<std::size_t>(spec_.steps()));
+  latencies_ns_.reserve(static_cast<std::size_t>(spec_.steps()));
   int rc = configure();
-  if (rc == kExitOk) rc = spec_.mode == Mode::kLockstep ? run_lockstep() : run_realtime();
+  if (rc == kExitOk) {
+    rc = spec_.mode == Mode::kLockstep   ? run_lockstep()
+         : spec_.mode == Mode::kRealtime ? run_realtime()
+                                         : run_simulated();
+  }
   finish_stats();
   if (log_) std::fflush(log_->getFilePtr());
   if (!spec_.csv_path.empty() && !write_csv(spec_.csv_path, spec_.arm.n, records_)) {
@@ -286,6 +303,7 @@ int PlantNode::run_lockstep() {
       if (r < 0) return fail(kExitError, "LCM receive failed");
       if (spec_.spin && r == 0) sched_yield();
     }
+    maybe_resend_config();
     StepRecord r;
     r.t_s = sim_.t_s();
     r.q_rad = sim_.q();
@@ -345,6 +363,7 @@ int PlantNode::run_realtime() {
     while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &until, nullptr) == EINTR) {
     }
     woke_late_ns = mono_ns() - deadline;  // the release of period k + 1
+    maybe_resend_config();
     StepRecord r;
     r.t_s = sim_.t_s();
     r.q_rad = sim_.q();
@@ -366,6 +385,52 @@ int PlantNode::run_realtime() {
   awaited_seq_ = 0;
   stats_.wall_s = static_cast<double>(mono_ns() - start) * 1e-9;
   return kExitOk;
+}
+
+int PlantNode::run_simulated() {
+  const int64_t steps = spec_.steps();
+  const int n = spec_.arm.n;
+  const int64_t t_start = clock_();
+  for (int64_t k = 0; k < steps; ++k) {
+    const Sample s = sim_.sense();
+    const int64_t seq = k + 1;
+    awaited_seq_ = seq;
+    have_fresh_ = false;
+    fresh_latency_ns_ = -1;
+    publish_ns_ = clock_();
+    publish_state(s, seq, std::llround(static_cast<double>(k) * kUsPerS / spec_.rate_hz));
+    ++stats_.steps;
+    // One process over memq://: every delivery of the period happens in these calls (handlers
+    // publish more; bounded).
+    for (int64_t i = 0; i < kMaxHandledPerPeriod && lcm_.handleTimeout(0) > 0; ++i) {
+    }
+    maybe_resend_config();
+    StepRecord r;
+    r.t_s = sim_.t_s();
+    r.q_rad = sim_.q();
+    r.qd_radps = sim_.qd();
+    r.tau_Nm = have_latest_ ? VecN(Eigen::Map<const Eigen::VectorXd>(latest_.tau_Nm, n)) : VecN::Zero(n);
+    r.status = have_latest_ ? latest_.status : 0;
+    r.faults = have_latest_ ? latest_.faults : 0;
+    r.compute_ns = have_latest_ ? latest_.compute_ns : 0;
+    r.latency_ns = fresh_latency_ns_;
+    r.command_seq = have_latest_ ? latest_.seq : 0;
+    r.fresh = have_fresh_;
+    if (have_fresh_) latencies_ns_.push_back(fresh_latency_ns_);
+    else ++stats_.periods_without_fresh_command;
+    records_.push_back(r);
+    if (k + 1 < steps) sim_.advance(r.tau_Nm);
+  }
+  awaited_seq_ = 0;
+  stats_.wall_s = static_cast<double>(clock_() - t_start) * 1e-9;
+  return kExitOk;
+}
+
+void PlantNode::maybe_resend_config() {
+  if (!resend_config_ || config_bytes_.empty()) return;
+  resend_config_ = false;
+  ++stats_.config_resends;
+  lcm_.publish(kChannelConfig, config_bytes_.data(), static_cast<unsigned>(config_bytes_.size()));
 }
 
 void PlantNode::finish_stats() {
@@ -391,6 +456,7 @@ bool PlantNode::write_summary(const std::string& path, int rc) const {
       {"commands_other", s.commands_other},
       {"commands_bad", s.commands_bad},
       {"periods_without_fresh_command", s.periods_without_fresh_command},
+      {"config_resends", s.config_resends},
       {"logged_events", s.logged_events},
       {"latency_ns", {{"p50", s.latency_p50_ns}, {"p99", s.latency_p99_ns}, {"max", s.latency_max_ns}}},
       {"config_error", s.config_error},

@@ -68,7 +68,8 @@ struct RunStats {
   int64_t commands_other = 0;     // received commands that did not answer the awaited state
   int64_t commands_bad = 0;       // did not decode, wrong num_joints or non-finite torque
                                   // (never applied)
-  int64_t periods_without_fresh_command = 0;  // realtime: periods without a fresh command
+  int64_t periods_without_fresh_command = 0;  // realtime, simulated: periods without a fresh command
+  int64_t config_resends = 0;     // configurations sent again to a firmware that lost its own
   int64_t logged_events = 0;      // events written to the LCM log
   int64_t latency_p50_ns = -1, latency_p99_ns = -1, latency_max_ns = -1;  // of the answered states
   int32_t config_error = 0;       // config_ack_t.error of a rejected configuration
@@ -114,6 +115,10 @@ class PlantNode {
   int configure();
   int run_lockstep();
   int run_realtime();
+  int run_simulated();
+  // A restarted firmware answers "not configured": the configuration is sent again (the
+  // recovery of docs/hil.md), at most once per period.
+  void maybe_resend_config();
   void publish_state(const Sample& s, int64_t seq, int64_t utime_us);
   bool command_ok(const mpic::torque_command_t& c);
   void finish_stats();
@@ -144,6 +149,8 @@ class PlantNode {
   mpic::torque_command_t latest_{};  // the latest good command
   bool have_latest_ = false;
   bool ack_received_ = false;
+  bool resend_config_ = false;     // commands said "not configured" after the ack
+  int not_configured_run_ = 0;     // commands in a row that said so
   mpic::config_ack_t ack_{};
 
   bool ran_ = false;

@@ -141,7 +141,9 @@ Vec3 ForceSpec::at(double t_s) const {
 
 int64_t RunSpec::steps() const { return static_cast<int64_t>(std::llround(duration_s * rate_hz)) + 1; }
 
-const char* mode_name(Mode m) { return m == Mode::kLockstep ? "lockstep" : "realtime"; }
+const char* mode_name(Mode m) {
+  return m == Mode::kLockstep ? "lockstep" : (m == Mode::kRealtime ? "realtime" : "simulated");
+}
 
 RunSpec parse_run_spec_text(const std::string& text, const std::string& base_dir) {
   json j;
@@ -269,7 +271,8 @@ RunSpec parse_run_spec_text(const std::string& text, const std::string& base_dir
     const std::string m = string_of(j["mode"], "mode");
     if (m == "lockstep") s.mode = Mode::kLockstep;
     else if (m == "realtime") s.mode = Mode::kRealtime;
-    else fail("mode", "must be \"lockstep\" or \"realtime\", got \"" + m + "\"");
+    else if (m == "simulated") s.mode = Mode::kSimulated;
+    else fail("mode", "must be \"lockstep\", \"realtime\" or \"simulated\", got \"" + m + "\"");
   }
   if (j.find("spin") != j.end()) {
     if (!j["spin"].is_boolean()) fail("spin", "must be true or false");

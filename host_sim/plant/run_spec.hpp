@@ -52,7 +52,12 @@ struct SensorSpec {
   int latency_periods = 0;                 // the state published at k is the sample of k - L
 };
 
-enum class Mode { kLockstep, kRealtime };
+// lockstep: each state waits for the command answering it (wall-clock timeout);
+// realtime: wall-clock periods, the latest command held at each period's end;
+// simulated: periods on simulated time, in one process over memq:// (every delivery happens
+//   within the period's handling): the latest command held, fresh if it answers the state;
+//   deterministic, for faults between the plant and the firmware (host_sim/hil/fault_link.hpp).
+enum class Mode { kLockstep, kRealtime, kSimulated };
 
 struct Timeouts {
   double config_ack_s = 2.0;     // wait for config_ack_t [s] (wall clock)

@@ -1,4 +1,4 @@
-"""Command line of the engines: `./tools/mpic sim|demo|probe|accuracy ...`.
+"""Command line of the engines: `./tools/mpic sim|demo|probe|accuracy|check|bench|tolerance ...`.
 
   sim  --scenario NAME --engine reference|firmware|hil --out DIR [--scalar S] [--rate HZ] [--duration S]
        one scenario; writes DIR/trajectory.csv, target.csv, summary.json and PNG plots.
@@ -11,7 +11,9 @@
        torque agreement of the firmware builds with the float64 reference (mpic_ref/accuracy.py).
   bench [--scenario NAME ...] [--realtime] [--out FILE.json]
   bench --jitter [--jitter-duration S] [--jitter-rate HZ ...] [--no-load] [--out-dir DIR]
-       host benchmarks of the HIL runs (wall clock).
+       host benchmarks of the HIL runs (wall clock); --jitter: mpic_ref/timing.py.
+  tolerance [--scenario NAME ...] [--out DIR]
+       closed-loop sweeps of latency, loss and rate through the fault link (mpic_ref/tolerance.py).
 
 The commands and their engines: commands.py (shared with tools/mpic); the runs behind sim,
 demo and bench: engines.run_scenario; files: runio.py; printed tables and report.md: report.py.
@@ -587,6 +589,16 @@ def build_parser() -> argparse.ArgumentParser:
     j.add_argument("--no-load", action="store_true", help="the idle runs only")
     j.add_argument("--out-dir", default=None, metavar="DIR",
                    help="where jitter.json and the histograms go (default results/jitter)")
+    t = sub.add_parser("tolerance", help="closed-loop sweeps of latency, loss and rate",
+                       description="Closed-loop sweeps on fig7 and fig12 (or --scenario) through "
+                                   "the one-process HIL run with the seeded fault link (simulated "
+                                   "periods: deterministic): sensor latency 0..5 periods, states lost "
+                                   "0..20 %, control rate 250 Hz..10 kHz; each run judged by its "
+                                   "scenario's criteria; prints the breaking points, writes "
+                                   "tolerance.json and a plot per sweep (docs/timing.md).")
+    t.add_argument("--scenario", action="append", choices=list(scenarios.SCENARIOS), metavar="NAME",
+                   help="a scenario (repeatable; default fig7, fig12)")
+    t.add_argument("--out", default=None, metavar="DIR", help="default results/tolerance")
     return p
 
 
@@ -663,10 +675,16 @@ def cmd_check(a) -> int:
     return 0 if all(accepted.values()) else 1
 
 
+# ---------------------------------------------------------------------------------- tolerance
+def cmd_tolerance(a) -> int:
+    from . import tolerance
+    return tolerance.main(a)
+
+
 def main(argv=None) -> int:
     a = build_parser().parse_args(argv)
     return {"sim": cmd_sim, "demo": cmd_demo, "probe": cmd_probe, "accuracy": cmd_accuracy,
-            "bench": cmd_bench, "check": cmd_check}[a.cmd](a)
+            "bench": cmd_bench, "check": cmd_check, "tolerance": cmd_tolerance}[a.cmd](a)
 
 
 if __name__ == "__main__":

@@ -292,11 +292,14 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
             mode: str = "lockstep", transport: str = "auto", build_dir: Path = DEFAULT_BUILD,
             scalar: str = "fixed", timeout_periods: int = TIMEOUT_PERIODS,
             saturation_steps: int = SATURATION_STEPS, rt_priority: int = 0,
-            cpus: str | None = None):
+            cpus: str | None = None, faults: dict | None = None):
     """One HIL run of a scenario. Returns (sim.Run of the plant's true trajectory, info dict:
     transport, plant summary (steps/s, latency), the firmware's last telemetry, files).
     rt_priority > 0: both processes ask for SCHED_FIFO at that priority with memory locked;
-    cpus ("1", "0,1"): both run on those CPUs (docs/timing.md)."""
+    cpus ("1", "0,1"): both run on those CPUs (docs/timing.md).
+    faults: a fault spec (docs/timing.md, "Faults"): the one-process run with a seeded fault
+    link between the plant and the node, the plant on simulated periods; info["fault_link"] holds
+    the link's counters."""
     import json
     import subprocess
     if mode not in MODES:
@@ -307,6 +310,11 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
     for name, p in bins.items():
         if not p.is_file():
             raise HilError(f"{p} is missing: build it with `./tools/mpic build`")
+    if faults is not None:
+        if mode != "lockstep" or transport == "netns":
+            raise HilError("faults are injected in the one-process run (lockstep node, the plant "
+                           "on simulated periods): --transport inproc")
+        transport = "inproc"
     netns_ok = can_make_netns()
     if transport == "auto":
         transport = "netns" if netns_ok else "inproc"
@@ -325,7 +333,7 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
     work = out_dir / "hil"
     work.mkdir(parents=True, exist_ok=True)
     log_path = out_dir / "run.lcmlog"  # beside trajectory.csv: replay with lcm-logplayer
-    for stale in ("plant.csv", "plant_summary.json", "firmware_node.log"):
+    for stale in ("plant.csv", "plant_summary.json", "firmware_node.log", "faults.json", "fault_report.json"):
         (work / stale).unlink(missing_ok=True)
     log_path.unlink(missing_ok=True)
     if not (isinstance(timeout_periods, int) and timeout_periods >= 1):
@@ -362,6 +370,9 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
     else:
         cmd = [str(bins["hil"]), str(spec_path), "--joints", str(n), "--virtual", str(nv),
                "--scalar", scalar, "--summary", str(summary_path)]
+        if faults is not None:
+            (work / "faults.json").write_text(json.dumps(faults, indent=2) + "\n")
+            cmd += ["--faults", str(work / "faults.json"), "--fault-report", str(work / "fault_report.json")]
         env = None
     import signal
     # Its own process group: on a timeout the whole tree (plant, node) is killed, none orphaned.
@@ -391,6 +402,8 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
     info = {"transport": transport, "lcm_url": NETNS_LCM_URL if transport == "netns" else "memq://",
             "mode": mode, "scalar": scalar, "plant": plant_summary,
             "telemetry": last_telemetry(log_path, build_dir),
+            "fault_link": (json.loads((work / "fault_report.json").read_text())
+                       if faults is not None and (work / "fault_report.json").is_file() else None),
             "status_or": int(np.bitwise_or.reduce(cols["status"])) if cols["status"].size else 0,
             "faults_or": int(np.bitwise_or.reduce(cols["faults"])) if cols["faults"].size else 0,
             "files": {"log": str(log_path), **{k: str(work / f) for k, f in (

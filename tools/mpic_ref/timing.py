@@ -44,6 +44,10 @@ MAX_SUBSTEP_S = 1e-4
 # their largest value is the reported maximum).
 HIST_MAX_US = 5000
 PERCENTILES = (50.0, 99.0, 99.9)
+# The runs' state timeout [s]: 10 ms (10 periods at 1 kHz, 40 at 4 kHz), so that a stall of
+# the machine of a few milliseconds (cyclictest sees them here too) shows as periods without a
+# fresh command rather than tripping the latched safe mode for the rest of the run.
+TIMEOUT_S = 0.01
 NS_PER_US = 1e3
 
 
@@ -54,6 +58,11 @@ class TimingError(RuntimeError):
 def substeps_for(rate_hz: float) -> int:
     """RK4 sub-steps per control period so that the integrator's step is <= MAX_SUBSTEP_S."""
     return max(1, int(np.ceil(1.0 / (rate_hz * MAX_SUBSTEP_S) - 1e-9)))
+
+
+def timeout_periods_for(rate_hz: float) -> int:
+    """The state timeout of TIMEOUT_S in control periods."""
+    return max(hil.TIMEOUT_PERIODS, int(round(TIMEOUT_S * rate_hz)))
 
 
 def stats_us(values_ns: np.ndarray) -> dict:
@@ -141,7 +150,8 @@ def loop_run(name: str, rate_hz: float, duration_s: float, priority: int, cpu: s
     """One triggered real-time HIL run; its per-period timings and counters."""
     sc = scenarios.get(name)
     _, info = hil.run_hil(sc, rate_hz, duration_s, substeps_for(rate_hz), work, mode="triggered",
-                          transport="netns", rt_priority=priority, cpus=cpu)
+                          transport="netns", rt_priority=priority, cpus=cpu,
+                          timeout_periods=timeout_periods_for(rate_hz))
     cols = hil.read_plant_csv(Path(info["files"]["plant_csv"]), sc.arm.n)
     period_ns = 1e9 / rate_hz
     wake = cols["wake_ns"]

@@ -1,0 +1,143 @@
+"""The controller's tolerance to the link and the rate (`./tools/mpic tolerance`).
+
+Closed-loop sweeps on the paper's scenarios through the one-process HIL run with the fault
+link (hil.run_hil with faults: the plant on simulated periods, so every run is deterministic):
+
+  * sensor latency: every state delivered 0..5 periods late (the link's state delay);
+  * sample loss: 0..20 % of the states lost at random (seeded), the plant holding the last
+    command in those periods;
+  * control rate: 250 Hz .. 10 kHz (the plant's integrator step kept at most 0.1 ms);
+
+each run judged by the scenario's criteria (metrics.criteria, the 2-s window). A sweep's
+breaking point is its first value at which a criterion fails. Timing jitter (a command
+arriving part of the way into its period) is not in the simulated periods: the real-time runs
+of `bench --jitter` measure it instead.
+"""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from . import hil, metrics, runio, scenarios, timing
+
+SCENARIOS = ("fig7", "fig12")
+LATENCY_PERIODS = (0, 1, 2, 3, 4, 5)
+LOSS = (0.0, 0.01, 0.02, 0.05, 0.1, 0.2)
+RATES_HZ = (250.0, 500.0, 1000.0, 2000.0, 4000.0, 10000.0)
+DURATION_S = 2.0            # the criteria window
+BASE_RATE_HZ = 1000.0
+SEED = 1
+# Loss runs: the timeout long enough that random losses are tolerated as lost samples (a
+# burst of more than TIMEOUT_PERIODS - 1 lost states in a row enters safe mode by design).
+TIMEOUT_PERIODS = 10
+SWEEPS = {"latency_periods": LATENCY_PERIODS, "loss": LOSS, "rate_hz": RATES_HZ}
+
+
+def one_run(name: str, sweep: str, value: float, work: Path) -> dict:
+    """One run of a sweep: its criteria (value, limit, passed) and the safe-mode entries."""
+    sc = scenarios.get(name)
+    rate = value if sweep == "rate_hz" else BASE_RATE_HZ
+    faults = {"seed": SEED}
+    if sweep == "latency_periods":
+        faults["state"] = {"delay_periods": int(value)}
+    elif sweep == "loss":
+        faults["state"] = {"loss": float(value)}
+    run, info = hil.run_hil(sc, rate, DURATION_S, timing.substeps_for(rate), work, faults=faults,
+                            timeout_periods=TIMEOUT_PERIODS)
+    win = runio.window(run, DURATION_S)
+    errs = metrics.axis_errors(win)
+    crits = metrics.criteria(name, win, errs) + [metrics.bounded(run)]
+    tel = info["telemetry"] or {}
+    return {"scenario": name, "sweep": sweep, "value": value,
+            "passed": all(c.passed for c in crits),
+            "criteria": [{"what": c.what, "value": float(c.value), "limit": float(c.limit),
+                          "passed": bool(c.passed)} for c in crits],
+            "timeouts": tel.get("timeouts"), "states_lost": info["fault_link"]["states"]["lost"]}
+
+
+def breaking_point(runs: list[dict]):
+    """The first swept value at which a criterion fails (None: none fails)."""
+    for r in sorted(runs, key=lambda r: r["value"]):
+        if not r["passed"]:
+            return r["value"]
+    return None
+
+
+def plot_sweep(runs: list[dict], name: str, sweep: str, path: Path) -> None:
+    """Each criterion's value over its limit against the swept value (pass below 1)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    runs = sorted(runs, key=lambda r: r["value"])
+    xs = [r["value"] for r in runs]
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    whats = [c["what"] for c in runs[0]["criteria"] if c["limit"] > 0]
+    for w in whats:
+        ys = []
+        for r in runs:
+            c = next(c for c in r["criteria"] if c["what"] == w)
+            ys.append(max(c["value"] / c["limit"], 1e-6) if np.isfinite(c["value"]) else np.nan)
+        ax.plot(xs, ys, "o-", label=w)
+    ax.axhline(1.0, color="k", lw=0.8, ls="--")
+    ax.set_yscale("log")
+    if sweep == "rate_hz":
+        ax.set_xscale("log")
+    ax.set_xlabel({"latency_periods": "sensor latency [control periods]",
+                   "loss": "states lost [fraction]", "rate_hz": "control rate [Hz]"}[sweep])
+    ax.set_ylabel("criterion value / its limit (pass < 1)")
+    bp = breaking_point(runs)
+    ax.set_title(f"{name}: {sweep} sweep; breaking point: {bp if bp is not None else 'none in range'}",
+                 fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def run_sweeps(out_dir: Path, names=SCENARIOS, progress=print) -> dict:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    res = {"duration_s": DURATION_S, "seed": SEED, "timeout_periods": TIMEOUT_PERIODS, "sweeps": []}
+    for name in names:
+        for sweep, values in SWEEPS.items():
+            runs = []
+            for v in values:
+                progress(f"tolerance: {name}, {sweep} = {v:g} ...")
+                runs.append(one_run(name, sweep, v, out_dir / "runs" / f"{name}_{sweep}_{v:g}"))
+            png = out_dir / f"tolerance_{name}_{sweep}.png"
+            plot_sweep(runs, name, sweep, png)
+            res["sweeps"].append({"scenario": name, "sweep": sweep, "breaking_point": breaking_point(runs),
+                                  "plot": str(png), "runs": runs})
+    (out_dir / "tolerance.json").write_text(json.dumps(res, indent=2) + "\n")
+    return res
+
+
+def table(res: dict) -> str:
+    from . import report
+    rows = []
+    for s in res["sweeps"]:
+        cells = []
+        for r in sorted(s["runs"], key=lambda r: r["value"]):
+            worst = max((c["value"] / c["limit"] for c in r["criteria"] if c["limit"] > 0 and np.isfinite(c["value"])),
+                        default=float("nan"))
+            cells.append(f"{r['value']:g}:{worst:.2f}{'' if r['passed'] else '!'}")
+        bp = s["breaking_point"]
+        rows.append([s["scenario"], s["sweep"], "none" if bp is None else f"{bp:g}", "  ".join(cells)])
+    return report.table(rows, ["scenario", "sweep", "breaks at", "value: worst criterion / limit (! fails)"])
+
+
+def main(a) -> int:
+    out = Path(a.out or "results/tolerance")
+    try:
+        res = run_sweeps(out, tuple(a.scenario or SCENARIOS),
+                         progress=lambda s: print(s, file=sys.stderr, flush=True))
+    except hil.HilError as exc:
+        print(f"tolerance: {exc}", file=sys.stderr)
+        return 2
+    print(f"Closed-loop tolerance, {DURATION_S:g} s per run through the fault link (simulated "
+          f"periods, seed {SEED}; loss runs with a {TIMEOUT_PERIODS}-period state timeout):")
+    print(table(res))
+    print(f"wrote {out / 'tolerance.json'} and the plots tolerance_*.png in {out}")
+    return 0
