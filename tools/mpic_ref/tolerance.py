@@ -8,8 +8,11 @@ link (hil.run_hil with faults: the plant on simulated periods, so every run is d
     command in those periods;
   * control rate: 250 Hz .. 10 kHz (the plant's integrator step kept at most 0.1 ms);
 
-each run judged by the scenario's criteria (metrics.criteria, the 2-s window). A sweep's
-breaking point is its first value at which a criterion fails. Timing jitter (a command
+each run judged by the scenario's criteria (metrics.criteria, the 2-s window) and by the 1 %-of-
+peak criterion of every point with a target (the end-effector and the virtual end-points of
+the approaches: error / peak response < 1 %, which fig11 and fig12's own criteria do not
+include; where no point has a force response, as in fig12, the scenario's own accuracy
+criteria stand in). A sweep's breaking point is its first value at which one of these fails. Timing jitter (a command
 arriving part of the way into its period) is not in the simulated periods: the real-time runs
 of `bench --jitter` measure it instead.
 """
@@ -50,16 +53,23 @@ def one_run(name: str, sweep: str, value: float, work: Path) -> dict:
     win = runio.window(run, DURATION_S)
     errs = metrics.axis_errors(win)
     crits = metrics.criteria(name, win, errs) + [metrics.bounded(run)]
+    # The 1 %-of-peak criterion per point where it is defined (a point with a force response);
+    # else (fig12: no force on its targets) the scenario's own accuracy criteria.
+    one_pct = [c for c in metrics.generic_criteria(win, errs) if np.isfinite(c.value)]
+    one_pct = one_pct or [c for c in crits if c.name != "bounded"]
     tel = info["telemetry"] or {}
     return {"scenario": name, "sweep": sweep, "value": value,
-            "passed": all(c.passed for c in crits),
-            "criteria": [{"what": c.what, "value": float(c.value), "limit": float(c.limit),
+            "passed": all(c.passed for c in one_pct),
+            "scenario_criteria_passed": all(c.passed for c in crits),
+            "one_percent": [{"what": c.name, "value": float(c.value), "limit": float(c.limit),
+                             "passed": bool(c.passed)} for c in one_pct],
+            "criteria": [{"what": c.name, "value": float(c.value), "limit": float(c.limit),
                           "passed": bool(c.passed)} for c in crits],
             "timeouts": tel.get("timeouts"), "states_lost": info["fault_link"]["states"]["lost"]}
 
 
 def breaking_point(runs: list[dict]):
-    """The first swept value at which a criterion fails (None: none fails)."""
+    """The first swept value at which a 1 %-of-peak criterion fails (None: none fails)."""
     for r in sorted(runs, key=lambda r: r["value"]):
         if not r["passed"]:
             return r["value"]
@@ -67,18 +77,18 @@ def breaking_point(runs: list[dict]):
 
 
 def plot_sweep(runs: list[dict], name: str, sweep: str, path: Path) -> None:
-    """Each criterion's value over its limit against the swept value (pass below 1)."""
+    """Each 1 %-of-peak criterion's value over its limit against the swept value (pass below 1)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     runs = sorted(runs, key=lambda r: r["value"])
     xs = [r["value"] for r in runs]
     fig, ax = plt.subplots(figsize=(7, 4.2))
-    whats = [c["what"] for c in runs[0]["criteria"] if c["limit"] > 0]
+    whats = [c["what"] for c in runs[0]["one_percent"]]
     for w in whats:
         ys = []
         for r in runs:
-            c = next(c for c in r["criteria"] if c["what"] == w)
+            c = next(c for c in r["one_percent"] if c["what"] == w)
             ys.append(max(c["value"] / c["limit"], 1e-6) if np.isfinite(c["value"]) else np.nan)
         ax.plot(xs, ys, "o-", label=w)
     ax.axhline(1.0, color="k", lw=0.8, ls="--")
@@ -87,7 +97,7 @@ def plot_sweep(runs: list[dict], name: str, sweep: str, path: Path) -> None:
         ax.set_xscale("log")
     ax.set_xlabel({"latency_periods": "sensor latency [control periods]",
                    "loss": "states lost [fraction]", "rate_hz": "control rate [Hz]"}[sweep])
-    ax.set_ylabel("criterion value / its limit (pass < 1)")
+    ax.set_ylabel("error / peak response, over 1 % (pass < 1)")
     bp = breaking_point(runs)
     ax.set_title(f"{name}: {sweep} sweep; breaking point: {bp if bp is not None else 'none in range'}",
                  fontsize=9)
@@ -119,13 +129,18 @@ def table(res: dict) -> str:
     rows = []
     for s in res["sweeps"]:
         cells = []
+        scen = []
         for r in sorted(s["runs"], key=lambda r: r["value"]):
-            worst = max((c["value"] / c["limit"] for c in r["criteria"] if c["limit"] > 0 and np.isfinite(c["value"])),
+            worst = max((c["value"] / c["limit"] for c in r["one_percent"] if np.isfinite(c["value"])),
                         default=float("nan"))
             cells.append(f"{r['value']:g}:{worst:.2f}{'' if r['passed'] else '!'}")
+            if not r["scenario_criteria_passed"]:
+                scen.append(f"{r['value']:g}")
         bp = s["breaking_point"]
-        rows.append([s["scenario"], s["sweep"], "none" if bp is None else f"{bp:g}", "  ".join(cells)])
-    return report.table(rows, ["scenario", "sweep", "breaks at", "value: worst criterion / limit (! fails)"])
+        rows.append([s["scenario"], s["sweep"], "none" if bp is None else f"{bp:g}", "  ".join(cells),
+                     ", ".join(scen) or "none"])
+    return report.table(rows, ["scenario", "sweep", "breaks at", "value: worst error/peak over 1 % (! fails)",
+                               "scenario criteria fail at"])
 
 
 def main(a) -> int:
