@@ -58,11 +58,15 @@ std::int64_t integer_of(const nlohmann::json& j, const std::string& where, std::
 ChannelFaults channel_of(const nlohmann::json& j, const std::string& where) {
   ChannelFaults f;
   if (!j.is_object()) fail(where, "must be an object");
+  const bool command = where == "command";
   for (auto it = j.begin(); it != j.end(); ++it) {
     const std::string& k = it.key();
-    if (k != "loss" && k != "duplicate" && k != "corrupt" && k != "reorder" && k != "delay_periods")
-      fail(where + "." + k, "unknown (loss, duplicate, corrupt, reorder, delay_periods)");
+    if (k == "jitter" && !command) fail(where + ".jitter", "only commands arrive with a jitter");
+    if (k != "loss" && k != "duplicate" && k != "corrupt" && k != "reorder" && k != "delay_periods" &&
+        k != "jitter")
+      fail(where + "." + k, "unknown (loss, duplicate, corrupt, reorder, delay_periods, jitter)");
   }
+  f.jitter = rate_of(j, "jitter", where);
   f.loss = rate_of(j, "loss", where);
   f.duplicate = rate_of(j, "duplicate", where);
   f.corrupt = rate_of(j, "corrupt", where);
@@ -179,6 +183,7 @@ void deliver(lcm::LCM& to, const std::string& channel, const std::vector<std::ui
 
 void FaultLink::start_period() {
   ++period_;
+  arrival_fraction_ = 0.0;
   ++counters_.periods;
   for (const PeriodRange& r : spec_.node_down) {
     if (period_ == r.from && node_up_) {
@@ -291,7 +296,7 @@ void FaultLink::on_firmware(const lcm::ReceiveBuffer* rbuf, const std::string& c
   watch_command(bytes.data(), bytes.size());
   const ChannelFaults& f = spec_.command;
   const double u_loss = uniform(), u_corrupt = uniform(), u_pos = uniform(), u_xor = uniform(),
-               u_dup = uniform(), u_reorder = uniform();
+               u_dup = uniform(), u_reorder = uniform(), u_jitter = uniform();
   if (u_loss < f.loss) {
     ++counters_.commands_lost;
     return;
@@ -314,6 +319,7 @@ void FaultLink::on_firmware(const lcm::ReceiveBuffer* rbuf, const std::string& c
     for (const Held& h : reorder_to_plant_) deliver(plant_, h.channel, h.bytes);
     reorder_to_plant_.clear();
     ++counters_.commands_forwarded;
+    arrival_fraction_ = u_jitter * f.jitter;
   }
 }
 

@@ -34,6 +34,8 @@ struct ChannelFaults {
   double corrupt = 0.0;
   double reorder = 0.0;
   int delay_periods = 0;  ///< every message delivered this many periods late (0..1000)
+  double jitter = 0.0;    ///< commands only: each arrives uniformly within [0, jitter] of its
+                          ///< period (0..1); the plant holds the torque before it until then
 };
 
 /// Periods [from, to) (period k: the plant's state seq k).
@@ -85,6 +87,9 @@ class FaultLink {
   FaultLink& operator=(const FaultLink&) = delete;
 
   const FaultCounters& counters() const { return counters_; }
+  /// How far into the period the last command forwarded in it arrived (0..1 of the period;
+  /// 0 without jitter): the plant's PlantNode::set_arrival_fraction.
+  double arrival_fraction() const { return arrival_fraction_; }
   /// Writes the counters as JSON; false on an I/O error.
   bool write_report(const std::string& path) const;
 
@@ -110,6 +115,7 @@ class FaultLink {
   std::vector<double> tau_max_Nm_;
   std::uint64_t rng_;
   std::int64_t period_ = 0;
+  double arrival_fraction_ = 0.0;
   bool node_up_ = true;
   bool draining_ = false;
   std::deque<Held> delayed_to_firmware_, delayed_to_plant_;

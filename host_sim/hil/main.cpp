@@ -154,6 +154,7 @@ int main(int argc, char** argv) {
           },
           tau_max);
       node = std::make_unique<plant::PlantNode>(plant_lcm, spec);
+      node->set_arrival_fraction([&link] { return link.arrival_fraction(); });
       rc = node->run();
       if (firmware) firmware->publish_final_telemetry();
       for (int i = 0; i < 1000 && firmware_lcm.handleTimeout(0) > 0; ++i) {

@@ -30,6 +30,12 @@ constexpr int64_t kNsPerUs = 1000;
 /// Messages each subscription holds between two handling passes (LCM's default: 30); eight
 /// times the documented junk-flood tolerance of 1,000 messages per period (docs/timing.md).
 constexpr int kSubscriptionQueueMessages = 8192;
+/// The torque a drive applies at most where no limit is configured [N m]: beyond every arm of
+/// the envelope (the fixed-point torque format holds +-8192 N m); a command beyond it, or beyond
+/// the configured tau_max (or the safe-mode bound, if larger; + kDriveBoundSlackNm for the
+/// firmware's rounding), is a bad command.
+constexpr double kDriveTorqueBoundNm = 1e4;
+constexpr double kDriveBoundSlackNm = 1e-3;
 /// Commands in a row saying "not configured" after the ack that make the plant send the
 /// configuration again (a restarted firmware).
 constexpr int kNotConfiguredToResend = 2;
@@ -74,6 +80,7 @@ PlantNode::PlantNode(lcm::LCM& lcm, const RunSpec& spec) : PlantNode(lcm, spec, 
 
 PlantNode::PlantNode(lcm::LCM& lcm, const RunSpec& spec, Clock clock)
     : lcm_(lcm), spec_(spec), sim_(spec), clock_(std::move(clock)) {
+  drive_bound_Nm_.fill(kDriveTorqueBoundNm);
   if (!spec_.config_path.empty()) {
     std::ifstream in(spec_.config_path, std::ios::binary);
     if (!in) throw SpecError("spec.config_path: cannot read " + spec_.config_path);
@@ -94,6 +101,12 @@ PlantNode::PlantNode(lcm::LCM& lcm, const RunSpec& spec, Clock clock)
                       " points, but the configuration has the end-effector and " +
                       std::to_string(cfg.num_virtual) + " virtual end-points");
     config_seq_ = cfg.seq;
+    // A configured limit bounds the run's commands (safe mode's included).
+    for (int i = 0; i < spec_.arm.n; ++i) {
+      if (cfg.tau_max_Nm[i] > 0.0)
+        drive_bound_Nm_[static_cast<std::size_t>(i)] =
+            std::max(cfg.tau_max_Nm[i], cfg.safe_tau_max_Nm[i]) + kDriveBoundSlackNm;
+    }
   }
   if (!spec_.log_path.empty()) {
     log_ = std::make_unique<lcm::LogFile>(spec_.log_path, "w");
@@ -143,8 +156,12 @@ void PlantNode::on_any(const lcm::ReceiveBuffer* rbuf, const std::string& channe
 
 bool PlantNode::command_ok(const mpic::torque_command_t& c) {
   if (c.num_joints != spec_.arm.n) return false;
-  for (int i = 0; i < spec_.arm.n; ++i)
-    if (!std::isfinite(c.tau_Nm[i])) return false;
+  for (int i = 0; i < spec_.arm.n; ++i) {
+    // The drive's bound: the configured limit, or kDriveTorqueBoundNm (a corrupted message
+    // carries any value).
+    const double bound = drive_bound_Nm_[static_cast<std::size_t>(i)];
+    if (!std::isfinite(c.tau_Nm[i]) || !(std::fabs(c.tau_Nm[i]) <= bound)) return false;
+  }
   return true;
 }
 
@@ -391,6 +408,7 @@ int PlantNode::run_simulated() {
   const int64_t steps = spec_.steps();
   const int n = spec_.arm.n;
   const int64_t t_start = clock_();
+  VecN held_tau = VecN::Zero(n);  // the torque of the previous period
   for (int64_t k = 0; k < steps; ++k) {
     const Sample s = sim_.sense();
     const int64_t seq = k + 1;
@@ -418,8 +436,15 @@ int PlantNode::run_simulated() {
     r.fresh = have_fresh_;
     if (have_fresh_) latencies_ns_.push_back(fresh_latency_ns_);
     else ++stats_.periods_without_fresh_command;
+    // A fresh command that arrived part of the way into the period: the torque held before
+    // it until then (the sub-steps it covers, rounded).
+    const int before =
+        have_fresh_ && arrival_fraction_
+            ? static_cast<int>(std::lround(std::clamp(arrival_fraction_(), 0.0, 1.0) * spec_.substeps))
+            : 0;
     records_.push_back(r);
-    if (k + 1 < steps) sim_.advance(r.tau_Nm);
+    if (k + 1 < steps) sim_.advance(held_tau, r.tau_Nm, before);
+    held_tau = r.tau_Nm;
   }
   awaited_seq_ = 0;
   stats_.wall_s = static_cast<double>(clock_() - t_start) * 1e-9;

@@ -19,6 +19,7 @@
 #include "mpic/config_ack_t.hpp"
 #include "mpic/torque_command_t.hpp"
 
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -103,6 +104,12 @@ class PlantNode {
   const std::string& error() const { return error_; }
   const PlantSim& sim() const { return sim_; }
 
+  // Simulated periods: how far into its period the fresh command arrived, as a fraction
+  // 0..1 of the period (the fault link's jitter); the torque before it is held until then.
+  // Unset: every command applies from the period's start.
+  using ArrivalFraction = std::function<double()>;
+  void set_arrival_fraction(ArrivalFraction f) { arrival_fraction_ = std::move(f); }
+
   // The run's summary as JSON (keys in host_sim/README.md; exit_code = rc) to path; false on
   // an I/O error. Shared by mpic_plant --summary and the one-process mpic_hil.
   bool write_summary(const std::string& path, int rc) const;
@@ -154,6 +161,8 @@ class PlantNode {
   mpic::config_ack_t ack_{};
 
   bool ran_ = false;
+  ArrivalFraction arrival_fraction_;
+  std::array<double, kMaxJoints> drive_bound_Nm_;  // per joint: a command beyond it is bad
   RunStats stats_;
   std::vector<StepRecord> records_;
   std::vector<int64_t> latencies_ns_;

@@ -40,10 +40,13 @@ VecN PlantSim::qdd(const VecN& q, const VecN& qd, const VecN& tau, double t_s) c
   return arm_.forward_dynamics(fr, qd, tau + external_torque(fr, t_s));
 }
 
-void PlantSim::advance(const VecN& tau) {
+void PlantSim::advance(const VecN& tau) { advance(tau, tau, 0); }
+
+void PlantSim::advance(const VecN& tau_before, const VecN& tau_after, int substeps_before) {
   const double h = period_s_ / spec_.substeps;
   const double t0 = t_s();
   for (int i = 0; i < spec_.substeps; ++i) {
+    const VecN& tau = i < substeps_before ? tau_before : tau_after;
     const double t = t0 + i * h;
     const VecN k1q = qd_;
     const VecN k1v = qdd(q_, qd_, tau, t);

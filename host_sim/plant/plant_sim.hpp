@@ -39,6 +39,9 @@ class PlantSim {
 
   // Integrate [t_k, t_k+1) with tau held (classical RK4, `substeps` steps); k -> k + 1.
   void advance(const VecN& tau_Nm);
+  // The same with tau_before_Nm over the first substeps_before sub-steps and tau_after_Nm
+  // over the rest (a command that arrives part of the way into the period).
+  void advance(const VecN& tau_before_Nm, const VecN& tau_after_Nm, int substeps_before);
 
   // The sensors' reading of state k (call once per k, in order: velocity estimate and noise
   // draw depend on the history); with latency L the sample of max(k - L, 0) is returned.

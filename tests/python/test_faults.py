@@ -163,8 +163,20 @@ def test_a_delay_of_one_period_runs_on_older_states(clean, tmp_path):
     assert not np.array_equal(r.q, r0.q)
 
 
+def test_command_jitter_holds_the_previous_torque_part_of_the_period(clean, tmp_path):
+    """Each command arriving within the first half of its period: every one is still fresh, the
+    plant holds the previous torque until it arrives, and the run differs from the fault-free
+    one; a jitter of 0 is the fault-free run bit for bit."""
+    (r0, *_), _ = clean
+    r, info, cols, link = run(tmp_path, {"seed": 2, "command": {"jitter": 0.5}}, "jitter")
+    assert cols["fresh"].all() and not np.array_equal(r.q, r0.q)
+    r_zero, *_ = run(tmp_path, {"seed": 2, "command": {"jitter": 0.0}}, "jitter0")
+    assert np.array_equal(r_zero.q, r0.q)
+
+
 def test_bad_fault_specs_are_refused_with_the_field(tmp_path):
     for spec, field in (({"state": {"loss": 1.5}}, "state.loss"), ({"bogus": 1}, "bogus"),
-                        ({"drop_states": [[5, 3]]}, "drop_states[0]")):
+                        ({"drop_states": [[5, 3]]}, "drop_states[0]"),
+                        ({"state": {"jitter": 0.5}}, "state.jitter")):
         with pytest.raises(hil.HilError, match=field.replace("[", r"\[").replace("]", r"\]")):
             hil.run_hil(scenarios.get(NAME), RATE_HZ, 0.01, SUBSTEPS, tmp_path / "bad", faults=spec)

@@ -592,8 +592,9 @@ def build_parser() -> argparse.ArgumentParser:
     t = sub.add_parser("tolerance", help="closed-loop sweeps of latency, loss and rate",
                        description="Closed-loop sweeps on fig7 and fig12 (or --scenario) through "
                                    "the one-process HIL run with the seeded fault link (simulated "
-                                   "periods: deterministic): sensor latency 0..5 periods, states lost "
-                                   "0..20 %, control rate 250 Hz..10 kHz; each run judged by its "
+                                   "periods: deterministic): sensor latency 0..5 periods, command jitter "
+                                   "0..100 % of the period, states lost 0..20 %, control rate "
+                                   "250 Hz..10 kHz, and the fault matrix; each run judged by its "
                                    "scenario's criteria; prints the breaking points, writes "
                                    "tolerance.json and a plot per sweep (docs/timing.md).")
     t.add_argument("--scenario", action="append", choices=list(scenarios.SCENARIOS), metavar="NAME",

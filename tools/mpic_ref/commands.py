@@ -62,8 +62,8 @@ COMMANDS: dict[str, Command] = {c.name: c for c in (
     Command("bench", "host benchmarks: HIL lockstep throughput, command round-trip latency, "
                      "real-time jitter (--realtime), the real-time loop beside cyclictest (--jitter)",
             always_build=True),
-    Command("tolerance", "the controller's tolerance to sensor latency, sample loss and the "
-                         "control rate: closed-loop sweeps through the fault link, their plots and "
+    Command("tolerance", "the controller's tolerance to sensor latency, timing jitter, sample "
+                         "loss and the control rate: closed-loop sweeps through the fault link, their plots and "
                          "breaking points", always_build=True),
 )}
 

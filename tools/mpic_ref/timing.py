@@ -81,7 +81,10 @@ def histogram_percentile(counts: np.ndarray, p: float) -> float:
     total = counts.sum()
     if total == 0:
         return float("nan")
-    idx = int(np.searchsorted(np.cumsum(counts), p / 100.0 * total))
+    # The rank of the p-th percentile among the samples (the 1e-9 absorbs the rounding of
+    # p / 100 * total, e.g. 0.999 * 1000 = 999.0000000000001), and the bucket holding it.
+    rank = max(1, int(np.ceil(p / 100.0 * total - 1e-9)))
+    idx = int(np.searchsorted(np.cumsum(counts), rank))
     return float(min(idx, counts.size - 1))
 
 

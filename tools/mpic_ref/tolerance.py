@@ -4,6 +4,8 @@ Closed-loop sweeps on the paper's scenarios through the one-process HIL run with
 link (hil.run_hil with faults: the plant on simulated periods, so every run is deterministic):
 
   * sensor latency: every state delivered 0..5 periods late (the link's state delay);
+  * timing jitter: each command arriving uniformly within the first 0..100 % of its period
+    (the plant holding the previous torque until then, to a tenth of the period at 1 kHz);
   * sample loss: 0..20 % of the states lost at random (seeded), the plant holding the last
     command in those periods;
   * control rate: 250 Hz .. 10 kHz (the plant's integrator step kept at most 0.1 ms);
@@ -12,9 +14,8 @@ each run judged by the scenario's criteria (metrics.criteria, the 2-s window) an
 peak criterion of every point with a target (the end-effector and the virtual end-points of
 the approaches: error / peak response < 1 %, which fig11 and fig12's own criteria do not
 include; where no point has a force response, as in fig12, the scenario's own accuracy
-criteria stand in). A sweep's breaking point is its first value at which one of these fails. Timing jitter (a command
-arriving part of the way into its period) is not in the simulated periods: the real-time runs
-of `bench --jitter` measure it instead.
+criteria stand in). A sweep's breaking point is its first value at which one of these fails.
+The real-time runs of `bench --jitter` measure how much latency and jitter a host gives.
 """
 from __future__ import annotations
 
@@ -29,6 +30,7 @@ from . import hil, metrics, runio, scenarios, timing
 SCENARIOS = ("fig7", "fig12")
 LATENCY_PERIODS = (0, 1, 2, 3, 4, 5)
 LOSS = (0.0, 0.01, 0.02, 0.05, 0.1, 0.2)
+JITTER = (0.0, 0.1, 0.25, 0.5, 0.75, 1.0)
 RATES_HZ = (250.0, 500.0, 1000.0, 2000.0, 4000.0, 10000.0)
 DURATION_S = 2.0            # the criteria window
 BASE_RATE_HZ = 1000.0
@@ -36,7 +38,12 @@ SEED = 1
 # Loss runs: the timeout long enough that random losses are tolerated as lost samples (a
 # burst of more than TIMEOUT_PERIODS - 1 lost states in a row enters safe mode by design).
 TIMEOUT_PERIODS = 10
-SWEEPS = {"latency_periods": LATENCY_PERIODS, "loss": LOSS, "rate_hz": RATES_HZ}
+SWEEPS = {"latency_periods": LATENCY_PERIODS, "jitter": JITTER, "loss": LOSS, "rate_hz": RATES_HZ}
+# The fault matrix (docs/timing.md): each fault of the link at these rates, on states and on
+# commands, with the loop's default state timeout (hil.TIMEOUT_PERIODS).
+MATRIX_FAULTS = ("loss", "duplicate", "reorder", "corrupt")
+MATRIX_RATES = (0.01, 0.05, 0.2)
+MATRIX_SCENARIO = "fig7"
 
 
 def one_run(name: str, sweep: str, value: float, work: Path) -> dict:
@@ -46,6 +53,8 @@ def one_run(name: str, sweep: str, value: float, work: Path) -> dict:
     faults = {"seed": SEED}
     if sweep == "latency_periods":
         faults["state"] = {"delay_periods": int(value)}
+    elif sweep == "jitter":
+        faults["command"] = {"jitter": float(value)}
     elif sweep == "loss":
         faults["state"] = {"loss": float(value)}
     run, info = hil.run_hil(sc, rate, DURATION_S, timing.substeps_for(rate), work, faults=faults,
@@ -66,6 +75,49 @@ def one_run(name: str, sweep: str, value: float, work: Path) -> dict:
             "criteria": [{"what": c.name, "value": float(c.value), "limit": float(c.limit),
                           "passed": bool(c.passed)} for c in crits],
             "timeouts": tel.get("timeouts"), "states_lost": info["fault_link"]["states"]["lost"]}
+
+
+def matrix_run(fault: str, side: str, rate: float, work: Path) -> dict:
+    """One cell of the fault matrix: what the loop and the plant did."""
+    sc = scenarios.get(MATRIX_SCENARIO)
+    try:
+        run, info = hil.run_hil(sc, BASE_RATE_HZ, DURATION_S, timing.substeps_for(BASE_RATE_HZ), work,
+                                faults={"seed": SEED, side: {fault: rate}})
+    except hil.HilError as exc:  # the run stopped (the plant's arm blew up): that is the outcome
+        return {"fault": fault, "side": side, "rate": rate, "failed": str(exc).splitlines()[-1]}
+    win = runio.window(run, DURATION_S)
+    one_pct = metrics.generic_criteria(win, metrics.axis_errors(win))
+    tel, link, plant = info["telemetry"] or {}, info["fault_link"], info["plant"]
+    faults = np.bitwise_or.reduce(hil.read_plant_csv(work / "hil" / "plant.csv", sc.arm.n)["faults"])
+    return {"fault": fault, "side": side, "rate": rate,
+            "affected": link["states" if side == "state" else "commands"][
+                {"loss": "lost", "duplicate": "duplicated", "reorder": "reordered", "corrupt": "corrupted"}[fault]],
+            "rejected": {k: tel.get(k) for k in ("rejected_decode", "rejected_size", "rejected_not_finite",
+                                                 "rejected_range", "rejected_seq") if tel.get(k)},
+            "periods_without_fresh_command": plant.get("periods_without_fresh_command"),
+            "plant_commands_bad": plant.get("commands_bad"), "timeouts": tel.get("timeouts"),
+            "safe_mode": bool(faults & 1), "config_resends": plant.get("config_resends"),
+            "firmware_max_abs_tau_Nm": link["firmware_max_abs_tau_Nm"],
+            "firmware_not_finite": link["firmware_commands_not_finite"],
+            "firmware_beyond_limit": link["firmware_commands_beyond_limit"],
+            "worst_error_over_peak": max(c.value for c in one_pct),
+            "criteria_passed": all(c.passed for c in one_pct)}
+
+
+def matrix_table(cells: list[dict]) -> str:
+    from . import report
+    rows = [[c["side"], c["fault"], f"{c['rate']:g}", "run stopped: " + c["failed"]] + [""] * 9
+            if "failed" in c else
+            [c["side"], c["fault"], f"{c['rate']:g}", f"{c['affected']}",
+             ", ".join(f"{k[9:]} {v}" for k, v in c["rejected"].items()) or "-",
+             f"{c['periods_without_fresh_command']}", f"{c['plant_commands_bad']}", f"{c['timeouts']}",
+             "yes" if c["safe_mode"] else "no", f"{c['firmware_max_abs_tau_Nm']:.2f}",
+             f"{c['firmware_not_finite']}/{c['firmware_beyond_limit']}",
+             f"{c['worst_error_over_peak'] * 100:.3g} %", "pass" if c["criteria_passed"] else "FAIL"]
+            for c in cells]
+    return report.table(rows, ["on", "fault", "rate", "messages hit", "firmware rejected", "no fresh cmd",
+                               "plant rejected", "timeouts", "safe mode", "fw max|tau| [N m]",
+                               "fw NaN/beyond", "worst error/peak", "1 % criterion"])
 
 
 def breaking_point(runs: list[dict]):
@@ -96,6 +148,7 @@ def plot_sweep(runs: list[dict], name: str, sweep: str, path: Path) -> None:
     if sweep == "rate_hz":
         ax.set_xscale("log")
     ax.set_xlabel({"latency_periods": "sensor latency [control periods]",
+                   "jitter": "command arrival jitter [fraction of the period]",
                    "loss": "states lost [fraction]", "rate_hz": "control rate [Hz]"}[sweep])
     ax.set_ylabel("error / peak response, over 1 % (pass < 1)")
     bp = breaking_point(runs)
@@ -120,6 +173,13 @@ def run_sweeps(out_dir: Path, names=SCENARIOS, progress=print) -> dict:
             plot_sweep(runs, name, sweep, png)
             res["sweeps"].append({"scenario": name, "sweep": sweep, "breaking_point": breaking_point(runs),
                                   "plot": str(png), "runs": runs})
+    cells = []
+    for side in ("state", "command"):
+        for fault in MATRIX_FAULTS:
+            for rate in MATRIX_RATES:
+                progress(f"tolerance: fault matrix, {side} {fault} {rate:g} ...")
+                cells.append(matrix_run(fault, side, rate, out_dir / "matrix" / f"{side}_{fault}_{rate:g}"))
+    res["fault_matrix"] = {"scenario": MATRIX_SCENARIO, "timeout_periods": hil.TIMEOUT_PERIODS, "cells": cells}
     (out_dir / "tolerance.json").write_text(json.dumps(res, indent=2) + "\n")
     return res
 
@@ -154,5 +214,8 @@ def main(a) -> int:
     print(f"Closed-loop tolerance, {DURATION_S:g} s per run through the fault link (simulated "
           f"periods, seed {SEED}; loss runs with a {TIMEOUT_PERIODS}-period state timeout):")
     print(table(res))
+    print(f"\nThe fault matrix: {MATRIX_SCENARIO}, {DURATION_S:g} s at {BASE_RATE_HZ:g} Hz, each fault alone on "
+          f"the states or the commands, state timeout {hil.TIMEOUT_PERIODS} periods:")
+    print(matrix_table(res["fault_matrix"]["cells"]))
     print(f"wrote {out / 'tolerance.json'} and the plots tolerance_*.png in {out}")
     return 0
