@@ -229,3 +229,21 @@ def test_realtime_runs(tmp_path, mode):
     assert cols["wake_ns"].min() >= 0 and np.all(cols["node_wake_ns"][cols["fresh"]] >= 0)
     launcher = (tmp_path / "hil" / "launcher.log").read_text()
     assert "mpic_plant: real time:" in launcher
+
+
+@needs_netns
+def test_a_killed_firmware_process_is_restarted_and_configured_again(tmp_path):
+    """The firmware process killed (SIGKILL) 0.4 s into a triggered real-time run and a new one
+    started at 0.6 s: the plant holds its last command meanwhile, the new process answers "not
+    configured", the plant sends the configuration again (docs/timing.md), and the loop runs on:
+    the last command is a configured one, outside safe mode, and the arm stays bounded. The
+    outcome is asserted, not its timing."""
+    run, info = hil.run_hil(scenarios.get("fig12"), 1000.0, 1.5, 2, tmp_path, mode="triggered",
+                            transport="netns", rt_priority=10, node_restart=(0.4, 0.6))
+    cols = hil.read_plant_csv(tmp_path / "hil" / "plant.csv", 3)
+    assert info["plant"]["exit_code"] == 0
+    assert info["plant"]["config_resends"] >= 1
+    assert not cols["fresh"].all()  # nothing answered while no firmware ran
+    assert cols["fresh"][-1]
+    assert not cols["status"][-1] & 32 and not cols["faults"][-1] & 1  # configured, not in safe mode
+    assert not run.diverged and np.all(np.isfinite(run.tau))

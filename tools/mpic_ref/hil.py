@@ -7,7 +7,9 @@ fixed-point controller). They talk LCM (lcmtypes/). The launcher runs them
   * in a private network namespace (`unshare -n`, loopback up, 224.0.0.0/4 routed on lo) over UDP
     multicast with ttl=0 -- nothing leaves the namespace; or, where no namespace can be made
     (not root),
-  * in one process (`mpic_hil`) over memq://, and says so.
+  * in one process (`mpic_hil`) over memq://, and says so; with a fault spec (run_hil's
+    `faults`), in one process with a seeded fault link between the plant and the node
+    (docs/timing.md).
 
 The network rule this keeps: LCM's UDP multicast (udpm://) is used only inside a private
 network namespace the launcher creates itself (loopback up, the multicast route on lo, ttl=0),
@@ -202,10 +204,21 @@ def _netns_inner(args: dict) -> int:
     with open(args["node_log"], "w") as node_err:
         node = subprocess.Popen(args["node_cmd"], stdout=node_err, stderr=subprocess.STDOUT)
         try:
-            plant = subprocess.run(args["plant_cmd"], timeout=args["timeout_s"])
-            rc = plant.returncode
+            plant = subprocess.Popen(args["plant_cmd"])
+            restart = args.get("node_restart")
+            if restart:
+                # Kill the firmware process mid-run (SIGKILL: no final telemetry, no cleanup)
+                # and start a new one: the plant's recovery is what is under test.
+                import time
+                time.sleep(restart[0])
+                node.kill()
+                node.wait()
+                time.sleep(restart[1] - restart[0])
+                node = subprocess.Popen(args["node_cmd"], stdout=node_err, stderr=subprocess.STDOUT)
+            rc = plant.wait(timeout=args["timeout_s"])
         except subprocess.TimeoutExpired:
             print(f"hil: the plant did not finish within {args['timeout_s']:g} s", file=sys.stderr)
+            plant.kill()
             rc = 1
         finally:
             node.send_signal(signal.SIGTERM)
@@ -292,14 +305,16 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
             mode: str = "lockstep", transport: str = "auto", build_dir: Path = DEFAULT_BUILD,
             scalar: str = "fixed", timeout_periods: int = TIMEOUT_PERIODS,
             saturation_steps: int = SATURATION_STEPS, rt_priority: int = 0,
-            cpus: str | None = None, faults: dict | None = None):
+            cpus: str | None = None, faults: dict | None = None,
+            node_restart: tuple[float, float] | None = None):
     """One HIL run of a scenario. Returns (sim.Run of the plant's true trajectory, info dict:
     transport, plant summary (steps/s, latency), the firmware's last telemetry, files).
     rt_priority > 0: both processes ask for SCHED_FIFO at that priority with memory locked;
     cpus ("1", "0,1"): both run on those CPUs (docs/timing.md).
     faults: a fault spec (docs/timing.md, "Faults"): the one-process run with a seeded fault
     link between the plant and the node, the plant on simulated periods; info["fault_link"] holds
-    the link's counters."""
+    the link's counters. node_restart (kill_s, start_s): the two-process run kills the firmware
+    process kill_s [s] of wall clock after the plant starts and starts a new one at start_s."""
     import json
     import subprocess
     if mode not in MODES:
@@ -324,6 +339,10 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
     if transport == "netns" and not netns_ok:
         raise HilError("cannot make a private network namespace (`unshare -n` failed: root "
                        "needed); use --transport inproc (one process over memq://)")
+    if node_restart is not None:
+        if transport != "netns" or not (0 < node_restart[0] < node_restart[1]):
+            raise HilError("a firmware restart needs the two-process run (--transport netns) and "
+                           "0 < kill time < start time")
     if not (isinstance(rt_priority, int) and 0 <= rt_priority <= 99):
         raise HilError(f"the real-time priority must be 1..99 (0: none), got {rt_priority!r}")
     if transport == "inproc" and mode != "lockstep":
@@ -363,7 +382,7 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
         node_cmd += rt
         plant_cmd += rt
         inner = {"node_cmd": node_cmd, "plant_cmd": plant_cmd, "timeout_s": RUN_TIMEOUT_S,
-                 "node_log": str(work / "firmware_node.log")}
+                 "node_log": str(work / "firmware_node.log"), "node_restart": node_restart}
         env = dict(os.environ, PYTHONPATH=str(REPO / "tools"))
         cmd = ["unshare", "-n", "--", sys.executable, "-m", "mpic_ref.hil", "--netns-inner",
                json.dumps(inner)]
