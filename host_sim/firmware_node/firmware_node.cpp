@@ -133,7 +133,8 @@ void FirmwareNode::on_config(const lcm::ReceiveBuffer* rbuf, const std::string&)
   } else if (options_.mode != NodeMode::kLockstep &&
              !(std::fabs(msg.rate_hz - options_.rate_hz) <= kRateMatch * options_.rate_hz)) {
     // Real time and triggered: the node's deadlines (and watchdog) are those of --rate; a
-    // configuration of another rate would make them and the timeout wrong. Rejected here; the running configuration stays.
+    // configuration of another rate would make them and the timeout wrong. Rejected here;
+    // the running configuration stays.
     ++counters_.configs_rate_mismatch;
     ack = codec::loop_settings_ack(msg.seq, last_tick_us_, kErrorRateMismatch);
   } else {

@@ -29,7 +29,7 @@
 //             rejected); a decode failure never ticks.
 //
 // firmware_node.cpp holds the handlers, the tick and its publication and the telemetry's
-// timing; process_loops.cpp the two process loops; command_line.hpp the command line.
+// timing; process_loops.cpp the three process loops; command_line.hpp the command line.
 #pragma once
 
 #include <csignal>

@@ -27,6 +27,9 @@ namespace {
 constexpr int64_t kNsPerS = 1000000000;
 constexpr double kUsPerS = 1e6;
 constexpr int64_t kNsPerUs = 1000;
+/// Rows reserved up front at most (a 100-s run at 10 kHz, ~230 MB): a longer run reallocates
+/// past it.
+constexpr int64_t kReserveRecordsMax = 1000000;
 /// Messages each subscription holds between two handling passes (LCM's default: 30); eight
 /// times the documented junk-flood tolerance of 1,000 messages per period (docs/timing.md).
 constexpr int kSubscriptionQueueMessages = 8192;
@@ -268,10 +271,12 @@ void PlantNode::publish_state(const Sample& s, int64_t seq, int64_t utime_us) {
 int PlantNode::run() {
   if (ran_) return fail(kExitError, "PlantNode::run() runs once (the plant's state is consumed)");
   ran_ = true;
-  // Every row reserved up front: no reallocation in the loop (with memory locked, a new block
-  // would be populated page by page there: a 240,000-row run stalled 50 ms at each one).
-  records_.reserve(static_cast<std::size_t>(spec_.steps()));
-  latencies_ns_.reserve(static_cast<std::size_t>(spec_.steps()));
+  // The run's rows reserved up front (up to kReserveRecordsMax): no reallocation in the loop
+  // (with memory locked, a new block is populated page by page there: a 240,000-row run
+  // stalled 50 ms at each one).
+  const auto rows = static_cast<std::size_t>(std::min<int64_t>(spec_.steps(), kReserveRecordsMax));
+  records_.reserve(rows);
+  latencies_ns_.reserve(rows);
   int rc = configure();
   if (rc == kExitOk) {
     rc = spec_.mode == Mode::kLockstep   ? run_lockstep()
