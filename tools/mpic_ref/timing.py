@@ -37,8 +37,9 @@ DURATION_S = 60.0
 PRIORITY = 80               # SCHED_FIFO priority of the plant, the node and cyclictest
 CPU = "1"                   # the CPU they share; the load runs on the other one
 LOAD_CPU = "0"
-# The plant's integrator step stays at most this long whatever the rate [s] (10 RK4 sub-steps
-# per period at 1 kHz, the HIL default).
+# The plant's integrator step stays at most this long whatever the rate [s]: 10 RK4 sub-steps
+# per period at 1 kHz (sim's default is 2), so that the plant's physics takes its realistic share
+# of each period and a command's arrival within the period is resolved to a tenth of it.
 MAX_SUBSTEP_S = 1e-4
 # cyclictest's histogram: 1-us buckets up to this latency [us] (beyond: counted as overflows,
 # their largest value is the reported maximum).
@@ -88,7 +89,7 @@ def histogram_percentile(counts: np.ndarray, p: float) -> float:
     return float(min(idx, counts.size - 1))
 
 
-def parse_cyclictest(text: str) -> dict:
+def parse_cyclictest(text: str) -> tuple[dict, np.ndarray]:
     """cyclictest -q -h N output: its histogram (1-us buckets) and summary -> our statistics [us]."""
     counts = np.zeros(HIST_MAX_US + 1, np.int64)
     for line in text.splitlines():
