@@ -35,8 +35,9 @@ RATES_HZ = (250.0, 500.0, 1000.0, 2000.0, 4000.0, 10000.0)
 DURATION_S = 2.0            # the criteria window
 BASE_RATE_HZ = 1000.0
 SEED = 1
-# Loss runs: the timeout long enough that random losses are tolerated as lost samples (a
-# burst of more than TIMEOUT_PERIODS - 1 lost states in a row enters safe mode by design).
+# The sweeps' state timeout [periods]: long enough that random losses are tolerated as lost
+# samples, so that the law's tolerance is measured rather than the timeout's (the fault matrix
+# keeps the default, where a run of hil.TIMEOUT_PERIODS lost states enters safe mode by design).
 TIMEOUT_PERIODS = 10
 SWEEPS = {"latency_periods": LATENCY_PERIODS, "jitter": JITTER, "loss": LOSS, "rate_hz": RATES_HZ}
 # The fault matrix (docs/timing.md): each fault of the link at these rates, on states and on
@@ -212,7 +213,7 @@ def main(a) -> int:
         print(f"tolerance: {exc}", file=sys.stderr)
         return 2
     print(f"Closed-loop tolerance, {DURATION_S:g} s per run through the fault link (simulated "
-          f"periods, seed {SEED}; loss runs with a {TIMEOUT_PERIODS}-period state timeout):")
+          f"periods, seed {SEED}; a {TIMEOUT_PERIODS}-period state timeout):")
     print(table(res))
     print(f"\nThe fault matrix: {MATRIX_SCENARIO}, {DURATION_S:g} s at {BASE_RATE_HZ:g} Hz, each fault alone on "
           f"the states or the commands, state timeout {hil.TIMEOUT_PERIODS} periods:")
