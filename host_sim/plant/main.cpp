@@ -158,6 +158,11 @@ int run_node(int argc, char** argv) {
   if (spec.lcm_url.empty())
     throw SpecError("spec.lcm_url: missing (give --lcm-url: memq:// needs the firmware in this "
                     "process; udpm://...?ttl=0 only inside a private network namespace)");
+  // Simulated periods do not wait for anything: only a firmware in the same process, on the
+  // same memq://, answers within them (mpic_hil --faults).
+  if (spec.mode == Mode::kSimulated)
+    throw SpecError("spec.mode: \"simulated\" runs in one process with the firmware (mpic_hil "
+                    "--faults); this process needs lockstep or realtime");
   if (rt.fifo_priority > 0 || !rt.cpus.empty()) {
     // Before LCM exists: its receive thread inherits the scheduler and the affinity.
     const mpic::host::RealtimeReport r = mpic::host::apply_realtime(rt);

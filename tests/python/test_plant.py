@@ -197,3 +197,7 @@ def test_good_spec_and_bad_json(tmp_path):
     assert r.returncode == 2 and "not valid JSON" in r.stderr
     r = plant(tmp_path / "spec.json", "--lcm-url", "memq://", "--mode", "sometimes", check=False)
     assert r.returncode == 2 and "--mode" in r.stderr
+    # Simulated periods are the one-process fault runs' (mpic_hil --faults), not this process's.
+    (tmp_path / "sim.json").write_text(json.dumps(bad(mode="simulated")))
+    r = plant(tmp_path / "sim.json", "--lcm-url", "memq://", check=False)
+    assert r.returncode == 2 and 'spec.mode: "simulated" runs in one process' in r.stderr
