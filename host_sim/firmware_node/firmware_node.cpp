@@ -110,11 +110,7 @@ void FirmwareNode::on_state(const lcm::ReceiveBuffer* rbuf, const std::string&) 
     // Sample time: the loop's clock moves to msg.utime only if the state validates.
     tick_and_publish(msg.utime, &w);
   } else if (options_.mode == NodeMode::kTriggered) {
-    // The tick on the state's arrival, at the monotonic clock.
-    const std::int64_t now_ns = steady_clock_ns();
-    tick_and_publish(now_ns / kNsPerUs, &w);
-    watchdog_.tick(now_ns, true);
-    ++triggered_ticks_;
+    tick_triggered(&w);  // the tick on the state's arrival
   } else {
     counters_.states_superseded += pending_->fresh ? 1 : 0;
     pending_->sample = w;
@@ -167,6 +163,13 @@ void FirmwareNode::tick_and_publish(std::int64_t now_us, const loop::WireSample*
     ++counters_.commands_published;
   }
   maybe_telemetry(now_us);
+}
+
+void FirmwareNode::tick_triggered(const loop::WireSample* fresh) {
+  const std::int64_t now_ns = steady_clock_ns();
+  tick_and_publish(now_ns / kNsPerUs, fresh);
+  watchdog_.tick(now_ns, fresh != nullptr);
+  ++triggered_ticks_;
 }
 
 void FirmwareNode::tick_pending(std::int64_t now_us) {

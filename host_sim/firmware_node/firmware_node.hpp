@@ -143,6 +143,8 @@ class FirmwareNode {
   /// Realtime: a tick on the latest unconsumed state (none: a tick without a state), which
   /// is consumed.
   void tick_pending(std::int64_t now_us);
+  /// Triggered: a tick now (CLOCK_MONOTONIC) on a state (fresh), or the watchdog's (null).
+  void tick_triggered(const loop::WireSample* fresh);
   void maybe_telemetry(std::int64_t now_us);
   void note_message();
   void drain();

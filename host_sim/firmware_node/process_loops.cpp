@@ -102,11 +102,8 @@ std::int64_t FirmwareNode::run_triggered(const volatile std::sig_atomic_t* stop,
     }
     if (ready != 0) continue;
     if (watchdog_.started() && steady_clock_ns() >= watchdog_.due()) {
-      const std::int64_t tick_ns = steady_clock_ns();
       ++counters_.watchdog_ticks;
-      tick_and_publish(tick_ns / kNsPerUs, nullptr);
-      watchdog_.tick(tick_ns, false);
-      ++triggered_ticks_;
+      tick_triggered(nullptr);
     }
   }
   publish_final_telemetry();

@@ -211,13 +211,14 @@ void FaultLink::start_period() {
     for (int i = 0; i < spec_.junk_per_period; ++i) deliver(to_plant ? plant_ : firmware_, spec_.junk_channel, junk);
     counters_.junk_sent += spec_.junk_per_period;
   }
-  while (!delayed_to_firmware_.empty() && delayed_to_firmware_.front().due_period <= period_) {
-    deliver(firmware_, delayed_to_firmware_.front().channel, delayed_to_firmware_.front().bytes);
-    delayed_to_firmware_.pop_front();
-  }
-  while (!delayed_to_plant_.empty() && delayed_to_plant_.front().due_period <= period_) {
-    deliver(plant_, delayed_to_plant_.front().channel, delayed_to_plant_.front().bytes);
-    delayed_to_plant_.pop_front();
+  release_due(to_firmware_);
+  release_due(to_plant_);
+}
+
+void FaultLink::release_due(Lane& lane) {
+  while (!lane.delayed.empty() && lane.delayed.front().due_period <= period_) {
+    deliver(lane.to, lane.delayed.front().channel, lane.delayed.front().bytes);
+    lane.delayed.pop_front();
   }
 }
 
@@ -229,42 +230,56 @@ void FaultLink::drain_firmware() {
   draining_ = false;
 }
 
+namespace {
+
+std::vector<std::uint8_t> bytes_of(const lcm::ReceiveBuffer* rbuf) {
+  const auto* data = static_cast<const std::uint8_t*>(rbuf->data);
+  return std::vector<std::uint8_t>(data, data + rbuf->data_size);
+}
+
+}  // namespace
+
+bool FaultLink::send(const ChannelFaults& f, bool lost, Lane& lane, const std::string& channel,
+                     std::vector<std::uint8_t> bytes) {
+  // Every draw is made for every message, so one rate's change leaves the others' sequence.
+  const double u_loss = uniform(), u_corrupt = uniform(), u_pos = uniform(), u_xor = uniform(),
+               u_dup = uniform(), u_reorder = uniform();
+  if (lost || u_loss < f.loss) {
+    ++lane.count.lost;
+    return false;
+  }
+  if (u_corrupt < f.corrupt && !bytes.empty()) {
+    bytes[static_cast<std::size_t>(u_pos * static_cast<double>(bytes.size()))] ^=
+        static_cast<std::uint8_t>(1 + static_cast<int>(u_xor * 255.0));
+    ++lane.count.corrupted;
+  }
+  const int copies = u_dup < f.duplicate ? 2 : 1;
+  lane.count.duplicated += copies - 1;
+  if (f.delay_periods > 0) {
+    for (int c = 0; c < copies; ++c) lane.delayed.push_back({period_ + f.delay_periods, channel, bytes});
+    ++lane.count.delayed;
+    return false;
+  }
+  if (u_reorder < f.reorder && lane.held.empty()) {
+    for (int c = 0; c < copies; ++c) lane.held.push_back({period_, channel, bytes});
+    ++lane.count.reordered;
+    return false;
+  }
+  for (int c = 0; c < copies; ++c) deliver(lane.to, channel, bytes);
+  for (const Held& h : lane.held) deliver(lane.to, h.channel, h.bytes);
+  lane.held.clear();
+  ++lane.count.forwarded;
+  return true;
+}
+
 void FaultLink::on_plant(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
-  std::vector<std::uint8_t> bytes(static_cast<const std::uint8_t*>(rbuf->data),
-                                  static_cast<const std::uint8_t*>(rbuf->data) + rbuf->data_size);
   if (channel != kChannelState) {
-    deliver(firmware_, channel, bytes);
+    deliver(firmware_, channel, bytes_of(rbuf));
     drain_firmware();
     return;
   }
   start_period();
-  const ChannelFaults& f = spec_.state;
-  // Every draw is made for every message, so one rate's change leaves the others' sequence.
-  const double u_loss = uniform(), u_corrupt = uniform(), u_pos = uniform(), u_xor = uniform(),
-               u_dup = uniform(), u_reorder = uniform();
-  if (in_ranges(spec_.drop_states, period_) || u_loss < f.loss) {
-    ++counters_.states_lost;
-  } else {
-    if (u_corrupt < f.corrupt && !bytes.empty()) {
-      bytes[static_cast<std::size_t>(u_pos * static_cast<double>(bytes.size()))] ^=
-          static_cast<std::uint8_t>(1 + static_cast<int>(u_xor * 255.0));
-      ++counters_.states_corrupted;
-    }
-    const int copies = u_dup < f.duplicate ? 2 : 1;
-    counters_.states_duplicated += copies - 1;
-    if (f.delay_periods > 0) {
-      for (int c = 0; c < copies; ++c) delayed_to_firmware_.push_back({period_ + f.delay_periods, channel, bytes});
-      ++counters_.states_delayed;
-    } else if (u_reorder < f.reorder && reorder_to_firmware_.empty()) {
-      for (int c = 0; c < copies; ++c) reorder_to_firmware_.push_back({period_, channel, bytes});
-      ++counters_.states_reordered;
-    } else {
-      for (int c = 0; c < copies; ++c) deliver(firmware_, channel, bytes);
-      for (const Held& h : reorder_to_firmware_) deliver(firmware_, h.channel, h.bytes);
-      reorder_to_firmware_.clear();
-      ++counters_.states_forwarded;
-    }
-  }
+  send(spec_.state, in_ranges(spec_.drop_states, period_), to_firmware_, channel, bytes_of(rbuf));
   drain_firmware();
 }
 
@@ -286,52 +301,37 @@ void FaultLink::watch_command(const std::uint8_t* data, std::size_t size) {
 }
 
 void FaultLink::on_firmware(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
-  std::vector<std::uint8_t> bytes(static_cast<const std::uint8_t*>(rbuf->data),
-                                  static_cast<const std::uint8_t*>(rbuf->data) + rbuf->data_size);
+  std::vector<std::uint8_t> bytes = bytes_of(rbuf);
   if (channel != kChannelCommand) {
     deliver(plant_, channel, bytes);
     return;
   }
   ++counters_.commands_seen;
   watch_command(bytes.data(), bytes.size());
-  const ChannelFaults& f = spec_.command;
-  const double u_loss = uniform(), u_corrupt = uniform(), u_pos = uniform(), u_xor = uniform(),
-               u_dup = uniform(), u_reorder = uniform(), u_jitter = uniform();
-  if (u_loss < f.loss) {
-    ++counters_.commands_lost;
-    return;
-  }
-  if (u_corrupt < f.corrupt && !bytes.empty()) {
-    bytes[static_cast<std::size_t>(u_pos * static_cast<double>(bytes.size()))] ^=
-        static_cast<std::uint8_t>(1 + static_cast<int>(u_xor * 255.0));
-    ++counters_.commands_corrupted;
-  }
-  const int copies = u_dup < f.duplicate ? 2 : 1;
-  counters_.commands_duplicated += copies - 1;
-  if (f.delay_periods > 0) {
-    for (int c = 0; c < copies; ++c) delayed_to_plant_.push_back({period_ + f.delay_periods, channel, bytes});
-    ++counters_.commands_delayed;
-  } else if (u_reorder < f.reorder && reorder_to_plant_.empty()) {
-    for (int c = 0; c < copies; ++c) reorder_to_plant_.push_back({period_, channel, bytes});
-    ++counters_.commands_reordered;
-  } else {
-    for (int c = 0; c < copies; ++c) deliver(plant_, channel, bytes);
-    for (const Held& h : reorder_to_plant_) deliver(plant_, h.channel, h.bytes);
-    reorder_to_plant_.clear();
-    ++counters_.commands_forwarded;
-    arrival_fraction_ = u_jitter * f.jitter;
-  }
+  const bool now = send(spec_.command, false, to_plant_, channel, std::move(bytes));
+  const double u_jitter = uniform();
+  if (now) arrival_fraction_ = u_jitter * spec_.command.jitter;
 }
+
+namespace {
+
+nlohmann::json lane_json(const LaneCounters& n) {
+  return {{"forwarded", n.forwarded}, {"lost", n.lost},           {"duplicated", n.duplicated},
+          {"corrupted", n.corrupted}, {"reordered", n.reordered}, {"delayed", n.delayed}};
+}
+
+}  // namespace
 
 bool FaultLink::write_report(const std::string& path) const {
   const FaultCounters& c = counters_;
   const nlohmann::json j = {
       {"periods", c.periods},
-      {"states", {{"forwarded", c.states_forwarded}, {"lost", c.states_lost}, {"duplicated", c.states_duplicated},
-                  {"corrupted", c.states_corrupted}, {"reordered", c.states_reordered}, {"delayed", c.states_delayed}}},
-      {"commands", {{"seen", c.commands_seen}, {"forwarded", c.commands_forwarded}, {"lost", c.commands_lost},
-                    {"duplicated", c.commands_duplicated}, {"corrupted", c.commands_corrupted},
-                    {"reordered", c.commands_reordered}, {"delayed", c.commands_delayed}}},
+      {"states", lane_json(c.states)},
+      {"commands", [&] {
+         nlohmann::json lane = lane_json(c.commands);
+         lane["seen"] = c.commands_seen;
+         return lane;
+       }()},
       {"junk_sent", c.junk_sent},
       {"rearms_sent", c.rearms_sent},
       {"node_stops", c.node_stops},

@@ -61,13 +61,16 @@ FaultSpec load_fault_spec(const std::string& path);
 FaultSpec parse_fault_spec_text(const std::string& json_text);
 
 /// What the link did, and what it saw the firmware publish.
+/// What the link did to one direction's cyclic messages.
+struct LaneCounters {
+  std::int64_t forwarded = 0, lost = 0, duplicated = 0, corrupted = 0, reordered = 0, delayed = 0;
+};
+
 struct FaultCounters {
   std::int64_t periods = 0;
-  std::int64_t states_forwarded = 0, states_lost = 0, states_duplicated = 0, states_corrupted = 0,
-               states_reordered = 0, states_delayed = 0;
+  LaneCounters states;             ///< MPIC_STATE, plant -> firmware
+  LaneCounters commands;           ///< MPIC_COMMAND, firmware -> plant
   std::int64_t commands_seen = 0;  ///< published by the firmware (before faults)
-  std::int64_t commands_forwarded = 0, commands_lost = 0, commands_duplicated = 0,
-               commands_corrupted = 0, commands_reordered = 0, commands_delayed = 0;
   std::int64_t junk_sent = 0;
   std::int64_t rearms_sent = 0;
   std::int64_t node_stops = 0, node_starts = 0;
@@ -99,7 +102,21 @@ class FaultLink {
     std::string channel;
     std::vector<std::uint8_t> bytes;
   };
+  /// One direction: where it delivers, its delayed messages (by due period) and the one held
+  /// back behind the next, and its counters.
+  struct Lane {
+    lcm::LCM& to;
+    LaneCounters& count;
+    std::deque<Held> delayed{};
+    std::vector<Held> held{};
+  };
 
+  /// The faults f applied to one message of a lane (lost regardless if `lost`); true if it
+  /// was delivered now.
+  bool send(const ChannelFaults& f, bool lost, Lane& lane, const std::string& channel,
+            std::vector<std::uint8_t> bytes);
+  /// The lane's delayed messages due by this period, delivered.
+  void release_due(Lane& lane);
   void on_plant(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
   void on_firmware(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
   void start_period();
@@ -118,9 +135,9 @@ class FaultLink {
   double arrival_fraction_ = 0.0;
   bool node_up_ = true;
   bool draining_ = false;
-  std::deque<Held> delayed_to_firmware_, delayed_to_plant_;
-  std::vector<Held> reorder_to_firmware_, reorder_to_plant_;
   FaultCounters counters_;
+  Lane to_firmware_{firmware_, counters_.states};
+  Lane to_plant_{plant_, counters_.commands};
 };
 
 }  // namespace mpic::hil

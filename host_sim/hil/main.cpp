@@ -165,12 +165,12 @@ int main(int argc, char** argv) {
                   "reordered %lld, delayed %lld; commands lost %lld, duplicated %lld, corrupted %lld, "
                   "reordered %lld, delayed %lld; junk %lld; node stops %lld, starts %lld; firmware max "
                   "|tau| %.3f N m, %lld non-finite, %lld beyond the limit\n",
-                  static_cast<long long>(fc.periods), static_cast<long long>(fc.states_lost),
-                  static_cast<long long>(fc.states_duplicated), static_cast<long long>(fc.states_corrupted),
-                  static_cast<long long>(fc.states_reordered), static_cast<long long>(fc.states_delayed),
-                  static_cast<long long>(fc.commands_lost), static_cast<long long>(fc.commands_duplicated),
-                  static_cast<long long>(fc.commands_corrupted), static_cast<long long>(fc.commands_reordered),
-                  static_cast<long long>(fc.commands_delayed), static_cast<long long>(fc.junk_sent),
+                  static_cast<long long>(fc.periods), static_cast<long long>(fc.states.lost),
+                  static_cast<long long>(fc.states.duplicated), static_cast<long long>(fc.states.corrupted),
+                  static_cast<long long>(fc.states.reordered), static_cast<long long>(fc.states.delayed),
+                  static_cast<long long>(fc.commands.lost), static_cast<long long>(fc.commands.duplicated),
+                  static_cast<long long>(fc.commands.corrupted), static_cast<long long>(fc.commands.reordered),
+                  static_cast<long long>(fc.commands.delayed), static_cast<long long>(fc.junk_sent),
                   static_cast<long long>(fc.node_stops), static_cast<long long>(fc.node_starts),
                   fc.max_abs_tau_Nm, static_cast<long long>(fc.commands_not_finite),
                   static_cast<long long>(fc.commands_beyond_limit));

@@ -294,7 +294,6 @@ int PlantNode::run() {
 
 int PlantNode::run_lockstep() {
   const int64_t steps = spec_.steps();
-  const int n = spec_.arm.n;
   const int64_t wait_ns = s_to_ns(spec_.timeouts.command_s);
   const int64_t t_start = clock_();
   for (int64_t k = 0; k < steps; ++k) {
@@ -326,18 +325,7 @@ int PlantNode::run_lockstep() {
       if (spec_.spin && r == 0) sched_yield();
     }
     maybe_resend_config();
-    StepRecord r;
-    r.t_s = sim_.t_s();
-    r.q_rad = sim_.q();
-    r.qd_radps = sim_.qd();
-    r.tau_Nm = Eigen::Map<const Eigen::VectorXd>(latest_.tau_Nm, n);
-    r.status = latest_.status;
-    r.faults = latest_.faults;
-    r.compute_ns = latest_.compute_ns;
-    r.latency_ns = fresh_latency_ns_;
-    r.command_seq = latest_.seq;
-    r.fresh = true;
-    latencies_ns_.push_back(fresh_latency_ns_);
+    StepRecord r = close_period();  // fresh: the answering command arrived
     records_.push_back(r);
     if (k + 1 < steps) sim_.advance(r.tau_Nm);
   }
@@ -348,7 +336,6 @@ int PlantNode::run_lockstep() {
 
 int PlantNode::run_realtime() {
   const int64_t steps = spec_.steps();
-  const int n = spec_.arm.n;
   const double period_ns_d = 1e9 / spec_.rate_hz;
   const int fd = lcm_.getFileno();
   const int64_t start = mono_ns();
@@ -386,21 +373,9 @@ int PlantNode::run_realtime() {
     }
     woke_late_ns = mono_ns() - deadline;  // the release of period k + 1
     maybe_resend_config();
-    StepRecord r;
-    r.t_s = sim_.t_s();
-    r.q_rad = sim_.q();
-    r.qd_radps = sim_.qd();
-    r.tau_Nm = have_latest_ ? VecN(Eigen::Map<const Eigen::VectorXd>(latest_.tau_Nm, n)) : VecN::Zero(n);
-    r.status = have_latest_ ? latest_.status : 0;
-    r.faults = have_latest_ ? latest_.faults : 0;
-    r.compute_ns = have_latest_ ? latest_.compute_ns : 0;
-    r.latency_ns = fresh_latency_ns_;
-    r.command_seq = have_latest_ ? latest_.seq : 0;
-    r.fresh = have_fresh_;
+    StepRecord r = close_period();
     r.wake_ns = wake_ns;
     r.node_wake_ns = have_fresh_ ? fresh_node_wake_ns_ : -1;
-    if (have_fresh_) latencies_ns_.push_back(fresh_latency_ns_);
-    else ++stats_.periods_without_fresh_command;
     records_.push_back(r);
     if (k + 1 < steps) sim_.advance(r.tau_Nm);
   }
@@ -428,19 +403,7 @@ int PlantNode::run_simulated() {
     for (int64_t i = 0; i < kMaxHandledPerPeriod && lcm_.handleTimeout(0) > 0; ++i) {
     }
     maybe_resend_config();
-    StepRecord r;
-    r.t_s = sim_.t_s();
-    r.q_rad = sim_.q();
-    r.qd_radps = sim_.qd();
-    r.tau_Nm = have_latest_ ? VecN(Eigen::Map<const Eigen::VectorXd>(latest_.tau_Nm, n)) : VecN::Zero(n);
-    r.status = have_latest_ ? latest_.status : 0;
-    r.faults = have_latest_ ? latest_.faults : 0;
-    r.compute_ns = have_latest_ ? latest_.compute_ns : 0;
-    r.latency_ns = fresh_latency_ns_;
-    r.command_seq = have_latest_ ? latest_.seq : 0;
-    r.fresh = have_fresh_;
-    if (have_fresh_) latencies_ns_.push_back(fresh_latency_ns_);
-    else ++stats_.periods_without_fresh_command;
+    StepRecord r = close_period();
     // A fresh command that arrived part of the way into the period: the torque held before
     // it until then (the sub-steps it covers, rounded).
     const int before =
@@ -454,6 +417,24 @@ int PlantNode::run_simulated() {
   awaited_seq_ = 0;
   stats_.wall_s = static_cast<double>(clock_() - t_start) * 1e-9;
   return kExitOk;
+}
+
+StepRecord PlantNode::close_period() {
+  const int n = spec_.arm.n;
+  StepRecord r;
+  r.t_s = sim_.t_s();
+  r.q_rad = sim_.q();
+  r.qd_radps = sim_.qd();
+  r.tau_Nm = have_latest_ ? VecN(Eigen::Map<const Eigen::VectorXd>(latest_.tau_Nm, n)) : VecN::Zero(n);
+  r.status = have_latest_ ? latest_.status : 0;
+  r.faults = have_latest_ ? latest_.faults : 0;
+  r.compute_ns = have_latest_ ? latest_.compute_ns : 0;
+  r.latency_ns = fresh_latency_ns_;
+  r.command_seq = have_latest_ ? latest_.seq : 0;
+  r.fresh = have_fresh_;
+  if (have_fresh_) latencies_ns_.push_back(fresh_latency_ns_);
+  else ++stats_.periods_without_fresh_command;
+  return r;
 }
 
 void PlantNode::maybe_resend_config() {

@@ -123,6 +123,10 @@ class PlantNode {
   int run_lockstep();
   int run_realtime();
   int run_simulated();
+  // The period's record (the true state, the latest good command held over the period, or
+  // zero torque before the first) and its count: a fresh command's round trip, or a period
+  // without one.
+  StepRecord close_period();
   // A restarted firmware answers "not configured": the configuration is sent again (the
   // recovery of docs/hil.md), at most once per period.
   void maybe_resend_config();

@@ -20,6 +20,7 @@ Wall-clock numbers: a benchmark, never asserted by a test (docs/timing.md).
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import re
 import shutil
@@ -222,10 +223,8 @@ def run_bench(out_dir: Path, names=SCENARIOS, rates=RATES_HZ, duration_s=DURATIO
                "runs": []}
     for load in loads:
         for rate in rates:
-            ctx = Load(duration_s * (1 + len(names)) + 30) if load == "loaded" else None
-            if ctx is not None:
-                ctx.__enter__()
-            try:
+            load_ctx = Load(duration_s * (1 + len(names)) + 30) if load == "loaded" else contextlib.nullcontext()
+            with load_ctx:
                 progress(f"jitter: {load}, {rate:g} Hz: cyclictest for {duration_s:g} s ...")
                 cyc, counts = run_cyclictest(rate, duration_s, priority, cpu)
                 for name in names:
@@ -242,9 +241,6 @@ def run_bench(out_dir: Path, names=SCENARIOS, rates=RATES_HZ, duration_s=DURATIO
                     r["plot"] = str(png)
                     del r["_series"]
                     results["runs"].append(r)
-            finally:
-                if ctx is not None:
-                    ctx.__exit__(None, None, None)
     (out_dir / "jitter.json").write_text(json.dumps(results, indent=2) + "\n")
     return results
 
