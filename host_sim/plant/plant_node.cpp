@@ -5,6 +5,7 @@
 
 #include "mpic/controller_config_t.hpp"
 #include "mpic/joint_state_t.hpp"
+#include "mpic/mode_command_t.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -187,6 +188,13 @@ void PlantNode::on_command_bytes(const lcm::ReceiveBuffer* rbuf, const std::stri
     return;
   }
   const bool answers = awaited_seq_ != 0 && msg->state_seq == awaited_seq_ && !have_fresh_;
+  if (answers && awaited_seq_ == 1 && !start_checked_) {
+    // The answer to this run's first state: safe mode then predates the run (a restarted
+    // plant; the firmware timed out meanwhile).
+    start_checked_ = true;
+    start_faults_ = msg->faults;
+    rearm_due_ = spec_.rearm_at_start && (msg->faults & mpic::torque_command_t::FAULT_SAFE_MODE) != 0;
+  }
   if (answers) {
     have_fresh_ = true;
     fresh_latency_ns_ = now - publish_ns_;
@@ -324,7 +332,7 @@ int PlantNode::run_lockstep() {
       if (r < 0) return fail(kExitError, "LCM receive failed");
       if (spec_.spin && r == 0) sched_yield();
     }
-    maybe_resend_config();
+    send_recovery_requests();
     StepRecord r = close_period();  // fresh: the answering command arrived
     records_.push_back(r);
     if (k + 1 < steps) sim_.advance(r.tau_Nm);
@@ -372,7 +380,7 @@ int PlantNode::run_realtime() {
     while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &until, nullptr) == EINTR) {
     }
     woke_late_ns = mono_ns() - deadline;  // the release of period k + 1
-    maybe_resend_config();
+    send_recovery_requests();
     StepRecord r = close_period();
     r.wake_ns = wake_ns;
     r.node_wake_ns = have_fresh_ ? fresh_node_wake_ns_ : -1;
@@ -402,7 +410,7 @@ int PlantNode::run_simulated() {
     // publish more; bounded).
     for (int64_t i = 0; i < kMaxHandledPerPeriod && lcm_.handleTimeout(0) > 0; ++i) {
     }
-    maybe_resend_config();
+    send_recovery_requests();
     StepRecord r = close_period();
     // A fresh command that arrived part of the way into the period: the torque held before
     // it until then (the sub-steps it covers, rounded).
@@ -437,11 +445,23 @@ StepRecord PlantNode::close_period() {
   return r;
 }
 
-void PlantNode::maybe_resend_config() {
-  if (!resend_config_ || config_bytes_.empty()) return;
-  resend_config_ = false;
-  ++stats_.config_resends;
-  lcm_.publish(kChannelConfig, config_bytes_.data(), static_cast<unsigned>(config_bytes_.size()));
+void PlantNode::send_recovery_requests() {
+  if (resend_config_ && !config_bytes_.empty()) {
+    resend_config_ = false;
+    ++stats_.config_resends;
+    lcm_.publish(kChannelConfig, config_bytes_.data(), static_cast<unsigned>(config_bytes_.size()));
+  }
+  if (rearm_due_) {
+    rearm_due_ = false;
+    mpic::mode_command_t m{};
+    m.utime = std::llround(static_cast<double>(clock_()) / kNsPerUs);
+    m.seq = ++stats_.rearms_sent;
+    m.request = mpic::mode_command_t::REQUEST_REARM;
+    lcm_.publish(kChannelMode, &m);
+    std::fprintf(stderr, "mpic_plant: the firmware was in safe mode (faults 0x%x) when this run started: "
+                         "re-arm requested (rearm_at_start, docs/hil.md \"Restarts\")\n",
+                 static_cast<unsigned>(start_faults_));
+  }
 }
 
 void PlantNode::finish_stats() {
@@ -468,6 +488,7 @@ bool PlantNode::write_summary(const std::string& path, int rc) const {
       {"commands_bad", s.commands_bad},
       {"periods_without_fresh_command", s.periods_without_fresh_command},
       {"config_resends", s.config_resends},
+      {"rearms_sent", s.rearms_sent},
       {"logged_events", s.logged_events},
       {"latency_ns", {{"p50", s.latency_p50_ns}, {"p99", s.latency_p99_ns}, {"max", s.latency_max_ns}}},
       {"config_error", s.config_error},

@@ -33,6 +33,7 @@ inline constexpr const char* kChannelState = "MPIC_STATE";
 inline constexpr const char* kChannelCommand = "MPIC_COMMAND";
 inline constexpr const char* kChannelConfig = "MPIC_CONFIG";
 inline constexpr const char* kChannelConfigAck = "MPIC_CONFIG_ACK";
+inline constexpr const char* kChannelMode = "MPIC_MODE";
 
 // Exit codes of run() and of mpic_plant.
 enum ExitCode : int {
@@ -71,6 +72,7 @@ struct RunStats {
                                   // (never applied)
   int64_t periods_without_fresh_command = 0;  // realtime, simulated: periods without a fresh command
   int64_t config_resends = 0;     // configurations sent again to a firmware that lost its own
+  int64_t rearms_sent = 0;        // re-arm requests (rearm_at_start: safe mode at state 1)
   int64_t logged_events = 0;      // events written to the LCM log
   int64_t latency_p50_ns = -1, latency_p99_ns = -1, latency_max_ns = -1;  // of the answered states
   int32_t config_error = 0;       // config_ack_t.error of a rejected configuration
@@ -127,9 +129,10 @@ class PlantNode {
   // zero torque before the first) and its count: a fresh command's round trip, or a period
   // without one.
   StepRecord close_period();
-  // A restarted firmware answers "not configured": the configuration is sent again (the
-  // recovery of docs/hil.md), at most once per period.
-  void maybe_resend_config();
+  // The recoveries of docs/hil.md ("Restarts"), at most once per period: a restarted firmware
+  // answers "not configured" -> the configuration again; a firmware in safe mode from before
+  // this run (the command answering state 1) -> one re-arm request (rearm_at_start).
+  void send_recovery_requests();
   void publish_state(const Sample& s, int64_t seq, int64_t utime_us);
   bool command_ok(const mpic::torque_command_t& c);
   void finish_stats();
@@ -162,6 +165,9 @@ class PlantNode {
   bool ack_received_ = false;
   bool resend_config_ = false;     // commands said "not configured" after the ack
   int not_configured_run_ = 0;     // commands in a row that said so
+  bool start_checked_ = false;     // the command answering state 1 was looked at
+  bool rearm_due_ = false;         // it was in safe mode: a re-arm request is due
+  int32_t start_faults_ = 0;       // its faults
   mpic::config_ack_t ack_{};
 
   bool ran_ = false;

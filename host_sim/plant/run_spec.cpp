@@ -154,7 +154,7 @@ RunSpec parse_run_spec_text(const std::string& text, const std::string& base_dir
   }
   if (!j.is_object()) throw SpecError("spec: must be a JSON object");
   only_keys(j, "", {"arm", "q0_rad", "qd0_radps", "rate_hz", "duration_s", "substeps", "points",
-                    "forces", "sensors", "seed", "mode", "spin", "config_path", "csv_path", "log_path",
+                    "forces", "sensors", "seed", "mode", "spin", "rearm_at_start", "config_path", "csv_path", "log_path",
                     "lcm_url", "timeouts", "comment"});
   RunSpec s;
   parse_arm(member(j, "", "arm"), s);
@@ -277,6 +277,10 @@ RunSpec parse_run_spec_text(const std::string& text, const std::string& base_dir
   if (j.find("spin") != j.end()) {
     if (!j["spin"].is_boolean()) fail("spin", "must be true or false");
     s.spin = j["spin"].get<bool>();
+  }
+  if (j.find("rearm_at_start") != j.end()) {
+    if (!j["rearm_at_start"].is_boolean()) fail("rearm_at_start", "must be true or false");
+    s.rearm_at_start = j["rearm_at_start"].get<bool>();
   }
   if (j.find("config_path") != j.end()) s.config_path = resolve(string_of(j["config_path"], "config_path"), base_dir);
   if (j.find("csv_path") != j.end()) s.csv_path = resolve(string_of(j["csv_path"], "csv_path"), base_dir);

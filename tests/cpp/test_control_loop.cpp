@@ -758,6 +758,40 @@ TYPED_TEST(ControlLoopTyped, ReArmForgetsTheSeqBaselineOfARestartedSender) {
   EXPECT_EQ(out.state_seq, 3);
 }
 
+TYPED_TEST(ControlLoopTyped, ANewConfigurationAcceptsARestartedSenderWithItsClockFromZero) {
+  // A plant restarted (seq from 1, utime from 0) after the loop timed out (docs/hil.md,
+  // "Restarts"): its states are out of order, and a re-arm alone would find them stale (the
+  // delay baseline); its configuration drops both baselines, so its next state is valid and
+  // answered in safe mode (latched), and a re-arm then leaves safe mode.
+  auto l = configured_loop<TypeParam>();
+  typename Loop<TypeParam>::Command out{};
+  constexpr std::int64_t kOffsetUs = 7000;  // the first sender's clock against the loop's
+  std::int64_t t = kOffsetUs;
+  for (std::int64_t seq = 1; seq <= 3; ++seq, t += kPeriodUs) {
+    const auto s = raw<TypeParam>(wire(seq, t - kOffsetUs));
+    ASSERT_EQ(l->tick(t, &s, out), Outcome::kCommand);
+  }
+  for (int i = 0; i < 4; ++i, t += kPeriodUs) l->tick(t, nullptr, out);
+  ASSERT_EQ(l->mode(), loop::Mode::kSafe);
+  t = 50 * kPeriodUs;  // the new sender: its clock from 0 at t
+  auto s = raw<TypeParam>(wire(1, 0));
+  EXPECT_EQ(l->tick(t, &s, out), Outcome::kSafe);
+  EXPECT_EQ(l->counters().rejected[static_cast<int>(Reject::kOutOfOrder)], 1);
+  ASSERT_TRUE(l->configure(circle_request(2)).accepted);
+  s = raw<TypeParam>(wire(2, kPeriodUs));
+  EXPECT_EQ(l->tick(t + kPeriodUs, &s, out), Outcome::kSafe);
+  EXPECT_EQ(out.state_seq, 2);  // valid, answered in safe mode
+  EXPECT_EQ(l->config_seq(), 2);
+  EXPECT_EQ(l->mode(), loop::Mode::kSafe);
+  l->request_mode(loop::ModeRequest{1, loop::kRequestRearm});
+  s = raw<TypeParam>(wire(3, 2 * kPeriodUs));
+  EXPECT_EQ(l->tick(t + 2 * kPeriodUs, &s, out), Outcome::kCommand);
+  EXPECT_EQ(l->mode(), loop::Mode::kRun);
+  EXPECT_EQ(out.state_seq, 3);
+  EXPECT_EQ(l->counters().rearms, 1);
+  EXPECT_EQ(l->counters().rejected[static_cast<int>(Reject::kStale)], 0);
+}
+
 TYPED_TEST(ControlLoopTyped, ReArmByASampleAfterALongGapDoesNotReEnterSafeMode) {
   // Timeout, then a re-arm request, then the first valid sample after a gap longer than the
   // timeout: that sample re-arms (RUN), and the gap it ends is not a second timeout.

@@ -10,6 +10,7 @@
 #include "mpic/config_ack_t.hpp"
 #include "mpic/controller_config_t.hpp"
 #include "mpic/joint_state_t.hpp"
+#include "mpic/mode_command_t.hpp"
 #include "mpic/torque_command_t.hpp"
 
 #include <gtest/gtest.h>
@@ -100,6 +101,12 @@ class FakeFirmware {
     // member-pointer subscriptions).
     subs_.push_back(lcm_.subscribeFunction(kChannelState, &FakeFirmware::state_cb, this));
     subs_.push_back(lcm_.subscribeFunction(kChannelConfig, &FakeFirmware::config_cb, this));
+    subs_.push_back(lcm_.subscribeFunction(kChannelMode, &FakeFirmware::mode_cb, this));
+  }
+  static void mode_cb(const lcm::ReceiveBuffer*, const std::string&, const mpic::mode_command_t* m,
+                      FakeFirmware* self) {
+    self->modes.push_back(*m);
+    if (m->request == mpic::mode_command_t::REQUEST_REARM) self->faults = 0;  // leaves safe mode
   }
   static void state_cb(const lcm::ReceiveBuffer* rb, const std::string& ch, const mpic::joint_state_t* m,
                        FakeFirmware* self) {
@@ -137,6 +144,8 @@ class FakeFirmware {
       c.tau_Nm[i] = -kStiffness_Nm_per_rad * m->q_rad[i] - kDamping_Nms * m->qd_radps[i];
     c.status = kFakeStatus;
     c.compute_ns = kFakeComputeNs;
+    c.faults = faults;
+    if (faults_from_seq > 0 && m->seq + 1 == faults_from_seq) faults = faults_later;
     lcm_.publish(kChannelCommand, &c);
   }
   void on_config(const lcm::ReceiveBuffer*, const std::string&, const mpic::controller_config_t* m) {
@@ -151,7 +160,11 @@ class FakeFirmware {
   // 1..51 ms, a permutation of them over seq 1..51 (37 and 51 are coprime).
   static int64_t think_ms(int64_t seq) { return (seq - 1) * 37 % 51 + 1; }
   std::vector<mpic::joint_state_t> states;
+  std::vector<mpic::mode_command_t> modes;  // requests received on MPIC_MODE
   int configs = 0;
+  int32_t faults = 0;          // torque_command_t.faults of the commands (a re-arm clears it)
+  int32_t faults_later = 0;    // ... and from state faults_from_seq on (0: never)
+  int64_t faults_from_seq = 0;
   FakeClock* clock_ = nullptr;
   bool stale_first_ = false;
   bool garbage_first_ = false;
@@ -250,6 +263,52 @@ TEST(PlantNode, LockstepAnswersEveryStateAndLogsAllChannels) {
   EXPECT_NE(text.find("\"steps\": 51"), std::string::npos) << text;
   EXPECT_NE(text.find("\"mode\": \"lockstep\""), std::string::npos) << text;
   EXPECT_NE(text.find("\"logged_events\": " + std::to_string(events)), std::string::npos) << text;
+}
+
+constexpr int32_t kSafeAfterTimeout = mpic::torque_command_t::FAULT_SAFE_MODE |
+                                      mpic::torque_command_t::FAULT_STATE_TIMEOUT;
+
+TEST(PlantNode, AFirmwareInSafeModeAtTheFirstStateGetsOneReArmRequest) {
+  // A restarted plant meets a firmware that timed out while it was down (docs/hil.md,
+  // "Restarts"): the command answering state 1 carries FAULT_SAFE_MODE; one re-arm follows.
+  RunSpec spec = parse_run_spec_text(spec_json(0.01), "");
+  lcm::LCM lcm("memq://");
+  FakeFirmware fw(lcm, true);
+  fw.faults = kSafeAfterTimeout;
+  PlantNode node(lcm, spec);
+  ASSERT_EQ(node.run(), kExitOk) << node.error();
+  ASSERT_EQ(fw.modes.size(), 1U);
+  EXPECT_EQ(static_cast<int>(fw.modes[0].request), static_cast<int>(mpic::mode_command_t::REQUEST_REARM));
+  EXPECT_EQ(fw.modes[0].seq, 1);
+  EXPECT_EQ(node.stats().rearms_sent, 1);
+  EXPECT_EQ(node.records().front().faults, kSafeAfterTimeout);
+  EXPECT_EQ(node.records().back().faults, 0);  // the fake left safe mode
+}
+
+TEST(PlantNode, NoReArmWhenItIsSwitchedOffOrSafeModeComesLater) {
+  {  // rearm_at_start false: the firmware stays in safe mode
+    RunSpec spec = parse_run_spec_text(spec_json(0.01, R"(, "rearm_at_start": false)"), "");
+    lcm::LCM lcm("memq://");
+    FakeFirmware fw(lcm, true);
+    fw.faults = kSafeAfterTimeout;
+    PlantNode node(lcm, spec);
+    ASSERT_EQ(node.run(), kExitOk) << node.error();
+    EXPECT_TRUE(fw.modes.empty());
+    EXPECT_EQ(node.stats().rearms_sent, 0);
+    EXPECT_EQ(node.records().back().faults, kSafeAfterTimeout);
+  }
+  {  // safe mode entered during the run (state 4 on): latched, nobody re-arms it
+    RunSpec spec = parse_run_spec_text(spec_json(0.01), "");
+    lcm::LCM lcm("memq://");
+    FakeFirmware fw(lcm, true);
+    fw.faults_later = kSafeAfterTimeout;
+    fw.faults_from_seq = 4;
+    PlantNode node(lcm, spec);
+    ASSERT_EQ(node.run(), kExitOk) << node.error();
+    EXPECT_TRUE(fw.modes.empty());
+    EXPECT_EQ(node.records().back().faults, kSafeAfterTimeout);
+  }
+  EXPECT_THROW(parse_run_spec_text(spec_json(0.01, R"(, "rearm_at_start": 1)"), ""), SpecError);
 }
 
 TEST(PlantNode, CommandsThatDoNotDecodeAreCountedAsBad) {

@@ -247,3 +247,24 @@ def test_a_killed_firmware_process_is_restarted_and_configured_again(tmp_path):
     assert cols["fresh"][-1]
     assert not cols["status"][-1] & 32 and not cols["faults"][-1] & 1  # configured, not in safe mode
     assert not run.diverged and np.all(np.isfinite(run.tau))
+
+
+def test_a_killed_plant_is_restarted_and_the_firmware_recovers_by_its_configuration_and_a_rearm(tmp_path):
+    """The plant killed (SIGKILL) 0.4 s into a triggered real-time run and a new one started at
+    0.6 s, its seq and clock from the start (docs/hil.md, "Restarts"): meanwhile the firmware
+    times out into safe mode; the new plant's configuration drops the sample gate's
+    baselines, its first state is answered in safe mode, it sends one re-arm, and the run goes
+    on configured, outside safe mode, every state answered from the re-arm on (the real-time
+    schedule's misses aside), the arm bounded. The outcome is asserted, not its timing."""
+    run, info = hil.run_hil(scenarios.get("fig12"), 1000.0, 1.0, 2, tmp_path, mode="triggered",
+                            transport="netns", rt_priority=10, plant_restart=(0.4, 0.6))
+    cols = hil.read_plant_csv(tmp_path / "hil" / "plant.csv", 3)
+    assert info["plant"]["exit_code"] == 0
+    assert info["plant"]["rearms_sent"] == 1
+    assert cols["faults"][0] & 3 == 3  # the answer to state 1: safe mode by the timeout
+    assert not cols["faults"][-1] & 1 and not cols["status"][-1] & 32 and cols["fresh"][-1]
+    assert cols["fresh"].mean() > 0.9
+    tel = info["telemetry"]
+    assert tel["timeouts"] >= 1 and tel["configs_accepted"] >= 2, tel
+    assert (tmp_path / "hil" / "plant_before_restart.lcmlog").stat().st_size > 0
+    assert not run.diverged and np.all(np.isfinite(run.tau))

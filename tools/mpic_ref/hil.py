@@ -215,6 +215,17 @@ def _netns_inner(args: dict) -> int:
                 node.wait()
                 time.sleep(restart[1] - restart[0])
                 node = subprocess.Popen(args["node_cmd"], stdout=node_err, stderr=subprocess.STDOUT)
+            restart = args.get("plant_restart")
+            if restart:
+                # Kill the plant mid-run (SIGKILL) and start a new one, with its seq and clock
+                # from the start: the firmware's recovery is under test (docs/hil.md,
+                # "Restarts"). The first plant logs to its own file; the run is the second's.
+                import time
+                time.sleep(restart[0])
+                plant.kill()
+                plant.wait()
+                time.sleep(restart[1] - restart[0])
+                plant = subprocess.Popen(args["plant_cmd_after_restart"])
             rc = plant.wait(timeout=args["timeout_s"])
         except subprocess.TimeoutExpired:
             print(f"hil: the plant did not finish within {args['timeout_s']:g} s", file=sys.stderr)
@@ -306,7 +317,8 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
             scalar: str = "fixed", timeout_periods: int = TIMEOUT_PERIODS,
             saturation_steps: int = SATURATION_STEPS, rt_priority: int = 0,
             cpus: str | None = None, faults: dict | None = None,
-            node_restart: tuple[float, float] | None = None):
+            node_restart: tuple[float, float] | None = None,
+            plant_restart: tuple[float, float] | None = None):
     """One HIL run of a scenario. Returns (sim.Run of the plant's true trajectory, info dict:
     transport, plant summary (steps/s, latency), the firmware's last telemetry, files).
     rt_priority > 0: both processes ask for SCHED_FIFO at that priority with memory locked;
@@ -314,7 +326,10 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
     faults: a fault spec (docs/timing.md, "Faults"): the one-process run with a seeded fault
     link between the plant and the node, the plant on simulated periods; info["fault_link"] holds
     the link's counters. node_restart (kill_s, start_s): the two-process run kills the firmware
-    process kill_s [s] of wall clock after the plant starts and starts a new one at start_s."""
+    process kill_s [s] of wall clock after the plant starts and starts a new one at start_s.
+    plant_restart (kill_s, start_s): the same for the plant; the new plant runs the whole
+    duration again and its records are the run's (the first one's LCM log:
+    hil/plant_before_restart.lcmlog)."""
     import json
     import subprocess
     if mode not in MODES:
@@ -339,9 +354,9 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
     if transport == "netns" and not netns_ok:
         raise HilError("cannot make a private network namespace (`unshare -n` failed: root "
                        "needed); use --transport inproc (one process over memq://)")
-    if node_restart is not None:
-        if transport != "netns" or not (0 < node_restart[0] < node_restart[1]):
-            raise HilError("a firmware restart needs the two-process run (--transport netns) and "
+    for what, restart in (("firmware", node_restart), ("plant", plant_restart)):
+        if restart is not None and (transport != "netns" or not (0 < restart[0] < restart[1])):
+            raise HilError(f"a {what} restart needs the two-process run (--transport netns) and "
                            "0 < kill time < start time")
     if not (isinstance(rt_priority, int) and 0 <= rt_priority <= 99):
         raise HilError(f"the real-time priority must be 1..99 (0: none), got {rt_priority!r}")
@@ -352,7 +367,8 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
     work = out_dir / "hil"
     work.mkdir(parents=True, exist_ok=True)
     log_path = out_dir / "run.lcmlog"  # beside trajectory.csv: replay with lcm-logplayer
-    for stale in ("plant.csv", "plant_summary.json", "firmware_node.log", "faults.json", "fault_report.json"):
+    for stale in ("plant.csv", "plant_summary.json", "firmware_node.log", "faults.json", "fault_report.json",
+                  "plant_before_restart.lcmlog"):
         (work / stale).unlink(missing_ok=True)
     log_path.unlink(missing_ok=True)
     if not (isinstance(timeout_periods, int) and timeout_periods >= 1):
@@ -382,7 +398,15 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
         node_cmd += rt
         plant_cmd += rt
         inner = {"node_cmd": node_cmd, "plant_cmd": plant_cmd, "timeout_s": RUN_TIMEOUT_S,
-                 "node_log": str(work / "firmware_node.log"), "node_restart": node_restart}
+                 "node_log": str(work / "firmware_node.log"), "node_restart": node_restart,
+                 "plant_restart": plant_restart}
+        if plant_restart is not None:
+            first = dict(spec, log_path=str(work / "plant_before_restart.lcmlog"),
+                         csv_path=str(work / "plant_before_restart.csv"))
+            first_path = work / "spec_before_restart.json"
+            first_path.write_text(json.dumps(first, indent=2) + "\n")
+            inner["plant_cmd_after_restart"] = plant_cmd
+            inner["plant_cmd"] = [plant_cmd[0], str(first_path)] + plant_cmd[2:]
         env = dict(os.environ, PYTHONPATH=str(REPO / "tools"))
         cmd = ["unshare", "-n", "--", sys.executable, "-m", "mpic_ref.hil", "--netns-inner",
                json.dumps(inner)]
