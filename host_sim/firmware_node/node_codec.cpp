@@ -90,6 +90,8 @@ loop::ConfigRequest to_request(const mpic::controller_config_t& m) {
   }
   r.loop.timeout_periods = m.timeout_periods;
   r.loop.saturation_steps = m.saturation_steps;
+  r.loop.plausible_accel_radps2 = m.plausible_accel_radps2;
+  r.loop.plausible_angle_tol_rad = m.plausible_angle_tol_rad;
   return r;
 }
 
@@ -170,6 +172,7 @@ mpic::telemetry_t telemetry_message(const TelemetryHeader& h, const loop::LoopCo
   t.rejected_not_finite = rej(loop::Reject::kNotFinite);
   t.rejected_range = rej(loop::Reject::kRange);
   t.rejected_seq = rej(loop::Reject::kDuplicate) + rej(loop::Reject::kOutOfOrder) + rej(loop::Reject::kStale);
+  t.rejected_implausible = rej(loop::Reject::kImplausible);
   t.timeouts = c.timeouts;
   t.saturation_trips = c.saturation_trips;
   t.saturated_steps = c.saturated_steps;

@@ -137,6 +137,8 @@ loop::ConfigRequest circle_request(std::int64_t seq) {
   v.hold_X[1] = kCenterY;
   r.loop.timeout_periods = 3;
   r.loop.saturation_steps = loop::kSaturationStepsDefault;
+  r.loop.plausible_accel_radps2 = loop::kPlausibleAccelDefaultRadps2;
+  r.loop.plausible_angle_tol_rad = loop::kPlausibleAngleTolDefaultRad;
   for (int k = 0; k < kN; ++k) {
     r.loop.safe_damping_Nms[k] = kSafeDamping;
     r.loop.safe_tau_max_Nm[k] = kSafeTauMax;
@@ -270,6 +272,12 @@ const BadSample kBadSamples[] = {
        w.fe[0] = 0.0;
        w.fe[1] = 99.0;
      }, Reject::kNone},  // accepted (PolarTaskForceBeyondRangeIsRejected exceeds it)
+    // Against good(1) 1 ms before (the same angles, qd = (0.1, -0.2, 0.3) rad/s): the bound is
+    // a dt^2 / 2 + tol = 5e-3 + 1e-3 rad.
+    {"q jumped 0.05 rad", [](loop::WireSample& w) { w.q_rad[1] += 0.05; }, Reject::kImplausible},
+    {"q jumped 7 mrad", [](loop::WireSample& w) { w.q_rad[2] -= 0.007; }, Reject::kImplausible},
+    {"q moved 4 mrad more than qd says", [](loop::WireSample& w) { w.q_rad[2] += 0.004; }, Reject::kNone},
+    {"qd jumped 20 rad/s", [](loop::WireSample& w) { w.qd_radps[0] += 20.0; }, Reject::kImplausible},
     {"seq 0", [](loop::WireSample& w) { w.seq = 0; }, Reject::kOutOfOrder},
     {"seq negative", [](loop::WireSample& w) { w.seq = -3; }, Reject::kOutOfOrder},
 };
@@ -309,6 +317,82 @@ TYPED_TEST(ControlLoopTyped, EachBadSampleIsRejectedCountedAndNeverUsed) {
     bc.mutate(w);
     expect_rejected_and_unused<TypeParam>(w, bc.expected, bc.what);
   }
+}
+
+TYPED_TEST(ControlLoopTyped, ThePlausibilityRuleOffAcceptsAJumpAndItsBoundGrowsWithTheGap) {
+  loop::ConfigRequest r = circle_request(1);
+  r.loop.plausible_accel_radps2 = 0.0;  // off
+  Loop<TypeParam> off;
+  ASSERT_TRUE(off.configure(r).accepted);
+  typename Loop<TypeParam>::Command out{};
+  auto s = raw<TypeParam>(wire(1, 0));
+  ASSERT_EQ(off.tick(0, &s, out), Outcome::kCommand);
+  loop::WireSample w = wire(2, kPeriodUs);
+  w.q_rad[1] += 0.05;
+  s = raw<TypeParam>(w);
+  EXPECT_EQ(off.tick(kPeriodUs, &s, out), Outcome::kCommand);
+  // On: 0.03 rad after 1 ms (bound a dt^2 / 2 + tol = 6e-3 rad) is rejected, after 3 ms
+  // (bound 0.046 rad; a lost sample between) accepted.
+  auto on = configured_loop<TypeParam>();
+  s = raw<TypeParam>(wire(1, 0));
+  ASSERT_EQ(on->tick(0, &s, out), Outcome::kCommand);
+  w = wire(2, kPeriodUs);
+  w.q_rad[1] += 0.03;
+  s = raw<TypeParam>(w);
+  EXPECT_EQ(on->tick(kPeriodUs, &s, out), Outcome::kNone);
+  w = wire(4, 3 * kPeriodUs);
+  w.q_rad[1] += 0.03;
+  s = raw<TypeParam>(w);
+  EXPECT_EQ(on->tick(3 * kPeriodUs, &s, out), Outcome::kCommand);
+  EXPECT_EQ(on->counters().rejected[static_cast<int>(Reject::kImplausible)], 1);
+}
+
+TEST(Plausibility, FixedPointDecidesAsDoubleAwayFromTheBound) {
+  // Random consecutive samples around the bound: wherever |r| is more than 1e-6 rad from it,
+  // the integer rule of Fixed<25> decides as the double one (its arithmetic is exact; the
+  // rounding of q to 3e-8 rad and of qd to 2.4e-7 rad/s moves r by less than 1e-6 rad at
+  // dt <= 65 ms: 2 x 1.5e-8 + 1.2e-7 x 0.066).
+  using F = fx::Fixed<25>;
+  using R = control::Rate<F>;
+  const auto pf = loop::Plausibility<F>::compile(loop::kPlausibleAccelDefaultRadps2, loop::kPlausibleAngleTolDefaultRad);
+  const auto pd = loop::Plausibility<double>::compile(loop::kPlausibleAccelDefaultRadps2, loop::kPlausibleAngleTolDefaultRad);
+  std::uint64_t state = 12345;
+  const auto uniform = [&state](double lo, double hi) {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return lo + (hi - lo) * static_cast<double>(state >> 11) * 0x1.0p-53;
+  };
+  int compared = 0, agree = 0, near = 0, rejected = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const std::int64_t dt_us = static_cast<std::int64_t>(uniform(1.0, 70000.0));
+    const double dt = static_cast<double>(dt_us) * 1e-6;
+    const double q1 = uniform(-12.0, 12.0), qd1 = uniform(-100.0, 100.0), qd2 = uniform(-100.0, 100.0);
+    const double bound = 0.5 * loop::kPlausibleAccelDefaultRadps2 * dt * dt + loop::kPlausibleAngleTolDefaultRad;
+    const double r = bound * uniform(-1.5, 1.5);
+    const double q2 = q1 + 0.5 * (qd1 + qd2) * dt + r;
+    if (!(std::fabs(q2) <= 12.5)) continue;
+    const F qf[1] = {fx::from_double<F::kFracBits>(q2)}, qf1[1] = {fx::from_double<F::kFracBits>(q1)};
+    const R vf[1] = {fx::from_double<R::kFracBits>(qd2)}, vf1[1] = {fx::from_double<R::kFracBits>(qd1)};
+    const double qdd[1] = {q2}, qdd1[1] = {q1}, vd[1] = {qd2}, vd1[1] = {qd1};
+    const bool f = pf.template plausible<R, 1>(qf, qf1, vf, vf1, dt_us);
+    const bool d = pd.template plausible<double, 1>(qdd, qdd1, vd, vd1, dt_us);
+    const bool skipped = dt_us > loop::kPlausibilityGapMaxUs;
+    if (skipped) {
+      EXPECT_TRUE(f && d);
+      continue;
+    }
+    if (std::fabs(std::fabs(r) - bound) < 1e-6) {
+      ++near;
+      continue;
+    }
+    EXPECT_EQ(f, d) << "dt " << dt_us << " us, r " << r << ", bound " << bound;
+    ++compared;
+    agree += f == d;
+    rejected += !d;
+  }
+  EXPECT_EQ(agree, compared);
+  EXPECT_GT(compared, 14000);
+  EXPECT_GT(rejected, 3000);  // both sides of the bound were drawn
+  EXPECT_LT(near, 100);
 }
 
 TYPED_TEST(ControlLoopTyped, PolarTaskForceBeyondRangeIsRejected) {
@@ -608,9 +692,21 @@ loop::WireSample saturating_wire(std::int64_t seq, std::int64_t utime_us) {
   return w;
 }
 
+/// A loop for samples whose speeds jump between consecutive states (saturating_wire's 40 rad/s
+/// after wire's 0.1): the plausibility rule off.
+template <typename S>
+std::unique_ptr<Loop<S>> jumping_loop(std::int32_t saturation_steps = loop::kSaturationStepsDefault) {
+  auto l = std::make_unique<Loop<S>>();
+  loop::ConfigRequest r = circle_request(1);
+  r.loop.plausible_accel_radps2 = 0.0;
+  r.loop.saturation_steps = saturation_steps;
+  EXPECT_TRUE(l->configure(r).accepted);
+  return l;
+}
+
 TEST(ControlLoopSaturation, ThreeSaturatedStepsInARowEnterSafeModeInsteadOfTheThirdTorque) {
   using S = fx::Fixed<25>;
-  auto l = configured_loop<S>();
+  auto l = jumping_loop<S>();
   Loop<S>::Command out{};
   std::int64_t seq = 1;
   const auto tick = [&](bool saturating) {
@@ -652,10 +748,7 @@ TEST(ControlLoopSaturation, ThreeSaturatedStepsInARowEnterSafeModeInsteadOfTheTh
 
 TEST(ControlLoopSaturation, TheRunLengthIsTheConfiguredOne) {
   using S = fx::Fixed<25>;
-  auto l = std::make_unique<Loop<S>>();
-  loop::ConfigRequest r = circle_request(1);
-  r.loop.saturation_steps = 1;
-  ASSERT_TRUE(l->configure(r).accepted);
+  auto l = jumping_loop<S>(1);
   Loop<S>::Command out{};
   auto s = raw<S>(wire(1, 0));
   ASSERT_EQ(l->tick(0, &s, out), Outcome::kCommand);
@@ -909,6 +1002,16 @@ TYPED_TEST(ControlLoopTyped, RejectedConfigKeepsTheRunningOneAndAnswersItsCode) 
        loop::kConfigErrorLoopSettings},
       {"NaN safe torque bound", [](loop::ConfigRequest& r) { r.loop.safe_tau_max_Nm[0] = std::nan(""); },
        loop::kConfigErrorLoopSettings},
+      {"plausible accel 0.5 rad/s^2", [](loop::ConfigRequest& r) { r.loop.plausible_accel_radps2 = 0.5; },
+       loop::kConfigErrorLoopSettings},
+      {"plausible accel 2e7 rad/s^2", [](loop::ConfigRequest& r) { r.loop.plausible_accel_radps2 = 2e7; },
+       loop::kConfigErrorLoopSettings},
+      {"NaN plausible accel", [](loop::ConfigRequest& r) { r.loop.plausible_accel_radps2 = std::nan(""); },
+       loop::kConfigErrorLoopSettings},
+      {"plausible angle tolerance 2 rad", [](loop::ConfigRequest& r) { r.loop.plausible_angle_tol_rad = 2.0; },
+       loop::kConfigErrorLoopSettings},
+      {"negative plausible angle tolerance", [](loop::ConfigRequest& r) { r.loop.plausible_angle_tol_rad = -1e-3; },
+       loop::kConfigErrorLoopSettings},
       {"rate 1 MHz (outside the envelope)", [](loop::ConfigRequest& r) { r.config.rate_hz = 1e6; },
        static_cast<std::int32_t>(control::ConfigError::kEnvelope)},
       {"link mass 25 kg (outside the envelope)", [](loop::ConfigRequest& r) { r.config.mass_kg[1] = 25.0; },
@@ -1066,6 +1169,7 @@ void check_power_equivalence(double tol_Nm) {
   auto l = std::make_unique<Loop<S>>();
   loop::ConfigRequest req = circle_request(1);
   req.loop.saturation_steps = loop::kSaturationStepsMax;
+  req.loop.plausible_accel_radps2 = 0.0;  // random postures, one per sample
   ASSERT_TRUE(l->configure(req).accepted);
   typename Loop<S>::Command out{};
   model::ArmParams<double, kN> arm{};

@@ -16,7 +16,7 @@ from mpic_ref.controller import ControllerConfig
 
 ALL = list(scenarios.SCENARIOS)
 LCM_ONLY = {"utime", "seq", "version", "timeout_periods", "saturation_steps", "safe_damping_Nms",
-            "safe_tau_max_Nm"}
+            "safe_tau_max_Nm", "plausible_accel_radps2", "plausible_angle_tol_rad"}
 
 
 def _plain(x):

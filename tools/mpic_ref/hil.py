@@ -41,6 +41,11 @@ TIMEOUT_PERIODS = 3            # no valid state for 3 control periods -> safe mo
 SATURATION_STEPS = 3           # 3 saturated control steps in a row -> safe mode
 SAFE_DAMPING_NMS = 2.0         # safe-mode joint damping [N m s/rad]
 SAFE_TAU_MAX_NM = 10.0         # safe-mode torque bound per joint [N m]
+# The sample gate's plausibility rule (docs/hil.md, "Plausibility"): |qdd| <= 1e4 rad/s^2 (9 times
+# fig11's 1.1e3), angles within 1 mrad of what the velocities allow (an encoder of >= 6,283
+# counts per turn). A scenario's loop settings may change them (0: off).
+PLAUSIBLE_ACCEL_RADPS2 = 1e4
+PLAUSIBLE_ANGLE_TOL_RAD = 1e-3
 
 
 class HilError(RuntimeError):
@@ -77,9 +82,12 @@ def _point_msg(t, src: ctl_config.PointConfig):
 
 def encode_config(cfg: ctl_config.Config, seq: int = 1, build_dir: Path = DEFAULT_BUILD,
                   timeout_periods: int = TIMEOUT_PERIODS,
-                  saturation_steps: int = SATURATION_STEPS):
+                  saturation_steps: int = SATURATION_STEPS,
+                  plausible_accel_radps2: float = PLAUSIBLE_ACCEL_RADPS2,
+                  plausible_angle_tol_rad: float = PLAUSIBLE_ANGLE_TOL_RAD):
     """controller_config_t of a configuration record, plus the loop settings (the state
-    timeout, the saturation run and safe mode, which only the LCM message carries)."""
+    timeout, the saturation run, safe mode and the plausibility rule, which only the LCM
+    message carries)."""
     t = lcmtypes(build_dir)
     m = t.controller_config_t()
     m.utime, m.seq, m.version = 0, int(seq), t.controller_config_t.VERSION
@@ -96,6 +104,8 @@ def encode_config(cfg: ctl_config.Config, seq: int = 1, build_dir: Path = DEFAUL
     m.W_diag = list(cfg.W_diag)
     m.timeout_periods = int(timeout_periods)
     m.saturation_steps = int(saturation_steps)
+    m.plausible_accel_radps2 = float(plausible_accel_radps2)
+    m.plausible_angle_tol_rad = float(plausible_angle_tol_rad)
     m.safe_damping_Nms = [SAFE_DAMPING_NMS if k < n else 0.0 for k in range(ctl_config.MAX_JOINTS)]
     m.safe_tau_max_Nm = [SAFE_TAU_MAX_NM if k < n else 0.0 for k in range(ctl_config.MAX_JOINTS)]
     return m
@@ -105,9 +115,14 @@ def config_message(sc: Scenario, rate_hz: float, seq: int = 1, build_dir: Path =
                    timeout_periods: int = TIMEOUT_PERIODS, saturation_steps: int = SATURATION_STEPS,
                    **limits):
     """controller_config_t of a scenario: the configuration record the firmware engine encodes
-    too (ctl_config.from_scenario), plus the loop settings."""
+    too (ctl_config.from_scenario), plus the loop settings (the plausibility rule's from the
+    scenario, else the defaults)."""
+    accel = sc.plausible_accel_radps2
+    tol = sc.plausible_angle_tol_rad
     return encode_config(ctl_config.from_scenario(sc, rate_hz, **limits), seq, build_dir,
-                         timeout_periods, saturation_steps)
+                         timeout_periods, saturation_steps,
+                         PLAUSIBLE_ACCEL_RADPS2 if accel is None else accel,
+                         PLAUSIBLE_ANGLE_TOL_RAD if tol is None else tol)
 
 
 def point_list(sc: Scenario) -> list[dict]:

@@ -160,7 +160,16 @@ def from_dict(d: dict, source: str = "<dict>") -> Scenario:
     if d.get("W_diag") is not None:
         W = np.diag(_vector(d["W_diag"], "W_diag", ee.point.dim + nfv))
     limits = _keys(d.get("limits", {}), "limits", set(), {"tau_max_Nm", "slew_max_Nm_per_s"})
-    loop = _keys(d.get("loop", {}), "loop", set(), {"timeout_periods", "saturation_steps"})
+    loop = _keys(d.get("loop", {}), "loop", set(), {"timeout_periods", "saturation_steps",
+                                                    "plausible_accel_radps2", "plausible_angle_tol_rad"})
+    accel = (_number(loop["plausible_accel_radps2"], "loop.plausible_accel_radps2", minimum=0.0)
+             if "plausible_accel_radps2" in loop else None)
+    if accel is not None and accel != 0.0 and not 1.0 <= accel <= 1e7:
+        raise _err("loop.plausible_accel_radps2", f"must be 0 (off) or in 1 .. 1e7 rad/s^2, got {accel:g}")
+    tol = (_number(loop["plausible_angle_tol_rad"], "loop.plausible_angle_tol_rad", minimum=0.0)
+           if "plausible_angle_tol_rad" in loop else None)
+    if tol is not None and tol > 1.0:
+        raise _err("loop.plausible_angle_tol_rad", f"must be in 0 .. 1 rad, got {tol:g}")
     sc = Scenario(
         name=name, title=str(d.get("title", f"{name} (scenario file {source})")), law=law, arm=arm,
         q0=q0, end_effector=ee, virtual_points=vps, F_e=F_e, F_v=F_v,
@@ -175,7 +184,8 @@ def from_dict(d: dict, source: str = "<dict>") -> Scenario:
         timeout_periods=(_int(loop["timeout_periods"], "loop.timeout_periods", 1, 10000)
                          if "timeout_periods" in loop else None),
         saturation_steps=(_int(loop["saturation_steps"], "loop.saturation_steps", 1, 10000)
-                          if "saturation_steps" in loop else None))
+                          if "saturation_steps" in loop else None),
+        plausible_accel_radps2=accel, plausible_angle_tol_rad=tol)
     try:
         sc.controller_config(sc.rate_hz or 1000.0).validate(arm)
     except ValueError as exc:
@@ -239,7 +249,9 @@ def to_dict(sc: Scenario) -> dict:
               if v is not None}
     if limits:
         d["limits"] = limits
-    loop = {k: v for k, v in (("timeout_periods", sc.timeout_periods), ("saturation_steps", sc.saturation_steps))
+    loop = {k: v for k, v in (("timeout_periods", sc.timeout_periods), ("saturation_steps", sc.saturation_steps),
+                              ("plausible_accel_radps2", sc.plausible_accel_radps2),
+                              ("plausible_angle_tol_rad", sc.plausible_angle_tol_rad))
             if v is not None}
     if loop:
         d["loop"] = loop

@@ -72,6 +72,8 @@ class Scenario:
     slew_max_Nm_per_s: tuple[float, ...] | None = None  # firmware slew-rate limits per joint
     timeout_periods: int | None = None  # hil: the state timeout
     saturation_steps: int | None = None  # hil: saturated steps in a row -> safe mode
+    plausible_accel_radps2: float | None = None  # hil: the plausibility rule's |qdd| bound [rad/s^2]
+    plausible_angle_tol_rad: float | None = None  # hil: its angle tolerance [rad]
 
     def controller_config(self, rate_hz: float, discrete: bool = True) -> ControllerConfig:
         return ControllerConfig(law=self.law, end_effector=self.end_effector,

@@ -94,7 +94,7 @@ def matrix_run(fault: str, side: str, rate: float, work: Path) -> dict:
             "affected": link["states" if side == "state" else "commands"][
                 {"loss": "lost", "duplicate": "duplicated", "reorder": "reordered", "corrupt": "corrupted"}[fault]],
             "rejected": {k: tel.get(k) for k in ("rejected_decode", "rejected_size", "rejected_not_finite",
-                                                 "rejected_range", "rejected_seq") if tel.get(k)},
+                                                 "rejected_range", "rejected_seq", "rejected_implausible") if tel.get(k)},
             "periods_without_fresh_command": plant.get("periods_without_fresh_command"),
             "plant_commands_bad": plant.get("commands_bad"), "timeouts": tel.get("timeouts"),
             "safe_mode": bool(faults & 1), "config_resends": plant.get("config_resends"),

@@ -36,6 +36,7 @@
 #include "mpic/control/controller.hpp"
 #include "mpic/control/staged.hpp"
 #include "mpic/control/types.hpp"
+#include "mpic/loop/plausibility.hpp"
 #include "mpic/loop/sample_gate.hpp"
 #include "mpic/loop/schedule.hpp"
 #include "mpic/loop/supervisor.hpp"
@@ -192,6 +193,7 @@ class ControlLoop {
     std::int64_t period_us;       ///< control period [us]
     std::int64_t timeout_us;      ///< state timeout: timeout_periods periods [us]
     std::int32_t saturation_steps;  ///< saturated steps in a row that enter safe mode
+    Plausibility<Scalar> plausibility;  ///< the sample gate's rule on consecutive samples
     SafeSettings<Scalar, N> safe;
   };
 
@@ -201,7 +203,7 @@ class ControlLoop {
   }
   typename SampleGate<Scalar, N, NV>::Rules rules() const {
     const Settings& s = settings_.value();
-    return {configured(), s.period_us, s.timeout_us, &ctl_.params()};
+    return {configured(), s.period_us, s.timeout_us, &ctl_.params(), &s.plausibility};
   }
 
   static std::int32_t check_loop_settings(const ConfigRequest& r) {
@@ -216,6 +218,10 @@ class ControlLoop {
       if (!(d >= 0.0 && d <= kSafeDampingMaxNms)) return kConfigErrorLoopSettings;
       if (!(t > 0.0 && t <= kSafeTauMaxNm)) return kConfigErrorLoopSettings;
     }
+    const double a = ls.plausible_accel_radps2, tol = ls.plausible_angle_tol_rad;
+    if (!(a == 0.0 || (a >= kPlausibleAccelMinRadps2 && a <= kPlausibleAccelMaxRadps2)))
+      return kConfigErrorLoopSettings;
+    if (!(tol >= 0.0 && tol <= kPlausibleAngleTolMaxRad)) return kConfigErrorLoopSettings;
     return kConfigOk;
   }
 
@@ -225,6 +231,7 @@ class ControlLoop {
     s.period_us = static_cast<std::int64_t>(std::llround(1e6 / r.config.rate_hz));
     s.timeout_us = r.loop.timeout_periods * s.period_us;
     s.saturation_steps = r.loop.saturation_steps;
+    s.plausibility = Plausibility<Scalar>::compile(r.loop.plausible_accel_radps2, r.loop.plausible_angle_tol_rad);
     for (int k = 0; k < N; ++k) {
       ok &= control::convert(r.loop.safe_damping_Nms[k], s.safe.damping_Nms[k]);
       ok &= control::convert(r.loop.safe_tau_max_Nm[k], s.safe.tau_max_Nm[k]);

@@ -9,7 +9,10 @@
 //                together (|dutime - dseq P| <= T / 2, P the period, T the timeout)
 //   kStale       its delay (now - utime) exceeds the smallest seen by more than T
 // and, for a configured loop, the measured world wrenches must map into the task axes within
-// kForceMax (control::task_force, task_space.hpp). An accepted sample becomes the
+// kForceMax (control::task_force, task_space.hpp: kRange), and then
+//   kImplausible its angles moved further than its velocities allow, against the last
+//                accepted sample (plausibility.hpp).
+// An accepted sample becomes the
 // controller's sample: joint values, task-axis forces, and the trajectory time since the first
 // accepted sample under the configuration in force.
 //
@@ -22,6 +25,7 @@
 #include "mpic/control/params.hpp"
 #include "mpic/control/step_data.hpp"
 #include "mpic/control/task_space.hpp"
+#include "mpic/loop/plausibility.hpp"
 #include "mpic/loop/types.hpp"
 
 namespace mpic::loop {
@@ -40,6 +44,7 @@ class SampleGate {
     std::int64_t period_us;                    ///< its control period [us]
     std::int64_t timeout_us;                   ///< its state timeout [us] (0 unconfigured)
     const control::Params<S, N, NV>* params;   ///< its controller parameters (configured)
+    const Plausibility<S>* plausibility;       ///< its plausibility rule (configured)
   };
 
   /// Check sample s at loop time now_us against the rules; the reason, kNone if it passes
@@ -59,7 +64,10 @@ class SampleGate {
     have_seq_ = true;
     last_seq_ = s.seq;
     last_utime_us_ = s.utime_us;
-    for (int k = 0; k < N; ++k) last_qd_[k] = s.qd_radps[k];
+    for (int k = 0; k < N; ++k) {
+      last_q_[k] = s.q_rad[k];
+      last_qd_[k] = s.qd_radps[k];
+    }
     if (configured) {
       if (!started_) {
         started_ = true;
@@ -146,6 +154,10 @@ class SampleGate {
         fits &= control::task_force(p.dyn.geometry, p.pts[j], candidate_.q_rad, s.fv_valid[j], s.fv[j],
                                     kLimit, candidate_.f_v[j]);
       if (!fits) return Reject::kRange;
+      // Plausibility against the last accepted sample (its baseline is the seq baseline's).
+      if (have_seq_ && !rules.plausibility->template plausible<Rate, N>(s.q_rad, last_q_, s.qd_radps, last_qd_,
+                                                                        s.utime_us - last_utime_us_))
+        return Reject::kImplausible;
     }
     return Reject::kNone;
   }
@@ -156,6 +168,7 @@ class SampleGate {
   bool have_seq_ = false, have_delay_ = false;
   std::int64_t last_seq_ = 0, last_utime_us_ = 0, min_delay_us_ = 0;
   bool last_rejected_ = false;
+  S last_q_[linalg::detail::extent(N)]{};
   Rate last_qd_[linalg::detail::extent(N)]{};
   // Trajectory time: since the first accepted sample under the configuration in force.
   bool started_ = false;

@@ -51,6 +51,16 @@ inline constexpr std::int32_t kTimeoutPeriodsMax = 10000;
 inline constexpr std::int32_t kSaturationStepsMin = 1;
 inline constexpr std::int32_t kSaturationStepsMax = 10000;
 inline constexpr std::int32_t kSaturationStepsDefault = 3;
+/// The plausibility rule's settings (plausibility.hpp): an acceleration bound of 0 (off) or
+/// in [1, 1e7] rad/s^2 and an angle tolerance in [0, 1] rad. No default here: the launcher
+/// sends kPlausibleAccelDefaultRadps2 and kPlausibleAngleTolDefaultRad.
+inline constexpr double kPlausibleAccelMinRadps2 = 1.0;
+inline constexpr double kPlausibleAccelMaxRadps2 = 1e7;
+inline constexpr double kPlausibleAngleTolMaxRad = 1.0;
+/// 10^4 rad/s^2: 9 times the largest joint acceleration of the paper's scenarios (fig11's
+/// swing, 1.1e3 rad/s^2); 1 mrad: an encoder of 2 pi / 1e-3 = 6,283 counts per turn or finer.
+inline constexpr double kPlausibleAccelDefaultRadps2 = 1e4;
+inline constexpr double kPlausibleAngleTolDefaultRad = 1e-3;
 inline constexpr double kSafeDampingMaxNms = 100.0;  ///< safe_damping_Nms in [0, 100]
 inline constexpr double kSafeTauMaxNm = 1000.0;      ///< safe_tau_max_Nm in (0, 1000]
 /// Control rates the loop's microsecond clock supports [Hz] (period 1 s .. 10 us).
@@ -61,7 +71,7 @@ inline constexpr double kRateMaxHz = 100000.0;
 inline constexpr std::int64_t kTrajectoryTimeMaxUs = 500000000;
 
 /// Version of the configuration layout (controller_config_t.VERSION).
-inline constexpr std::int32_t kConfigVersion = 2;
+inline constexpr std::int32_t kConfigVersion = 3;
 
 // ------------------------------------------------------------------ inputs and outputs
 /// Why a sample was rejected (kNone: accepted). kDecode is the adapter's (the message did
@@ -76,8 +86,9 @@ enum class Reject : std::uint8_t {
   kOutOfOrder,  ///< seq < the last accepted (or <= 0), utime before the last accepted, or
                 ///< ahead of time: seq and utime not advancing together (+-timeout / 2)
   kStale,       ///< older than the timeout: its delay exceeds the fastest seen by it
+  kImplausible, ///< its angles moved further than its velocities allow (plausibility.hpp)
 };
-inline constexpr int kRejectCount = 8;
+inline constexpr int kRejectCount = 9;
 
 /// Name of a rejection reason, for messages.
 constexpr const char* reject_name(Reject r) {
@@ -90,6 +101,7 @@ constexpr const char* reject_name(Reject r) {
     case Reject::kDuplicate: return "duplicate";
     case Reject::kOutOfOrder: return "out_of_order";
     case Reject::kStale: return "stale";
+    case Reject::kImplausible: return "implausible";
   }
   return "unknown";
 }
@@ -122,6 +134,8 @@ struct LoopSettings {
   std::int32_t saturation_steps;                 ///< this many saturated steps in a row -> safe mode
   double safe_damping_Nms[kMaxJoints];           ///< safe mode joint damping [N m s/rad]
   double safe_tau_max_Nm[kMaxJoints];            ///< safe mode torque bound [N m]
+  double plausible_accel_radps2;                 ///< plausibility rule's a [rad/s^2], 0: off
+  double plausible_angle_tol_rad;                ///< its angle tolerance [rad]
 };
 
 /// A configuration request (controller_config_t).
