@@ -211,6 +211,16 @@ def test_bad_arguments(tmp_path):
         hil.run_hil(scenarios.get("fig7"), 1000.0, 0.1, 2, tmp_path, build_dir=tmp_path / "nobuild")
 
 
+
+def test_a_relative_output_directory_works(tmp_path, monkeypatch):
+    """The run spec's paths are absolute: the plant resolves relative ones from the spec's own
+    directory, so a relative --out once named its configuration twice."""
+    monkeypatch.chdir(tmp_path)
+    run, info = hil.run_hil(scenarios.get("fig12"), 1000.0, 0.05, 2, Path("rel/out"), transport="inproc")
+    assert info["plant"]["exit_code"] == 0 and run.t.size == 51
+    assert (tmp_path / "rel" / "out" / "hil" / "plant.csv").is_file()
+
+
 @needs_netns
 @pytest.mark.parametrize("mode", ["realtime", "triggered"])
 def test_realtime_runs(tmp_path, mode):

@@ -378,7 +378,7 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
     if transport == "inproc" and mode != "lockstep":
         raise HilError("real-time mode needs two processes in a private network namespace "
                        "(--transport netns, as root); the one-process run is lockstep only")
-    out_dir = Path(out_dir)
+    out_dir = Path(out_dir).resolve()  # the plant resolves relative spec paths from the spec's directory
     work = out_dir / "hil"
     work.mkdir(parents=True, exist_ok=True)
     log_path = out_dir / "run.lcmlog"  # beside trajectory.csv: replay with lcm-logplayer
