@@ -79,6 +79,10 @@ add_test(NAME intmath_coeffs_match
 # against exact __int128 / long double references in the test itself.
 mpic_host_test(test_fixed PREFIX "fixed." SOURCES test_fixed.cpp)
 
+# binary64 <-> Q by integer operations (mpic/fixed/binary64.hpp), against the host's
+# floating-point conversion bit for bit: every edge and random doubles.
+mpic_host_test(test_binary64 PREFIX "fixed." SOURCES test_binary64.cpp)
+
 # Linear-algebra kernels (mpic/linalg/) in the float, double and fixed-point builds.
 mpic_host_test(test_linalg PREFIX "linalg." SOURCES test_linalg.cpp
   GOLDEN linalg.txt DEFINE MPIC_GOLDEN_LINALG_TXT GENERATOR gen_golden_linalg.py

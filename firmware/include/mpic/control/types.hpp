@@ -6,9 +6,11 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <type_traits>
 
+#include "mpic/fixed/binary64.hpp"
 #include "mpic/fixed/fixed.hpp"
 #include "mpic/fixed/intmath.hpp"
 #include "mpic/model/planar_kinematics.hpp"
@@ -102,20 +104,21 @@ struct ControlTypes<fx::Fixed<F>> {
   using proj_coef_type = fx::Fixed<18>;      // +-2048
 };
 
-/// double -> T for the configuration path: false if x does not fit T's range.
+/// double -> T for the configuration path and the message boundary: false if x is not
+/// finite or does not fit T's range (out is then 0 in fixed point). Fixed point: round(x 2^F)
+/// with ties towards +infinity, exactly, by integer operations on x's bits
+/// (fx::from_binary64: the same instructions on a core without an FPU).
 template <typename T>
 bool convert(double x, T& out) {
   if constexpr (std::is_floating_point_v<T>) {
     out = static_cast<T>(x);
     return std::isfinite(x) && std::fabs(x) <= static_cast<double>(std::numeric_limits<T>::max());
   } else {
-    const double scaled = std::floor(std::ldexp(x, T::kFracBits) + 0.5);
-    if (!(std::fabs(scaled) <= static_cast<double>(fx::kRawMax))) {
-      out = T();
-      return false;
-    }
-    out = T::from_raw(static_cast<std::int64_t>(scaled));
-    return true;
+    std::uint64_t bits = 0;
+    std::memcpy(&bits, &x, sizeof bits);
+    const fx::Binary64Value v = fx::from_binary64(bits, T::kFracBits);
+    out = T::from_raw_unchecked(v.raw);
+    return v.status == fx::Binary64Status::kOk;
   }
 }
 

@@ -5,13 +5,18 @@
 //
 // The conversion reports what the Q formats cannot carry: a NaN or Inf (Reject::kNotFinite)
 // and a value beyond the format (Reject::kRange); the tick rejects such a sample with that
-// reason, and checks the documented ranges itself in the controller's types.
+// reason, and checks the documented ranges itself in the controller's types. In fixed point
+// both directions are integer operations on the doubles' bits (fx::from_binary64 through
+// control::convert, fx::to_binary64): exact, the same bits on the host and on a core without
+// an FPU.
 #pragma once
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 
 #include "mpic/control/types.hpp"
+#include "mpic/fixed/binary64.hpp"
 #include "mpic/loop/types.hpp"
 
 namespace mpic::loop {
@@ -62,13 +67,17 @@ void to_raw_sample(const WireSample& w, RawSample<Scalar>& out) {
   out.boundary = !finite ? Reject::kNotFinite : (!fits ? Reject::kRange : Reject::kNone);
 }
 
-/// The value of a controller quantity as a double (for the outgoing message).
+/// The value of a controller quantity as a double (for the outgoing message). Fixed point:
+/// exact, by integer operations (fx::to_binary64, as a core without an FPU does it).
 template <typename T>
 double to_double(T x) {
   if constexpr (std::is_floating_point_v<T>) {
     return static_cast<double>(x);
   } else {
-    return std::ldexp(static_cast<double>(x.raw()), -T::kFracBits);
+    const std::uint64_t bits = fx::to_binary64(x.raw(), T::kFracBits);
+    double d = 0.0;
+    std::memcpy(&d, &bits, sizeof d);
+    return d;
   }
 }
 
