@@ -1,5 +1,6 @@
-# The control loop (mpic/loop/, header-only) in cross builds: the fixed-point tick compiled for
-# the target CPU, and a check that it references no soft-float helper (integer-only).
+# The control loop (mpic/loop/, header-only) in cross builds: the fixed-point tick, the serial
+# link's layers (mpic/link/) and the binary64 <-> Q conversions compiled for the target CPU,
+# and a check that they reference no soft-float helper (integer-only).
 add_library(mpic_loop_tick_check OBJECT loop_tick_check.cpp)
 target_link_libraries(mpic_loop_tick_check PRIVATE mpic::model)
 mpic_target_warnings(mpic_loop_tick_check)

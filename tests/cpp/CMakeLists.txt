@@ -105,6 +105,13 @@ if(TARGET mpic_firmware_node_lib)
   target_link_libraries(test_firmware_node PRIVATE mpic_firmware_node_lib)
 endif()
 
+# The serial link's layers (mpic/link/): CRC-32, COBS, frames, and LCM's small-message
+# datagram against lcm-cpp over udpm:// in a private network namespace the test makes.
+if(TARGET mpic_lcmtypes_cpp)
+  mpic_host_test(test_link PREFIX "link." SOURCES test_link.cpp)
+  target_link_libraries(test_link PRIVATE mpic::lcmtypes_cpp)
+endif()
+
 # The plant simulator (host_sim/plant/): PlantNode's handshake and lockstep loop on memq:// with a
 # fake firmware node in the same process (round-trip latencies on a fake clock), the LCM log,
 # sensor models, force profiles.
