@@ -1,7 +1,9 @@
 # cmake -DNM=<nm> -DOBJECTS=<a;b> -DSTAMP=<file> -P check_soft_float.cmake
 # Fails if an object has an undefined reference to a soft-float helper of libgcc (the same
-# names as tests/target/target_checks.py's SOFT_FLOAT).
+# names as tests/target/target_checks.py's SOFT_FLOAT), or to libgcc's 64-bit division
+# (__aeabi_ldivmod, __aeabi_uldivmod: a data-dependent loop, which the path must not take).
 set(_soft "^(__aeabi_(f|d|u?[il]2[fd]$)|__(add|sub|mul|div|neg)[sdt]f3$|__(eq|ne|lt|le|gt|ge|unord|cmp)[sdt]f2$|__float(un)?[sdt]i[sdt]f$|__fix(uns)?[sdt]f[sdt]i$|__(extend|trunc)[sdt]f[sdt]f2$)")
+set(_div "^__aeabi_u?ldivmod$")
 set(_bad "")
 foreach(obj IN LISTS OBJECTS)
   execute_process(COMMAND "${NM}" -u "${obj}" OUTPUT_VARIABLE _out RESULT_VARIABLE _rc)
@@ -12,13 +14,13 @@ foreach(obj IN LISTS OBJECTS)
   foreach(line IN LISTS _lines)
     string(STRIP "${line}" line)
     string(REGEX REPLACE "^U +" "" sym "${line}")
-    if(sym MATCHES "${_soft}")
+    if(sym MATCHES "${_soft}" OR sym MATCHES "${_div}")
       list(APPEND _bad "${sym}")
     endif()
   endforeach()
 endforeach()
 if(_bad)
-  message(FATAL_ERROR "the control loop's tick needs soft-float helpers: ${_bad}")
+  message(FATAL_ERROR "the receive -> tick -> send path needs soft-float or 64-bit division helpers: ${_bad}")
 endif()
 file(WRITE "${STAMP}" "ok\n")
-message(STATUS "control loop tick: no soft-float helper referenced")
+message(STATUS "receive -> tick -> send: no soft-float or 64-bit division helper referenced")

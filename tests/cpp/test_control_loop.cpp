@@ -347,6 +347,32 @@ TYPED_TEST(ControlLoopTyped, ThePlausibilityRuleOffAcceptsAJumpAndItsBoundGrowsW
   EXPECT_EQ(on->counters().rejected[static_cast<int>(Reject::kImplausible)], 1);
 }
 
+__extension__ typedef __int128 i128;
+
+TEST(SampleGate, TheAheadOfTimeProductIsExactWithoutDivision) {
+  // detail::product_exceeds(a, b, x) == (a b > x) for a <= 2^53, b < 2^21, x < 2^62, against
+  // __int128; edges where a b is x, x + 1 and x - 1, and where it passes 2^62.
+  std::uint64_t s = 99;
+  const auto next = [&s] {
+    s ^= s << 13;
+    s ^= s >> 7;
+    s ^= s << 17;
+    return s;
+  };
+  for (int i = 0; i < 200000; ++i) {
+    const std::int64_t a = 1 + static_cast<std::int64_t>(next() >> (11 + next() % 50));
+    const std::int64_t b = 1 + static_cast<std::int64_t>(next() % ((std::uint64_t{1} << 21) - 1));
+    const i128 p = static_cast<i128>(a) * b;
+    const std::int64_t x_rand = static_cast<std::int64_t>(next() >> (2 + next() % 60));
+    const std::int64_t near = p < (static_cast<i128>(1) << 62) ? static_cast<std::int64_t>(p) : x_rand;
+    for (std::int64_t x : {x_rand, near, near - 1 < 0 ? 0 : near - 1, near + 1}) {
+      if (x < 0 || x >= (std::int64_t{1} << 62)) continue;
+      ASSERT_EQ(loop::detail::product_exceeds(a, b, x), p > x) << a << " * " << b << " vs " << x;
+    }
+  }
+  EXPECT_TRUE(loop::detail::product_exceeds(std::int64_t{1} << 53, (std::int64_t{1} << 21) - 1, (std::int64_t{1} << 62) - 1));
+}
+
 TEST(Plausibility, FixedPointDecidesAsDoubleAwayFromTheBound) {
   // Random consecutive samples around the bound: wherever |r| is more than 1e-6 rad from it,
   // the integer rule of Fixed<25> decides as the double one (its arithmetic is exact; the

@@ -30,6 +30,23 @@
 
 namespace mpic::loop {
 
+namespace detail {
+
+/// a b > x, for 0 < a <= 2^53 (a seq difference), 0 < b < 2^21 (a period [us]) and
+/// 0 <= x < 2^62, by two 32 x 21-bit products: no overflow, no division (a 64-bit division is
+/// a data-dependent library call on Cortex-M, __aeabi_ldivmod).
+constexpr bool product_exceeds(std::int64_t a, std::int64_t b, std::int64_t x) noexcept {
+  constexpr std::int64_t kLow32 = 0xFFFFFFFF;
+  const std::int64_t hi = (a >> 32) * b;    // < 2^42
+  const std::int64_t lo = (a & kLow32) * b;  // < 2^53
+  if (hi >= (std::int64_t{1} << 30)) return true;  // a b >= 2^62 > x
+  return (hi << 32) + lo > x;                      // < 2^62 + 2^53
+}
+static_assert(kSeqMax <= (std::int64_t{1} << 53), "product_exceeds takes seq differences <= 2^53");
+static_assert(1e6 / kRateMinHz < static_cast<double>(std::int64_t{1} << 21), "and periods below 2^21 us");
+
+}  // namespace detail
+
 template <typename S, int N, int NV>
 class SampleGate {
  public:
@@ -127,12 +144,13 @@ class SampleGate {
       if (rules.configured) {
         // Ahead of time: seq counts sample instants (seq k + 1 at utime k P), so seq and
         // utime advance together, lost samples included. A sample whose seq or utime alone
-        // jumped ahead is rejected before it can move the baseline (dseq is compared by
-        // division first: dseq P could overflow).
+        // jumped ahead is rejected before it can move the baseline: dseq P > dt + T/2 (the
+        // seq ahead; as dseq > (dt + T/2) / P, without the division) or dt - dseq P > T/2
+        // (the utime ahead; dseq P <= dt + T/2 by then, no overflow).
         const std::int64_t dt_us = s.utime_us - last_utime_us_;
         const std::int64_t dseq = s.seq - last_seq_;
         const std::int64_t period = rules.period_us;
-        if (dseq > (dt_us + tolerance_us) / period) return Reject::kOutOfOrder;
+        if (detail::product_exceeds(dseq, period, dt_us + tolerance_us)) return Reject::kOutOfOrder;
         if (dt_us - dseq * period > tolerance_us) return Reject::kOutOfOrder;
       }
     }
