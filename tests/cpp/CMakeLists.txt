@@ -112,6 +112,12 @@ if(TARGET mpic_lcmtypes_cpp)
   target_link_libraries(test_link PRIVATE mpic::lcmtypes_cpp)
 endif()
 
+# The serial bridge (host_sim/serial_bridge/) on a pty pair, the test playing the board.
+if(TARGET mpic_serial_bridge_lib)
+  mpic_host_test(test_serial_bridge PREFIX "hil.bridge." SOURCES test_serial_bridge.cpp)
+  target_link_libraries(test_serial_bridge PRIVATE mpic_serial_bridge_lib)
+endif()
+
 # The plant simulator (host_sim/plant/): PlantNode's handshake and lockstep loop on memq:// with a
 # fake firmware node in the same process (round-trip latencies on a fake clock), the LCM log,
 # sensor models, force profiles.
