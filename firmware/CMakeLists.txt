@@ -14,4 +14,6 @@ endif()
 # The control loop's fixed-point tick compiled for the target and checked integer-only.
 if(CMAKE_CROSSCOMPILING)
   add_subdirectory(loop)
+  # The processor-in-the-loop application images (the loop on the board, LCM over UART0).
+  add_subdirectory(app)
 endif()

@@ -7,8 +7,8 @@
 
 #include <lcm/lcm-cpp.hpp>
 
-#include "mpic/control/config_copy.hpp"
 #include "mpic/host/envelope_text.hpp"
+#include "mpic/loop/message_fields.hpp"
 
 namespace mpic::hil::codec {
 
@@ -60,42 +60,11 @@ bool decode(const lcm::ReceiveBuffer& rbuf, mpic::joint_state_t& msg) { return d
 bool decode(const lcm::ReceiveBuffer& rbuf, mpic::controller_config_t& msg) { return decode_exact(rbuf, msg); }
 bool decode(const lcm::ReceiveBuffer& rbuf, mpic::mode_command_t& msg) { return decode_exact(rbuf, msg); }
 
-loop::WireSample to_wire(const mpic::joint_state_t& m) {
-  loop::WireSample w{};
-  w.seq = m.seq;
-  w.utime_us = m.utime;
-  w.num_joints = m.num_joints;
-  w.num_virtual = m.num_virtual;
-  for (int k = 0; k < loop::kMaxJoints; ++k) {
-    w.q_rad[k] = m.q_rad[k];
-    w.qd_radps[k] = m.qd_radps[k];
-  }
-  w.fe_valid = m.fe_valid != 0;
-  for (int r = 0; r < loop::kWrenchDim; ++r) w.fe[r] = m.fe[r];
-  for (int j = 0; j < loop::kMaxVirtual; ++j) {
-    w.fv_valid[j] = m.fv_valid[j] != 0;
-    for (int r = 0; r < loop::kWrenchDim; ++r) w.fv[j][r] = m.fv[j][r];
-  }
-  return w;
-}
+loop::WireSample to_wire(const mpic::joint_state_t& m) { return loop::wire_from_fields(m); }
 
-loop::ConfigRequest to_request(const mpic::controller_config_t& m) {
-  loop::ConfigRequest r{};
-  r.seq = m.seq;
-  r.version = m.version;
-  r.config = control::config_from_fields(m);
-  for (int k = 0; k < loop::kMaxJoints; ++k) {
-    r.loop.safe_damping_Nms[k] = m.safe_damping_Nms[k];
-    r.loop.safe_tau_max_Nm[k] = m.safe_tau_max_Nm[k];
-  }
-  r.loop.timeout_periods = m.timeout_periods;
-  r.loop.saturation_steps = m.saturation_steps;
-  r.loop.plausible_accel_radps2 = m.plausible_accel_radps2;
-  r.loop.plausible_angle_tol_rad = m.plausible_angle_tol_rad;
-  return r;
-}
+loop::ConfigRequest to_request(const mpic::controller_config_t& m) { return loop::request_from_fields(m); }
 
-loop::ModeRequest to_mode_request(const mpic::mode_command_t& m) { return loop::ModeRequest{m.seq, m.request}; }
+loop::ModeRequest to_mode_request(const mpic::mode_command_t& m) { return loop::mode_from_fields(m); }
 
 mpic::torque_command_t command_message(const PortCommand& cmd, std::int64_t utime_us, std::int64_t seq,
                                        int joints) {

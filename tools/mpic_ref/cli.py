@@ -78,9 +78,11 @@ def cmd_sim(a) -> int:
     if a.scalar is not None and a.engine not in ("firmware", "hil"):
         return _error("--scalar applies to --engine firmware and hil only")
     if (a.mode is not None or a.transport is not None or a.timeout_periods is not None
-            or a.saturation_steps is not None) and a.engine != "hil":
+            or a.saturation_steps is not None) and a.engine not in ("hil", "pil"):
         return _error("--mode, --transport, --timeout-periods and --saturation-steps apply to "
-                      "--engine hil only")
+                      "--engine hil only (and pil)")
+    if a.preset is not None and a.engine != "pil":
+        return _error("--preset applies to --engine pil only")
     eng = engines.ENGINES[a.engine]
     name, sc, err = _scenario_of(a)
     if err is not None:
@@ -91,7 +93,8 @@ def cmd_sim(a) -> int:
         substeps=a.substeps, scalar=a.scalar or DEFAULT_SCALAR, mode=a.mode or "lockstep",
         transport=a.transport or "auto",
         timeout_periods=a.timeout_periods or sc.timeout_periods or hil.TIMEOUT_PERIODS,
-        saturation_steps=a.saturation_steps or sc.saturation_steps or hil.SATURATION_STEPS, jobs=a.jobs)
+        saturation_steps=a.saturation_steps or sc.saturation_steps or hil.SATURATION_STEPS,
+        preset=a.preset or hil.PIL_PRESETS[0], jobs=a.jobs)
     out = Path(a.out)
     try:
         res = engines.run_scenario(a.engine, name, settings, out_dir=out)
@@ -493,6 +496,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="--engine hil: netns (two processes, UDP multicast inside a private "
                         "network namespace; needs root), inproc (one process over memq://, "
                         "lockstep only), auto (netns if possible; default)")
+    s.add_argument("--preset", choices=hil.PIL_PRESETS, default=None,
+                   help="--engine pil: the cross preset whose Cortex-M image runs under QEMU "
+                        f"(default {hil.PIL_PRESETS[0]}; lockstep, fixed point)")
     s.add_argument("--timeout-periods", type=_positive(int), default=None, metavar="K",
                    help="--engine hil: no valid state for K control periods -> safe mode "
                         f"(default {hil.TIMEOUT_PERIODS}; a real-time run on a loaded, non-real-time "

@@ -27,6 +27,8 @@ ENGINES: dict[str, Engine] = {e.name: e for e in (
     Engine("reference", False, "the float64 controller of mpic_ref"),
     Engine("firmware", True, "the C++ controller in the loop (libmpic_ctl, host preset)"),
     Engine("hil", True, "the plant and firmware processes over LCM (host_sim/, host preset)"),
+    Engine("pil", True, "processor in the loop: the plant process and the firmware's Cortex-M "
+                        "image under QEMU, over its UART and the serial bridge (docs/link.md)"),
 )}
 
 
@@ -49,8 +51,9 @@ COMMANDS: dict[str, Command] = {c.name: c for c in (
             engines=("hil", "reference"), default_engine="hil"),
     Command("sim", "run one scenario, e.g. `sim --scenario fig7 --engine reference --out DIR` "
                    "(--engine firmware: the C++ controller in the loop; --engine hil: the plant "
-                   "and firmware processes over LCM)",
-            engines=("reference", "firmware", "hil"), default_engine="reference"),
+                   "and firmware processes over LCM; --engine pil: the firmware's Cortex-M image "
+                   "under QEMU in the loop)",
+            engines=("reference", "firmware", "hil", "pil"), default_engine="reference"),
     Command("probe", "the controller's torques at the states of a CSV file, e.g. `probe "
                      "--scenario fig7 --engine firmware --states IN.csv --out OUT.csv`",
             engines=("reference", "firmware")),

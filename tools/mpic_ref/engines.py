@@ -2,7 +2,9 @@
 
   reference  the float64 controller (controller.py) in the loop of the reference plant (sim.py);
   firmware   the C++ controller (libmpic_ctl through firmware.py) in the same loop;
-  hil        host-in-the-loop: the plant process and the firmware process over LCM (hil.py).
+  hil        host-in-the-loop: the plant process and the firmware process over LCM (hil.py);
+  pil        processor in the loop: the plant process and the firmware's Cortex-M image under
+             QEMU, over its UART and the serial bridge (hil.py, target=preset; docs/link.md).
 
 A run is judged by the scenario's criteria on the criteria window (metrics.criteria; the
 baseline scenario of fig9 / fig12 runs on the same engine), its boundedness over the whole run,
@@ -39,6 +41,7 @@ class Settings:
     transport: str = "auto"  # hil: auto, netns or inproc
     timeout_periods: int = hil.TIMEOUT_PERIODS  # hil: the firmware's state timeout
     saturation_steps: int = hil.SATURATION_STEPS  # hil: saturated steps in a row -> safe mode
+    preset: str = hil.PIL_PRESETS[0]  # pil: the cross preset whose image runs
     jobs: int = 1  # worker processes
 
     @property
@@ -126,7 +129,9 @@ def _hil_extra(r: Result) -> dict:
     out = {"transport": info["transport"], "lcm_url": info["lcm_url"], "hil_mode": info["mode"],
            "scalar": info["scalar"], "plant": info["plant"], "firmware_telemetry": _hil_telemetry(r),
            "command_status_or": info["status_or"], "command_faults_or": info["faults_or"],
-           "lcm_log": info["files"]["log"]}
+           "lcm_log": info["files"]["log"], "target": info.get("target", "host")}
+    if info.get("bridge") is not None:
+        out["serial_bridge"] = info["bridge"]
     if r.agreement is not None:
         out["firmware_engine_agreement"] = r.agreement
     return out
@@ -134,6 +139,8 @@ def _hil_extra(r: Result) -> dict:
 
 def _hil_label(r: Result) -> str:
     i = r.info
+    if i.get("target", "host") != "host":
+        return f" (PIL, {i['target']} image under QEMU, {i['mode']}, its UART bridged to {i['lcm_url']})"
     return f" (HIL, {i['mode']}, {i['transport']} on {i['lcm_url']}, {i['scalar']})"
 
 
@@ -143,9 +150,16 @@ def _hil_lines(r: Result) -> list[str]:
     tel = _hil_telemetry(r)
     rejected = sum(int(tel.get(k, 0)) for k in ("rejected_decode", "rejected_size",
                                                  "rejected_not_finite", "rejected_range", "rejected_seq"))
-    return [f"plant: {p.get('steps', 0)} states, {p.get('steps_per_s', 0):.0f} steps/s, command "
-            f"round trip p50 {lat.get('p50', -1) / 1e3:.1f} us, p99 {lat.get('p99', -1) / 1e3:.1f} us, "
-            f"max {lat.get('max', -1) / 1e3:.1f} us",
+    plant = (f"plant: {p.get('steps', 0)} states, {p.get('steps_per_s', 0):.0f} steps/s, command "
+             f"round trip p50 {lat.get('p50', -1) / 1e3:.1f} us, p99 {lat.get('p99', -1) / 1e3:.1f} us, "
+             f"max {lat.get('max', -1) / 1e3:.1f} us")
+    if "steps" not in tel:
+        b = r.info.get("bridge") or {}
+        return [plant, f"firmware: no telemetry (the {r.info.get('target')} image sends none yet); "
+                       f"serial bridge: {b.get('packets_to_lcm', '?')} packets from the board, "
+                       f"{b.get('frames_to_serial', '?')} frames to it, "
+                       f"{int(b.get('bad_crc', 0)) + int(b.get('bad_cobs', 0))} bad frames"]
+    return [plant,
             f"firmware (its last logged telemetry, t = {int(tel.get('utime', 0)) / 1e6:g} s): "
             f"{tel.get('steps', '?')} steps, {rejected} states rejected, "
             f"{tel.get('timeouts', '?')} timeouts, faults 0x{int(tel.get('faults', 0)):x}"]
@@ -165,6 +179,11 @@ ENGINES: dict[str, Engine] = {e.name: e for e in (
            files="trajectory.csv, target.csv, summary.json, run.lcmlog", normalised_out=True,
            # A real-time run is judged on the criteria, not on agreement: missed periods change it.
            judge_agreement=lambda r: r.settings.mode == "lockstep"),
+    Engine("pil", label=_hil_label, extra=_hil_extra, lines=_hil_lines,
+           steps_per_s=lambda r: r.info["plant"].get("steps_per_s", float("nan")),
+           errors=(hil.HilError, ValueError, firmware.FirmwareLibraryError),
+           compare_with="firmware", compare_what="the firmware-engine run", in_pool=False,
+           files="trajectory.csv, target.csv, summary.json, run.lcmlog", normalised_out=True),
 )}
 assert set(ENGINES) == set(commands.ENGINES)
 
@@ -228,7 +247,8 @@ def _run_all(engine: Engine, names: list[str], compare: list[str], s: Settings, 
             run, info = hil.run_hil(scenarios.get(n), s.rate_hz, s.duration_s, s.substeps,
                                     out_dirs[n], mode=s.mode, transport=s.transport,
                                     scalar=s.scalar, timeout_periods=s.timeout_periods,
-                                    saturation_steps=s.saturation_steps)
+                                    saturation_steps=s.saturation_steps,
+                                    target=s.preset if engine.name == "pil" else None)
             out[n] = Result(n, engine.name, s, run, time.perf_counter() - t0, info=info)
         return out
 

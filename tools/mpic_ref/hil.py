@@ -23,6 +23,7 @@ reads their outputs back into a sim.Run for the reference's criteria, files and 
 from __future__ import annotations
 
 import importlib
+import json
 import os
 import sys
 from pathlib import Path
@@ -157,7 +158,42 @@ NODE_STOP_TIMEOUT_S = 5.0
 def _bins(build_dir: Path) -> dict[str, Path]:
     b = build_dir / "host_sim"
     return {"plant": b / "plant" / "mpic_plant", "node": b / "firmware_node" / "mpic_firmware_node",
-            "hil": b / "hil" / "mpic_hil"}
+            "hil": b / "hil" / "mpic_hil", "bridge": b / "serial_bridge" / "mpic_serial_bridge"}
+
+
+# Processor in the loop (docs/link.md): the firmware is the Cortex-M image of a cross preset
+# under QEMU, its UART0 on a unix socket, the serial bridge between it and LCM.
+PIL_PRESETS = ("cortex-m4", "cortex-m3")
+QEMU = "qemu-system-arm"
+QEMU_ICOUNT_SHIFT = 0  # 1 ns of virtual time per instruction (docs/target.md)
+PIL_SOCKET_WAIT_S = 10.0  # QEMU's socket appears within this [s]
+
+
+def pil_image(preset: str, n: int, nv: int, build_dir: Path = DEFAULT_BUILD) -> tuple[Path, dict]:
+    """(ELF, manifest) of the PIL image of shape (n, nv) for the cross preset (built beside the
+    host build: build/<preset>/mpic_pil.json)."""
+    if preset not in PIL_PRESETS:
+        raise HilError(f"the PIL target must be one of {', '.join(PIL_PRESETS)}, got {preset!r}")
+    manifest = Path(build_dir).parent / preset / "mpic_pil.json"
+    if not manifest.is_file():
+        raise HilError(f"{manifest} is missing: build the {preset} preset (`./tools/mpic build`)")
+    m = json.loads(manifest.read_text())
+    for img in m["images"]:
+        if img["joints"] == n and img["virtual"] == nv:
+            elf = Path(img["elf"])
+            if not elf.is_file():
+                raise HilError(f"{elf} is missing: build the {preset} preset (`./tools/mpic build`)")
+            return elf, m
+    shapes = ", ".join(f"({i['joints']}, {i['virtual']})" for i in m["images"])
+    raise HilError(f"no PIL image of {n} joints and {nv} virtual end-points for {preset} "
+                   f"(the images: {shapes}; firmware/app/CMakeLists.txt, MPIC_PIL_SHAPES)")
+
+
+def qemu_pil_command(elf: Path, manifest: dict, socket: Path) -> list[str]:
+    """QEMU running a PIL image, its UART0 a unix socket server that waits for the bridge."""
+    return [QEMU, "-M", manifest["qemu_machine"], "-cpu", manifest["qemu_cpu"], "-display", "none",
+            "-monitor", "none", "-nic", "none", "-serial", f"unix:{socket},server=on,wait=on",
+            "-icount", f"shift={QEMU_ICOUNT_SHIFT}", "-kernel", str(elf)]
 
 
 def _padded_wrench(values) -> list[float]:
@@ -216,6 +252,21 @@ def _netns_inner(args: dict) -> int:
         if r.returncode != 0:
             print(f"hil: {' '.join(cmd)} failed: {r.stderr.strip()}", file=sys.stderr)
             return 1
+    qemu = None
+    if args.get("qemu_cmd"):
+        # PIL: QEMU first (its UART socket waits for the bridge), then the bridge as the node.
+        import time
+        sock = Path(args["qemu_socket"])
+        sock.unlink(missing_ok=True)
+        qemu_log = open(args["qemu_log"], "w")
+        qemu = subprocess.Popen(args["qemu_cmd"], stdout=qemu_log, stderr=subprocess.STDOUT)
+        t_end = time.monotonic() + PIL_SOCKET_WAIT_S
+        while not sock.exists() and qemu.poll() is None and time.monotonic() < t_end:
+            time.sleep(0.02)
+        if not sock.exists():
+            print(f"hil: QEMU did not open {sock} (see {args['qemu_log']})", file=sys.stderr)
+            qemu.kill()
+            return 1
     with open(args["node_log"], "w") as node_err:
         node = subprocess.Popen(args["node_cmd"], stdout=node_err, stderr=subprocess.STDOUT)
         try:
@@ -253,6 +304,13 @@ def _netns_inner(args: dict) -> int:
             except subprocess.TimeoutExpired:
                 node.kill()
                 node_rc = node.wait()
+            if qemu is not None:
+                qemu.terminate()
+                try:
+                    qemu.wait(timeout=NODE_STOP_TIMEOUT_S)
+                except subprocess.TimeoutExpired:
+                    qemu.kill()
+                    qemu.wait()
     if node_rc != 0 and rc == 0:
         print(f"hil: the firmware node exited with {node_rc} (see {args['node_log']})", file=sys.stderr)
         rc = 1
@@ -333,7 +391,7 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
             saturation_steps: int = SATURATION_STEPS, rt_priority: int = 0,
             cpus: str | None = None, faults: dict | None = None,
             node_restart: tuple[float, float] | None = None,
-            plant_restart: tuple[float, float] | None = None):
+            plant_restart: tuple[float, float] | None = None, target: str | None = None):
     """One HIL run of a scenario. Returns (sim.Run of the plant's true trajectory, info dict:
     transport, plant summary (steps/s, latency), the firmware's last telemetry, files).
     rt_priority > 0: both processes ask for SCHED_FIFO at that priority with memory locked;
@@ -344,7 +402,10 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
     process kill_s [s] of wall clock after the plant starts and starts a new one at start_s.
     plant_restart (kill_s, start_s): the same for the plant; the new plant runs the whole
     duration again and its records are the run's (the first one's LCM log:
-    hil/plant_before_restart.lcmlog)."""
+    hil/plant_before_restart.lcmlog).
+    target ("cortex-m4", "cortex-m3"): processor in the loop, the firmware the PIL image of that
+    cross preset under QEMU behind the serial bridge (docs/link.md), lockstep and fixed point,
+    in the two-process run; info["target"] names it."""
     import json
     import subprocess
     if mode not in MODES:
@@ -355,6 +416,18 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
     for name, p in bins.items():
         if not p.is_file():
             raise HilError(f"{p} is missing: build it with `./tools/mpic build`")
+    pil = None
+    if target is not None:
+        import shutil
+        if mode != "lockstep" or scalar != "fixed" or faults is not None or node_restart is not None:
+            raise HilError("processor in the loop runs lockstep, fixed point, without faults or a "
+                           "firmware restart (the image's real-time mode is not built yet)")
+        if transport == "inproc":
+            raise HilError("processor in the loop needs the two-process run (--transport netns, root)")
+        if shutil.which(QEMU) is None:
+            raise HilError(f"{QEMU} is not installed (./tools/mpic setup installs it)")
+        pil = pil_image(target, sc.arm.n, len(sc.virtual_points), build_dir)
+        transport = "netns"
     if faults is not None:
         if mode != "lockstep" or transport == "netns":
             raise HilError("faults are injected in the one-process run (lockstep node, the plant "
@@ -383,7 +456,7 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
     work.mkdir(parents=True, exist_ok=True)
     log_path = out_dir / "run.lcmlog"  # beside trajectory.csv: replay with lcm-logplayer
     for stale in ("plant.csv", "plant_summary.json", "firmware_node.log", "faults.json", "fault_report.json",
-                  "plant_before_restart.lcmlog"):
+                  "plant_before_restart.lcmlog", "bridge_summary.json", "qemu.log"):
         (work / stale).unlink(missing_ok=True)
     log_path.unlink(missing_ok=True)
     if not (isinstance(timeout_periods, int) and timeout_periods >= 1):
@@ -397,7 +470,7 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
     spec = plant_spec(sc, rate_hz, duration_s, substeps, plant_mode, work, log_path)
     # Two processes in lockstep: both poll without sleeping (one busy core each, yielding to
     # anyone runnable), so no state or command waits for a scheduler wake-up.
-    spin = transport == "netns" and mode == "lockstep"
+    spin = transport == "netns" and mode == "lockstep" and pil is None  # PIL: QEMU needs a core
     spec["spin"] = spin
     spec_path = work / "spec.json"
     spec_path.write_text(json.dumps(spec, indent=2) + "\n")
@@ -407,6 +480,10 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
         node_cmd = [str(bins["node"]), "--joints", str(n), "--virtual", str(nv), "--scalar", scalar,
                     "--lcm-url", NETNS_LCM_URL, "--mode", mode, "--rate", repr(float(rate_hz)),
                     "--max-idle-s", repr(NODE_IDLE_EXIT_S)] + (["--spin"] if spin else [])
+        if pil is not None:
+            socket = work / "uart0.sock"
+            node_cmd = [str(bins["bridge"]), "--serial", f"unix:{socket}", "--lcm-url", NETNS_LCM_URL,
+                        "--summary", str(work / "bridge_summary.json"), "--max-idle-s", repr(NODE_IDLE_EXIT_S)]
         plant_cmd = [str(bins["plant"]), str(spec_path), "--lcm-url", NETNS_LCM_URL,
                      "--summary", str(summary_path)]
         rt = (["--rt-priority", str(rt_priority)] if rt_priority > 0 else []) + (["--cpu", cpus] if cpus else [])
@@ -415,6 +492,9 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
         inner = {"node_cmd": node_cmd, "plant_cmd": plant_cmd, "timeout_s": RUN_TIMEOUT_S,
                  "node_log": str(work / "firmware_node.log"), "node_restart": node_restart,
                  "plant_restart": plant_restart}
+        if pil is not None:
+            inner.update(qemu_cmd=qemu_pil_command(pil[0], pil[1], work / "uart0.sock"),
+                         qemu_socket=str(work / "uart0.sock"), qemu_log=str(work / "qemu.log"))
         if plant_restart is not None:
             first = dict(spec, log_path=str(work / "plant_before_restart.lcmlog"),
                          csv_path=str(work / "plant_before_restart.csv"))
@@ -458,7 +538,9 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
     run = run_from_plant(sc, rate_hz, substeps, cols)
     plant_summary = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
     info = {"transport": transport, "lcm_url": NETNS_LCM_URL if transport == "netns" else "memq://",
-            "mode": mode, "scalar": scalar, "plant": plant_summary,
+            "mode": mode, "scalar": scalar, "plant": plant_summary, "target": target or "host",
+            "bridge": (json.loads((work / "bridge_summary.json").read_text())
+                       if pil is not None and (work / "bridge_summary.json").is_file() else None),
             "telemetry": last_telemetry(log_path, build_dir),
             "fault_link": (json.loads((work / "fault_report.json").read_text())
                        if faults is not None and (work / "fault_report.json").is_file() else None),

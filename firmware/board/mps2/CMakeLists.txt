@@ -1,6 +1,6 @@
 # Board port: ARM MPS2 with the AN385 (Cortex-M3) or AN386 (Cortex-M4) FPGA image, as QEMU
 # models it (qemu-system-arm -M mps2-an385 / mps2-an386). Cross builds only (cortex-m* presets).
-#   mpic_board_mps2    OBJECT library: vector table and start-up, semihosting, SysTick and
+#   mpic_board_mps2    OBJECT library: vector table and start-up, semihosting, SysTick, UART0 and
 #                      instruction counting; link it with mpic_board_mps2_link_options()
 #   mpic_board_mps2_bench  OBJECT library: what the benchmark images share (bench_image.cpp:
 #                      calibration, the count/stack loop, the closing lines)
@@ -19,10 +19,13 @@ if(NOT DEFINED MPIC_MPS2_MACHINE_${MPIC_CPU})
                       "(supported: cortex-m4 -> AN386, cortex-m3 -> AN385)")
 endif()
 set(MPIC_QEMU_MACHINE ${MPIC_MPS2_MACHINE_${MPIC_CPU}})
+set(MPIC_QEMU_MACHINE ${MPIC_QEMU_MACHINE} PARENT_SCOPE)  # for the PIL images (firmware/app/)
 
 set(MPIC_MPS2_LINKER_SCRIPT "${CMAKE_CURRENT_SOURCE_DIR}/mps2.ld")
+# Also for the images linked elsewhere with mpic_board_mps2_link_options() (firmware/app/).
+set(MPIC_MPS2_LINKER_SCRIPT "${MPIC_MPS2_LINKER_SCRIPT}" PARENT_SCOPE)
 
-add_library(mpic_board_mps2 OBJECT startup.cpp semihosting.cpp systick.cpp)
+add_library(mpic_board_mps2 OBJECT startup.cpp semihosting.cpp systick.cpp uart.cpp)
 target_include_directories(mpic_board_mps2 PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 mpic_target_warnings(mpic_board_mps2)
 

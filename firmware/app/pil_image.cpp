@@ -1,0 +1,165 @@
+// The processor-in-the-loop image (docs/link.md, "The image"): the control loop of the
+// firmware's host process (host_sim/firmware_node, lockstep) on the board, one shape
+// (MPIC_PIL_JOINTS, MPIC_PIL_VIRTUAL) per image, in the fixed-point build, everything in static
+// storage. It speaks LCM over UART0 in the serial link's frames (mpic/link/); a host bridge
+// (mpic_serial_bridge) makes it one more LCM peer, so that mpic_plant runs unchanged.
+//
+//   MPIC_STATE   joint_state_t      -> tick (lockstep: the loop's clock is the states' utime)
+//                                      -> torque_command_t on MPIC_COMMAND if the tick answers
+//   MPIC_CONFIG  controller_config_t -> configure -> config_ack_t on MPIC_CONFIG_ACK
+//   MPIC_MODE    mode_command_t      -> the operator's request
+// A message that does not decode (or has trailing bytes) is counted and dropped, as on the
+// host: a state as the loop's decode rejection, a configuration with an ERROR_DECODE ack.
+//
+// The messages' code is lcm-gen's C output; their doubles become Q formats by integer
+// operations (loop::to_raw_sample through control::convert, fx::from_binary64) and the
+// torques doubles by fx::to_binary64 (loop::to_double): the same code as the host node's.
+// compute_ns is the tick's duration on SysTick (25 MHz, 40 ns per tick): under QEMU with
+// -icount shift=0, virtual nanoseconds, i.e. instructions (to 40).
+#include <cstdint>
+#include <cstring>
+
+#include "mpic/board/systick.hpp"
+#include "mpic/board/uart.hpp"
+#include "mpic/link/frame.hpp"
+#include "mpic/link/lcm_packet.hpp"
+#include "mpic/loop/control_loop.hpp"
+#include "mpic/loop/message_fields.hpp"
+#include "mpic/loop/wire.hpp"
+
+#include "mpic_config_ack_t.h"
+#include "mpic_controller_config_t.h"
+#include "mpic_joint_state_t.h"
+#include "mpic_mode_command_t.h"
+#include "mpic_torque_command_t.h"
+
+#ifndef MPIC_PIL_JOINTS
+#error "MPIC_PIL_JOINTS and MPIC_PIL_VIRTUAL (the image's shape) must be defined by the build"
+#endif
+
+namespace {
+
+using namespace mpic;
+constexpr int kN = MPIC_PIL_JOINTS;
+constexpr int kNV = MPIC_PIL_VIRTUAL;
+using Scalar = fx::Fixed<25>;
+using Loop = loop::ControlLoop<Scalar, kN, kNV>;
+
+/// The largest datagram on the link [bytes]: a controller_config_t is the largest message.
+constexpr std::size_t kMaxPacketBytes = 2048;
+constexpr std::size_t kMaxChannelBytes = link::kLcmMaxChannelBytes;
+
+constexpr const char* kChannelState = "MPIC_STATE";
+constexpr const char* kChannelConfig = "MPIC_CONFIG";
+constexpr const char* kChannelMode = "MPIC_MODE";
+constexpr const char* kChannelCommand = "MPIC_COMMAND";
+constexpr const char* kChannelConfigAck = "MPIC_CONFIG_ACK";
+
+loop::LoopOptions lockstep_options() {
+  loop::LoopOptions o{};
+  o.check_deadlines = false;
+  o.sample_clock = true;  // the clock follows valid states only
+  return o;
+}
+
+// Static storage: the loop (with its controller), the link's buffers, the messages.
+Loop g_loop{lockstep_options()};
+link::FrameDecoder<kMaxPacketBytes> g_decoder;
+Loop::Sample g_sample{};
+Loop::Command g_command{};
+mpic_joint_state_t g_state_msg{};
+mpic_controller_config_t g_config_msg{};
+mpic_mode_command_t g_mode_msg{};
+std::uint8_t g_payload[kMaxPacketBytes];
+std::uint8_t g_datagram[kMaxPacketBytes];
+std::uint8_t g_frame[link::frame_max_bytes(kMaxPacketBytes)];
+std::uint32_t g_datagram_seq = 0;
+std::int64_t g_command_seq = 0;
+std::int64_t g_last_tick_us = 0;
+
+/// Frame and send an encoded message of n bytes on channel.
+void send(const char* channel, std::size_t n) {
+  const std::size_t m = link::encode_lcm_packet(g_datagram_seq++, channel, g_payload, n, g_datagram, sizeof g_datagram);
+  const std::size_t f = link::encode_frame<kMaxPacketBytes>(g_datagram, m, g_frame, sizeof g_frame);
+  if (f > 0) board::uart::write(g_frame, f);
+}
+
+void send_ack(const loop::ConfigAck& a) {
+  mpic_config_ack_t ack{};
+  ack.utime = g_last_tick_us;
+  ack.config_seq = a.config_seq;
+  ack.accepted = a.accepted ? 1 : 0;
+  ack.error = a.error;
+  ack.error_name = const_cast<char*>(a.error_name);  // encode only reads it
+  ack.detail = const_cast<char*>("");
+  const int n = mpic_config_ack_t_encode(g_payload, 0, sizeof g_payload, &ack);
+  if (n > 0) send(kChannelConfigAck, static_cast<std::size_t>(n));
+}
+
+void on_state(const std::uint8_t* p, std::size_t n) {
+  const int len = static_cast<int>(n);
+  if (mpic_joint_state_t_decode(p, 0, len, &g_state_msg) != len) {
+    g_loop.count_decode_failure();  // no command; the timeout logic sees no valid state
+    return;
+  }
+  const loop::WireSample w = loop::wire_from_fields(g_state_msg);
+  loop::to_raw_sample(w, g_sample);
+  const std::uint32_t t0 = board::systick::now();
+  const loop::Outcome o = g_loop.tick(g_state_msg.utime, &g_sample, g_command);
+  const std::uint32_t ticks = board::systick::elapsed_ticks(t0, board::systick::now());
+  const std::int64_t compute_ns = static_cast<std::int64_t>(ticks) * board::systick::kNanosecondsPerTick;
+  g_loop.note_compute_ns(compute_ns);
+  g_last_tick_us = g_loop.clock_us();
+  if (o == loop::Outcome::kNone) return;
+  mpic_torque_command_t m{};
+  m.utime = g_last_tick_us;
+  m.seq = ++g_command_seq;
+  m.state_seq = g_command.state_seq;
+  m.num_joints = static_cast<std::int8_t>(kN);
+  for (int k = 0; k < kN; ++k) m.tau_Nm[k] = loop::to_double(g_command.tau_Nm(k));
+  m.status = static_cast<std::int32_t>(g_command.status);
+  m.faults = static_cast<std::int32_t>(g_command.faults);
+  m.compute_ns = static_cast<std::int32_t>(compute_ns);
+  const int len_out = mpic_torque_command_t_encode(g_payload, 0, sizeof g_payload, &m);
+  if (len_out > 0) send(kChannelCommand, static_cast<std::size_t>(len_out));
+}
+
+void on_config(const std::uint8_t* p, std::size_t n) {
+  const int len = static_cast<int>(n);
+  if (mpic_controller_config_t_decode(p, 0, len, &g_config_msg) != len) {
+    send_ack(loop::ConfigAck{0, false, loop::kConfigErrorDecode, loop::config_ack_error_name(loop::kConfigErrorDecode), {}});
+    return;
+  }
+  send_ack(g_loop.configure(loop::request_from_fields(g_config_msg)));
+}
+
+void on_mode(const std::uint8_t* p, std::size_t n) {
+  const int len = static_cast<int>(n);
+  if (mpic_mode_command_t_decode(p, 0, len, &g_mode_msg) != len) return;
+  g_loop.request_mode(loop::mode_from_fields(g_mode_msg));
+}
+
+void dispatch(const link::LcmPacketView& v) {
+  if (v.channel_bytes > kMaxChannelBytes) return;
+  if (std::strcmp(v.channel, kChannelState) == 0) {
+    on_state(v.payload, v.payload_bytes);
+  } else if (std::strcmp(v.channel, kChannelConfig) == 0) {
+    on_config(v.payload, v.payload_bytes);
+  } else if (std::strcmp(v.channel, kChannelMode) == 0) {
+    on_mode(v.payload, v.payload_bytes);
+  }
+}
+
+}  // namespace
+
+int main() {
+  board::systick::start();
+  board::uart::init();
+  for (;;) {
+    std::uint8_t byte = 0;
+    if (!board::uart::try_read(byte)) continue;
+    if (g_decoder.push(byte) != link::FrameEvent::kPacket) continue;
+    link::LcmPacketView v;
+    if (link::decode_lcm_packet(g_decoder.packet(), g_decoder.size(), v) == link::LcmPacketStatus::kOk) dispatch(v);
+  }
+}

@@ -1,0 +1,60 @@
+"""Processor in the loop (docs/link.md, "The image"): the firmware's Cortex-M image under QEMU,
+its UART0 bridged to LCM by mpic_serial_bridge, in the loop with mpic_plant (lockstep, udpm://
+inside a private network namespace). The image runs the host node's control loop in the same
+fixed-point build, so the closed loop must be the host-in-the-loop run bit for bit: every
+column of the plant's trajectory CSV but the wall-clock ones (compute_ns, latency_ns, wake_ns,
+node_wake_ns), for both cores and both shapes of the paper's scenarios."""
+from __future__ import annotations
+
+import csv
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO / "tools"))
+
+from mpic_ref import hil, scenarios  # noqa: E402
+
+WALL_CLOCK = ("compute_ns", "latency_ns", "wake_ns", "node_wake_ns")
+needs_netns = pytest.mark.skipif(not hil.can_make_netns(), reason="no private network namespace (root needed)")
+
+
+def rows_without_wall_clock(path: Path) -> list[list[str]]:
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    skip = {rows[0].index(c) for c in WALL_CLOCK}
+    return [[x for i, x in enumerate(r) if i not in skip] for r in rows]
+
+
+@needs_netns
+@pytest.mark.parametrize("preset", hil.PIL_PRESETS)
+@pytest.mark.parametrize("name,duration_s", [("fig12", 0.2), ("fig7", 0.1)])
+def test_the_image_closes_the_loop_as_the_host_node_does(tmp_path, preset, name, duration_s):
+    sc = scenarios.get(name)
+    _, pil = hil.run_hil(sc, 1000.0, duration_s, 2, tmp_path / "pil", target=preset)
+    _, host = hil.run_hil(sc, 1000.0, duration_s, 2, tmp_path / "hil", transport="inproc", scalar="fixed")
+    assert pil["target"] == preset and host["target"] == "host"
+    a = rows_without_wall_clock(tmp_path / "pil" / "hil" / "plant.csv")
+    b = rows_without_wall_clock(tmp_path / "hil" / "hil" / "plant.csv")
+    assert len(a) == round(duration_s * 1000) + 2  # header + every state
+    assert a == b
+    bridge = pil["bridge"]
+    assert bridge["packets_to_lcm"] == len(a) - 1 + 1  # a command per state and the config ack
+    assert bridge["bad_crc"] == bridge["bad_cobs"] == bridge["overflows"] == 0
+    # compute_ns: the image's tick on SysTick, virtual nanoseconds = instructions under -icount 0.
+    with open(tmp_path / "pil" / "hil" / "plant.csv", newline="") as f:
+        cols = list(csv.DictReader(f))
+    compute = [int(r["compute_ns"]) for r in cols]
+    assert all(5_000 < c < 400_000 for c in compute), compute[:5]
+
+
+def test_pil_arguments(tmp_path):
+    sc = scenarios.get("fig12")
+    with pytest.raises(hil.HilError, match="must be one of"):
+        hil.run_hil(sc, 1000.0, 0.01, 2, tmp_path, target="cortex-m7")
+    with pytest.raises(hil.HilError, match="lockstep, fixed point"):
+        hil.run_hil(sc, 1000.0, 0.01, 2, tmp_path, target="cortex-m4", mode="realtime")
+    with pytest.raises(hil.HilError, match="no PIL image of 2 joints"):
+        hil.pil_image("cortex-m4", 2, 0)
