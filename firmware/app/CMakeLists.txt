@@ -47,8 +47,13 @@ add_library(mpic_lcmtypes_c STATIC ${_c_sources})
 # SYSTEM: the generated code and LCM's core types are not held to the project's warnings.
 target_include_directories(mpic_lcmtypes_c SYSTEM PUBLIC "${_gen}" "${_lcm_include}")
 
-# The shapes of the paper's scenarios (fig12: 3 joints; the others 6), one virtual end-point.
-set(MPIC_PIL_SHAPES 3:1 6:1)
+# Every shape the host node has: N = 2..6 joints, NV = 0..2 virtual end-points.
+set(MPIC_PIL_SHAPES "")
+foreach(n RANGE 2 6)
+  foreach(nv RANGE 0 2)
+    list(APPEND MPIC_PIL_SHAPES ${n}:${nv})
+  endforeach()
+endforeach()
 set(_manifest_images "")
 foreach(shape IN LISTS MPIC_PIL_SHAPES)
   string(REPLACE ":" ";" shape "${shape}")

@@ -8,6 +8,9 @@
 //                                      -> torque_command_t on MPIC_COMMAND if the tick answers
 //   MPIC_CONFIG  controller_config_t -> configure -> config_ack_t on MPIC_CONFIG_ACK
 //   MPIC_MODE    mode_command_t      -> the operator's request
+//   every kTelemetryPeriodUs of loop time, after a tick's command: telemetry_t on MPIC_TELEMETRY
+//   (its means and deviation are formatted in soft double, after the command has gone out: not
+//   on the state -> command path)
 // A message that does not decode (or has trailing bytes) is counted and dropped, as on the
 // host: a state as the loop's decode rejection, a configuration with an ERROR_DECODE ack.
 //
@@ -31,6 +34,7 @@
 #include "mpic_controller_config_t.h"
 #include "mpic_joint_state_t.h"
 #include "mpic_mode_command_t.h"
+#include "mpic_telemetry_t.h"
 #include "mpic_torque_command_t.h"
 
 #ifndef MPIC_PIL_JOINTS
@@ -54,6 +58,9 @@ constexpr const char* kChannelConfig = "MPIC_CONFIG";
 constexpr const char* kChannelMode = "MPIC_MODE";
 constexpr const char* kChannelCommand = "MPIC_COMMAND";
 constexpr const char* kChannelConfigAck = "MPIC_CONFIG_ACK";
+constexpr const char* kChannelTelemetry = "MPIC_TELEMETRY";
+/// Telemetry every 0.1 s of loop time, as the host node's default (--telemetry-period).
+constexpr std::int64_t kTelemetryPeriodUs = 100000;
 
 loop::LoopOptions lockstep_options() {
   loop::LoopOptions o{};
@@ -76,6 +83,11 @@ std::uint8_t g_frame[link::frame_max_bytes(kMaxPacketBytes)];
 std::uint32_t g_datagram_seq = 0;
 std::int64_t g_command_seq = 0;
 std::int64_t g_last_tick_us = 0;
+bool g_have_telemetry_time = false;
+std::int64_t g_next_telemetry_us = 0;
+std::int64_t g_telemetry_seq = 0;
+std::int64_t g_config_decode_failures = 0;
+mpic_telemetry_t g_telemetry_msg{};
 
 /// Frame and send an encoded message of n bytes on channel.
 void send(const char* channel, std::size_t n) {
@@ -96,6 +108,23 @@ void send_ack(const loop::ConfigAck& a) {
   if (n > 0) send(kChannelConfigAck, static_cast<std::size_t>(n));
 }
 
+/// The host node's maybe_telemetry(): the first tick sets the schedule, then one every period.
+void maybe_telemetry(std::int64_t now_us) {
+  if (!g_have_telemetry_time) {
+    g_have_telemetry_time = true;
+    g_next_telemetry_us = now_us + kTelemetryPeriodUs;
+    return;
+  }
+  if (now_us < g_next_telemetry_us) return;
+  g_next_telemetry_us = now_us + kTelemetryPeriodUs;
+  const loop::TelemetryHeader h{now_us, ++g_telemetry_seq, g_loop.mode(), g_loop.faults(), g_loop.config_seq(),
+                                g_config_decode_failures};
+  g_telemetry_msg = mpic_telemetry_t{};
+  loop::telemetry_to_fields(h, g_loop.counters(), g_loop.take_window(), g_telemetry_msg);
+  const int n = mpic_telemetry_t_encode(g_payload, 0, sizeof g_payload, &g_telemetry_msg);
+  if (n > 0) send(kChannelTelemetry, static_cast<std::size_t>(n));
+}
+
 void on_state(const std::uint8_t* p, std::size_t n) {
   const int len = static_cast<int>(n);
   if (mpic_joint_state_t_decode(p, 0, len, &g_state_msg) != len) {
@@ -110,7 +139,10 @@ void on_state(const std::uint8_t* p, std::size_t n) {
   const std::int64_t compute_ns = static_cast<std::int64_t>(ticks) * board::systick::kNanosecondsPerTick;
   g_loop.note_compute_ns(compute_ns);
   g_last_tick_us = g_loop.clock_us();
-  if (o == loop::Outcome::kNone) return;
+  if (o == loop::Outcome::kNone) {
+    maybe_telemetry(g_last_tick_us);
+    return;
+  }
   mpic_torque_command_t m{};
   m.utime = g_last_tick_us;
   m.seq = ++g_command_seq;
@@ -122,11 +154,13 @@ void on_state(const std::uint8_t* p, std::size_t n) {
   m.compute_ns = static_cast<std::int32_t>(compute_ns);
   const int len_out = mpic_torque_command_t_encode(g_payload, 0, sizeof g_payload, &m);
   if (len_out > 0) send(kChannelCommand, static_cast<std::size_t>(len_out));
+  maybe_telemetry(g_last_tick_us);
 }
 
 void on_config(const std::uint8_t* p, std::size_t n) {
   const int len = static_cast<int>(n);
   if (mpic_controller_config_t_decode(p, 0, len, &g_config_msg) != len) {
+    ++g_config_decode_failures;
     send_ack(loop::ConfigAck{0, false, loop::kConfigErrorDecode, loop::config_ack_error_name(loop::kConfigErrorDecode), {}});
     return;
   }

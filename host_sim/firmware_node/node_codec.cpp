@@ -114,42 +114,7 @@ mpic::config_ack_t loop_settings_ack(std::int64_t config_seq, std::int64_t utime
 mpic::telemetry_t telemetry_message(const TelemetryHeader& h, const loop::LoopCounters& c,
                                     const loop::WindowStats& w) {
   mpic::telemetry_t t{};
-  t.utime = h.utime_us;
-  t.seq = h.seq;
-  t.mode = static_cast<std::int8_t>(h.mode);
-  t.faults = static_cast<std::int32_t>(h.faults);
-  t.config_seq = h.config_seq;
-  t.steps = c.commands;
-  t.window_steps = w.steps;
-  if (w.ticks > 0) {
-    const double n = static_cast<double>(w.ticks);
-    const double mean = static_cast<double>(w.period_sum_us) / n;
-    const double var = static_cast<double>(w.period_sq_sum_us2) / n - mean * mean;
-    t.period_mean_us = mean;
-    t.period_min_us = static_cast<double>(w.period_min_us);
-    t.period_max_us = static_cast<double>(w.period_max_us);
-    t.period_std_us = std::sqrt(var > 0.0 ? var : 0.0);
-  }
-  if (w.compute_count > 0) {
-    t.compute_mean_ns = static_cast<double>(w.compute_sum_ns) / static_cast<double>(w.compute_count);
-    t.compute_max_ns = static_cast<double>(w.compute_max_ns);
-  }
-  t.overruns = c.overruns;
-  const auto rej = [&c](loop::Reject r) { return c.rejected[static_cast<int>(r)]; };
-  t.rejected_decode = rej(loop::Reject::kDecode);
-  t.rejected_size = rej(loop::Reject::kSize);
-  t.rejected_not_finite = rej(loop::Reject::kNotFinite);
-  t.rejected_range = rej(loop::Reject::kRange);
-  t.rejected_seq = rej(loop::Reject::kDuplicate) + rej(loop::Reject::kOutOfOrder) + rej(loop::Reject::kStale);
-  t.rejected_implausible = rej(loop::Reject::kImplausible);
-  t.timeouts = c.timeouts;
-  t.saturation_trips = c.saturation_trips;
-  t.saturated_steps = c.saturated_steps;
-  t.torque_limit_steps = c.torque_limit_steps;
-  t.slew_limit_steps = c.slew_limit_steps;
-  t.near_singular_steps = c.near_singular_steps;
-  t.configs_accepted = c.configs_accepted;
-  t.configs_rejected = c.configs_rejected + h.configs_rejected_by_node;
+  loop::telemetry_to_fields(h, c, w, t);
   return t;
 }
 

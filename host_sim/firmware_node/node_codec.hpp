@@ -5,6 +5,8 @@
 // compile-time checks that the messages' constants equal the loop's.
 #pragma once
 
+#include "mpic/loop/message_fields.hpp"
+
 #include <cstdint>
 
 #include "loop_port.hpp"
@@ -46,15 +48,8 @@ mpic::config_ack_t decode_failure_ack(std::int64_t utime_us);
 /// with error_name): a real-time node's configuration of another rate.
 mpic::config_ack_t loop_settings_ack(std::int64_t config_seq, std::int64_t utime_us, const char* error_name);
 
-/// What a telemetry_t reports besides the loop's counters and window.
-struct TelemetryHeader {
-  std::int64_t utime_us;
-  std::int64_t seq;
-  loop::Mode mode;
-  std::uint32_t faults;
-  std::int64_t config_seq;
-  std::int64_t configs_rejected_by_node;  ///< rejected before the loop saw them (decode, rate)
-};
+/// What a telemetry_t reports besides the loop's counters and window (shared with the target).
+using TelemetryHeader = loop::TelemetryHeader;
 
 /// The telemetry: the loop's counters, the window's tick period and compute-time statistics.
 mpic::telemetry_t telemetry_message(const TelemetryHeader& h, const loop::LoopCounters& c,

@@ -28,9 +28,22 @@ def rows_without_wall_clock(path: Path) -> list[list[str]]:
     return [[x for i, x in enumerate(r) if i not in skip] for r in rows]
 
 
+def telemetry_messages(log: Path) -> list[dict]:
+    import lcm
+    t = hil.lcmtypes()
+    out = []
+    ev_log = lcm.EventLog(str(log), "r")
+    for ev in ev_log:
+        if ev.channel == "MPIC_TELEMETRY":
+            m = t.telemetry_t.decode(ev.data)
+            out.append({k: getattr(m, k) for k in m.__slots__})
+    ev_log.close()
+    return out
+
+
 @needs_netns
 @pytest.mark.parametrize("preset", hil.PIL_PRESETS)
-@pytest.mark.parametrize("name,duration_s", [("fig12", 0.2), ("fig7", 0.1)])
+@pytest.mark.parametrize("name,duration_s", [("fig12", 0.25), ("fig7", 0.15)])
 def test_the_image_closes_the_loop_as_the_host_node_does(tmp_path, preset, name, duration_s):
     sc = scenarios.get(name)
     _, pil = hil.run_hil(sc, 1000.0, duration_s, 2, tmp_path / "pil", target=preset)
@@ -41,8 +54,18 @@ def test_the_image_closes_the_loop_as_the_host_node_does(tmp_path, preset, name,
     assert len(a) == round(duration_s * 1000) + 2  # header + every state
     assert a == b
     bridge = pil["bridge"]
-    assert bridge["packets_to_lcm"] == len(a) - 1 + 1  # a command per state and the config ack
+    # Telemetry every 0.1 s of loop time; a command per state and the configuration's ack.
+    telemetry = int(duration_s / 0.1 + 1e-9)
+    assert pil["telemetry"]["channels"].get("MPIC_TELEMETRY", 0) == telemetry
+    assert bridge["packets_to_lcm"] == len(a) - 1 + 1 + telemetry
     assert bridge["bad_crc"] == bridge["bad_cobs"] == bridge["overflows"] == 0
+    # The image's first telemetry is the host node's, but for the compute times (wall clock on
+    # the host, virtual time on the image).
+    first = {k: v for k, v in telemetry_messages(tmp_path / "pil" / "run.lcmlog")[0].items()
+             if not k.startswith("compute_")}
+    host_first = {k: v for k, v in telemetry_messages(tmp_path / "hil" / "run.lcmlog")[0].items()
+                  if not k.startswith("compute_")}
+    assert first == host_first
     # compute_ns: the image's tick on SysTick, virtual nanoseconds = instructions under -icount 0.
     with open(tmp_path / "pil" / "hil" / "plant.csv", newline="") as f:
         cols = list(csv.DictReader(f))
@@ -56,5 +79,8 @@ def test_pil_arguments(tmp_path):
         hil.run_hil(sc, 1000.0, 0.01, 2, tmp_path, target="cortex-m7")
     with pytest.raises(hil.HilError, match="lockstep, fixed point"):
         hil.run_hil(sc, 1000.0, 0.01, 2, tmp_path, target="cortex-m4", mode="realtime")
-    with pytest.raises(hil.HilError, match="no PIL image of 2 joints"):
-        hil.pil_image("cortex-m4", 2, 0)
+    with pytest.raises(hil.HilError, match="no PIL image of 7 joints"):
+        hil.pil_image("cortex-m4", 7, 0)
+    for n in range(2, 7):  # every shape of the host node has its image
+        for nv in range(3):
+            assert hil.pil_image("cortex-m3", n, nv)[0].is_file()

@@ -414,7 +414,7 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
         raise HilError(f"transport must be one of {', '.join(TRANSPORTS)}, got {transport!r}")
     bins = _bins(build_dir)
     for name, p in bins.items():
-        if not p.is_file():
+        if not p.is_file() and (name != "bridge" or target is not None):
             raise HilError(f"{p} is missing: build it with `./tools/mpic build`")
     pil = None
     if target is not None:

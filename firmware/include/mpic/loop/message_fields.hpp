@@ -1,8 +1,12 @@
 // The loop's inputs from messages with the fields of lcmtypes/ (joint_state_t,
-// controller_config_t, mode_command_t), for any struct that has them: lcm-gen's C++ types on
-// the host (host_sim/firmware_node/node_codec.cpp) and its C types on the target
-// (firmware/app/), so that both take exactly the same values.
+// controller_config_t, mode_command_t) and its telemetry into telemetry_t's fields, for any
+// struct that has them: lcm-gen's C++ types on the host (host_sim/firmware_node/node_codec.cpp)
+// and its C types on the target (firmware/app/), so that both take and give exactly the same
+// values.
 #pragma once
+
+#include <cmath>
+#include <cstdint>
 
 #include "mpic/control/config_copy.hpp"
 #include "mpic/loop/types.hpp"
@@ -54,6 +58,58 @@ ConfigRequest request_from_fields(const Msg& m) {
 template <typename Msg>
 ModeRequest mode_from_fields(const Msg& m) {
   return ModeRequest{m.seq, m.request};
+}
+
+/// The telemetry's header: what the node (not the loop) knows.
+struct TelemetryHeader {
+  std::int64_t utime_us;
+  std::int64_t seq;
+  Mode mode;
+  std::uint32_t faults;
+  std::int64_t config_seq;
+  std::int64_t configs_rejected_by_node;  ///< rejected before the loop saw them (decode, rate)
+};
+
+/// telemetry_t's fields: the header, the loop's counters, the window's tick period and
+/// compute-time statistics (means and deviation in double: not on the tick's path).
+template <typename Msg>
+void telemetry_to_fields(const TelemetryHeader& h, const LoopCounters& c, const WindowStats& w, Msg& t) {
+  t.utime = h.utime_us;
+  t.seq = h.seq;
+  t.mode = static_cast<std::int8_t>(h.mode);
+  t.faults = static_cast<std::int32_t>(h.faults);
+  t.config_seq = h.config_seq;
+  t.steps = c.commands;
+  t.window_steps = w.steps;
+  if (w.ticks > 0) {
+    const double n = static_cast<double>(w.ticks);
+    const double mean = static_cast<double>(w.period_sum_us) / n;
+    const double var = static_cast<double>(w.period_sq_sum_us2) / n - mean * mean;
+    t.period_mean_us = mean;
+    t.period_min_us = static_cast<double>(w.period_min_us);
+    t.period_max_us = static_cast<double>(w.period_max_us);
+    t.period_std_us = std::sqrt(var > 0.0 ? var : 0.0);
+  }
+  if (w.compute_count > 0) {
+    t.compute_mean_ns = static_cast<double>(w.compute_sum_ns) / static_cast<double>(w.compute_count);
+    t.compute_max_ns = static_cast<double>(w.compute_max_ns);
+  }
+  t.overruns = c.overruns;
+  const auto rej = [&c](Reject r) { return c.rejected[static_cast<int>(r)]; };
+  t.rejected_decode = rej(Reject::kDecode);
+  t.rejected_size = rej(Reject::kSize);
+  t.rejected_not_finite = rej(Reject::kNotFinite);
+  t.rejected_range = rej(Reject::kRange);
+  t.rejected_seq = rej(Reject::kDuplicate) + rej(Reject::kOutOfOrder) + rej(Reject::kStale);
+  t.rejected_implausible = rej(Reject::kImplausible);
+  t.timeouts = c.timeouts;
+  t.saturation_trips = c.saturation_trips;
+  t.saturated_steps = c.saturated_steps;
+  t.torque_limit_steps = c.torque_limit_steps;
+  t.slew_limit_steps = c.slew_limit_steps;
+  t.near_singular_steps = c.near_singular_steps;
+  t.configs_accepted = c.configs_accepted;
+  t.configs_rejected = c.configs_rejected + h.configs_rejected_by_node;
 }
 
 }  // namespace mpic::loop
