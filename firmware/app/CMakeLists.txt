@@ -4,6 +4,10 @@
 #   mpic_pil_n<N>_v<NV>.elf
 # and ${CMAKE_BINARY_DIR}/mpic_pil.json, the manifest through which the host tools find them.
 #
+# The stack: 8 KiB. Its measured high-water mark over the paper's scenarios, configuration
+# included, is 5.8 KB (docs/link.md); the image reports it with its timing.
+set(MPIC_PIL_STACK_BYTES 8192)
+
 # The messages' code is lcm-gen's C output (lcm-gen -c --c-no-pubsub: no LCM library, only
 # its header-only core types lcm_coretypes.h), generated here at build time from lcmtypes/ with
 # the venv's lcm-gen (rule 5). Its string decoder allocates; the image decodes no string (it
@@ -62,9 +66,10 @@ foreach(shape IN LISTS MPIC_PIL_SHAPES)
   set(name mpic_pil_n${n}_v${nv})
   add_executable(${name} pil_image.cpp)
   target_compile_definitions(${name} PRIVATE MPIC_PIL_JOINTS=${n} MPIC_PIL_VIRTUAL=${nv})
-  target_link_libraries(${name} PRIVATE mpic_board_mps2 mpic_lcmtypes_c mpic::model)
+  target_link_libraries(${name} PRIVATE mpic_board_mps2 mpic_bench_report mpic_lcmtypes_c mpic::model)
   mpic_target_warnings(${name})
   mpic_board_mps2_link_options(${name})
+  target_link_options(${name} PRIVATE "LINKER:--defsym=STACK_SIZE=${MPIC_PIL_STACK_BYTES}")
   string(APPEND _manifest_images "    {\"joints\": ${n}, \"virtual\": ${nv}, \"elf\": \"$<TARGET_FILE:${name}>\"},\n")
 endforeach()
 string(REGEX REPLACE ",\n$" "\n" _manifest_images "${_manifest_images}")

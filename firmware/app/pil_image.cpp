@@ -19,9 +19,21 @@
 // torques doubles by fx::to_binary64 (loop::to_double): the same code as the host node's.
 // compute_ns is the tick's duration on SysTick (25 MHz, 40 ns per tick): under QEMU with
 // -icount shift=0, virtual nanoseconds, i.e. instructions (to 40).
+//
+// Timing and memory, on SysTick, each part's minimum and maximum over the run since reset, in
+// instructions (ticks x 40), printed on the semihosting console with each telemetry:
+//   pil decode MIN MAX tick MIN MAX encode MIN MAX response MIN MAX stack USED SIZE
+// decode: from reading a state frame's last byte to the loop's sample (frame CRC and COBS,
+// datagram, message, binary64 -> Q); tick: the loop's tick (gate, supervisor, step, limits);
+// encode: the command's message, datagram and frame; response: from the state frame's last
+// byte to the command frame's first byte handed to the UART. stack: the painted stack's
+// high-water mark and its size [bytes].
 #include <cstdint>
 #include <cstring>
 
+#include "mpic/bench/report.hpp"
+#include "mpic/board/semihosting.hpp"
+#include "mpic/board/startup.hpp"
 #include "mpic/board/systick.hpp"
 #include "mpic/board/uart.hpp"
 #include "mpic/link/frame.hpp"
@@ -89,10 +101,41 @@ std::int64_t g_telemetry_seq = 0;
 std::int64_t g_config_decode_failures = 0;
 mpic_telemetry_t g_telemetry_msg{};
 
-/// Frame and send an encoded message of n bytes on channel.
-void send(const char* channel, std::size_t n) {
+/// A part's duration [SysTick ticks]: minimum and maximum over the run.
+struct Span {
+  std::uint32_t min = 0xFFFFFFFFu;
+  std::uint32_t max = 0;
+  void note(std::uint32_t ticks) {
+    min = ticks < min ? ticks : min;
+    max = ticks > max ? ticks : max;
+  }
+};
+Span g_decode, g_tick, g_encode, g_response;
+std::uint32_t g_frame_end_ticks = 0;  ///< SysTick when the current frame's last byte was read
+
+void report_timing() {
+  bench::LineWriter w(board::semihosting::write0);
+  w.str("pil");
+  const auto span = [&w](const char* name, const Span& s) {
+    const std::uint32_t k = board::systick::kInstructionsPerTick;
+    w.str(" ").str(name).str(" ").dec(s.max == 0 ? 0 : s.min * k).str(" ").dec(s.max * k);
+  };
+  span("decode", g_decode);
+  span("tick", g_tick);
+  span("encode", g_encode);
+  span("response", g_response);
+  w.str(" stack ").dec(board::stack_used_bytes()).str(" ").dec(board::stack_size_bytes());
+  w.end_line();
+}
+
+std::uint32_t g_first_out_ticks = 0;  ///< SysTick when the last command's frame went to the UART
+
+/// Frame and send an encoded message of n bytes on channel (timed: note when its first byte
+/// is handed to the UART, in g_first_out_ticks).
+void send(const char* channel, std::size_t n, bool timed = false) {
   const std::size_t m = link::encode_lcm_packet(g_datagram_seq++, channel, g_payload, n, g_datagram, sizeof g_datagram);
   const std::size_t f = link::encode_frame<kMaxPacketBytes>(g_datagram, m, g_frame, sizeof g_frame);
+  if (timed) g_first_out_ticks = board::systick::now();
   if (f > 0) board::uart::write(g_frame, f);
 }
 
@@ -123,6 +166,7 @@ void maybe_telemetry(std::int64_t now_us) {
   loop::telemetry_to_fields(h, g_loop.counters(), g_loop.take_window(), g_telemetry_msg);
   const int n = mpic_telemetry_t_encode(g_payload, 0, sizeof g_payload, &g_telemetry_msg);
   if (n > 0) send(kChannelTelemetry, static_cast<std::size_t>(n));
+  report_timing();
 }
 
 void on_state(const std::uint8_t* p, std::size_t n) {
@@ -134,8 +178,10 @@ void on_state(const std::uint8_t* p, std::size_t n) {
   const loop::WireSample w = loop::wire_from_fields(g_state_msg);
   loop::to_raw_sample(w, g_sample);
   const std::uint32_t t0 = board::systick::now();
+  g_decode.note(board::systick::elapsed_ticks(g_frame_end_ticks, t0));
   const loop::Outcome o = g_loop.tick(g_state_msg.utime, &g_sample, g_command);
   const std::uint32_t ticks = board::systick::elapsed_ticks(t0, board::systick::now());
+  g_tick.note(ticks);
   const std::int64_t compute_ns = static_cast<std::int64_t>(ticks) * board::systick::kNanosecondsPerTick;
   g_loop.note_compute_ns(compute_ns);
   g_last_tick_us = g_loop.clock_us();
@@ -152,8 +198,11 @@ void on_state(const std::uint8_t* p, std::size_t n) {
   m.status = static_cast<std::int32_t>(g_command.status);
   m.faults = static_cast<std::int32_t>(g_command.faults);
   m.compute_ns = static_cast<std::int32_t>(compute_ns);
+  const std::uint32_t t_encode = board::systick::now();
   const int len_out = mpic_torque_command_t_encode(g_payload, 0, sizeof g_payload, &m);
-  if (len_out > 0) send(kChannelCommand, static_cast<std::size_t>(len_out));
+  if (len_out > 0) send(kChannelCommand, static_cast<std::size_t>(len_out), true);
+  g_encode.note(board::systick::elapsed_ticks(t_encode, g_first_out_ticks));
+  g_response.note(board::systick::elapsed_ticks(g_frame_end_ticks, g_first_out_ticks));
   maybe_telemetry(g_last_tick_us);
 }
 
@@ -192,6 +241,7 @@ int main() {
   for (;;) {
     std::uint8_t byte = 0;
     if (!board::uart::try_read(byte)) continue;
+    g_frame_end_ticks = board::systick::now();  // (the frame's last byte if it ends one)
     if (g_decoder.push(byte) != link::FrameEvent::kPacket) continue;
     link::LcmPacketView v;
     if (link::decode_lcm_packet(g_decoder.packet(), g_decoder.size(), v) == link::LcmPacketStatus::kOk) dispatch(v);

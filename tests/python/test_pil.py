@@ -71,6 +71,14 @@ def test_the_image_closes_the_loop_as_the_host_node_does(tmp_path, preset, name,
         cols = list(csv.DictReader(f))
     compute = [int(r["compute_ns"]) for r in cols]
     assert all(5_000 < c < 400_000 for c in compute), compute[:5]
+    # The image's own timing line (instructions) and stack: each part nonzero, the tick within
+    # the response, and the painted stack's high-water mark below three quarters of its size.
+    timing = pil["target_timing"]
+    for part in hil.PIL_TIMING_PARTS:
+        assert 0 < timing[part]["min_instructions"] <= timing[part]["max_instructions"], timing
+    assert timing["tick"]["max_instructions"] < timing["response"]["min_instructions"]
+    assert abs(timing["tick"]["max_instructions"] - max(compute)) <= 40  # the same SysTick
+    assert 0 < timing["stack_used_bytes"] < 0.75 * timing["stack_size_bytes"]
 
 
 def test_pil_arguments(tmp_path):

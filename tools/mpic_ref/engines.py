@@ -132,6 +132,8 @@ def _hil_extra(r: Result) -> dict:
            "lcm_log": info["files"]["log"], "target": info.get("target", "host")}
     if info.get("bridge") is not None:
         out["serial_bridge"] = info["bridge"]
+    if info.get("target_timing") is not None:
+        out["target_timing"] = info["target_timing"]
     if r.agreement is not None:
         out["firmware_engine_agreement"] = r.agreement
     return out

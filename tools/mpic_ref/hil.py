@@ -189,11 +189,36 @@ def pil_image(preset: str, n: int, nv: int, build_dir: Path = DEFAULT_BUILD) -> 
                    f"(the images: {shapes}; firmware/app/CMakeLists.txt, MPIC_PIL_SHAPES)")
 
 
-def qemu_pil_command(elf: Path, manifest: dict, socket: Path) -> list[str]:
-    """QEMU running a PIL image, its UART0 a unix socket server that waits for the bridge."""
+def qemu_pil_command(elf: Path, manifest: dict, socket: Path, semihost_log: Path) -> list[str]:
+    """QEMU running a PIL image, its UART0 a unix socket server that waits for the bridge, its
+    semihosting console (the timing lines) into semihost_log."""
     return [QEMU, "-M", manifest["qemu_machine"], "-cpu", manifest["qemu_cpu"], "-display", "none",
             "-monitor", "none", "-nic", "none", "-serial", f"unix:{socket},server=on,wait=on",
+            "-chardev", f"file,id=semihost,path={semihost_log}",
+            "-semihosting-config", "enable=on,target=native,chardev=semihost",
             "-icount", f"shift={QEMU_ICOUNT_SHIFT}", "-kernel", str(elf)]
+
+
+PIL_TIMING_PARTS = ("decode", "tick", "encode", "response")
+
+
+def pil_timing(semihost_log: Path) -> dict | None:
+    """The image's last timing line (firmware/app/pil_image.cpp): each part's min and max
+    [instructions] and the stack's high-water mark and size [bytes]; None if there is none."""
+    try:
+        lines = [ln.split() for ln in semihost_log.read_text().splitlines() if ln.startswith("pil ")]
+    except OSError:
+        return None
+    if not lines:
+        return None
+    w = lines[-1]
+    out = {}
+    for part in PIL_TIMING_PARTS:
+        i = w.index(part)
+        out[part] = {"min_instructions": int(w[i + 1]), "max_instructions": int(w[i + 2])}
+    i = w.index("stack")
+    out["stack_used_bytes"], out["stack_size_bytes"] = int(w[i + 1]), int(w[i + 2])
+    return out
 
 
 def _padded_wrench(values) -> list[float]:
@@ -456,7 +481,7 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
     work.mkdir(parents=True, exist_ok=True)
     log_path = out_dir / "run.lcmlog"  # beside trajectory.csv: replay with lcm-logplayer
     for stale in ("plant.csv", "plant_summary.json", "firmware_node.log", "faults.json", "fault_report.json",
-                  "plant_before_restart.lcmlog", "bridge_summary.json", "qemu.log"):
+                  "plant_before_restart.lcmlog", "bridge_summary.json", "qemu.log", "semihost.log"):
         (work / stale).unlink(missing_ok=True)
     log_path.unlink(missing_ok=True)
     if not (isinstance(timeout_periods, int) and timeout_periods >= 1):
@@ -493,7 +518,7 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
                  "node_log": str(work / "firmware_node.log"), "node_restart": node_restart,
                  "plant_restart": plant_restart}
         if pil is not None:
-            inner.update(qemu_cmd=qemu_pil_command(pil[0], pil[1], work / "uart0.sock"),
+            inner.update(qemu_cmd=qemu_pil_command(pil[0], pil[1], work / "uart0.sock", work / "semihost.log"),
                          qemu_socket=str(work / "uart0.sock"), qemu_log=str(work / "qemu.log"))
         if plant_restart is not None:
             first = dict(spec, log_path=str(work / "plant_before_restart.lcmlog"),
@@ -541,6 +566,7 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
             "mode": mode, "scalar": scalar, "plant": plant_summary, "target": target or "host",
             "bridge": (json.loads((work / "bridge_summary.json").read_text())
                        if pil is not None and (work / "bridge_summary.json").is_file() else None),
+            "target_timing": pil_timing(work / "semihost.log") if pil is not None else None,
             "telemetry": last_telemetry(log_path, build_dir),
             "fault_link": (json.loads((work / "fault_report.json").read_text())
                        if faults is not None and (work / "fault_report.json").is_file() else None),

@@ -17,7 +17,9 @@ MEMORY
   DATA (rw)  : ORIGIN = 0x20000000, LENGTH = 4M
 }
 
-STACK_SIZE = 16K;   /* the image's whole stack; stack_used_bytes() reports the use */
+/* The image's whole stack; stack_used_bytes() reports the use. 16 KiB unless the link defines
+ * it (-Wl,--defsym=STACK_SIZE=...: the PIL images, firmware/app/). */
+STACK_SIZE = DEFINED(STACK_SIZE) ? STACK_SIZE : 16K;
 
 SECTIONS
 {
