@@ -169,11 +169,13 @@ void maybe_telemetry(std::int64_t now_us) {
   report_timing();
 }
 
-void on_state(const std::uint8_t* p, std::size_t n) {
+/// The receive -> tick -> send path of a state (a root of the image's integer-only check,
+/// tests/python/test_pil.py: no soft-float helper reachable). True if the loop ticked.
+[[gnu::noinline]] bool on_state(const std::uint8_t* p, std::size_t n) {
   const int len = static_cast<int>(n);
   if (mpic_joint_state_t_decode(p, 0, len, &g_state_msg) != len) {
     g_loop.count_decode_failure();  // no command; the timeout logic sees no valid state
-    return;
+    return false;
   }
   const loop::WireSample w = loop::wire_from_fields(g_state_msg);
   loop::to_raw_sample(w, g_sample);
@@ -185,10 +187,7 @@ void on_state(const std::uint8_t* p, std::size_t n) {
   const std::int64_t compute_ns = static_cast<std::int64_t>(ticks) * board::systick::kNanosecondsPerTick;
   g_loop.note_compute_ns(compute_ns);
   g_last_tick_us = g_loop.clock_us();
-  if (o == loop::Outcome::kNone) {
-    maybe_telemetry(g_last_tick_us);
-    return;
-  }
+  if (o == loop::Outcome::kNone) return true;
   mpic_torque_command_t m{};
   m.utime = g_last_tick_us;
   m.seq = ++g_command_seq;
@@ -203,7 +202,7 @@ void on_state(const std::uint8_t* p, std::size_t n) {
   if (len_out > 0) send(kChannelCommand, static_cast<std::size_t>(len_out), true);
   g_encode.note(board::systick::elapsed_ticks(t_encode, g_first_out_ticks));
   g_response.note(board::systick::elapsed_ticks(g_frame_end_ticks, g_first_out_ticks));
-  maybe_telemetry(g_last_tick_us);
+  return true;
 }
 
 void on_config(const std::uint8_t* p, std::size_t n) {
@@ -222,10 +221,22 @@ void on_mode(const std::uint8_t* p, std::size_t n) {
   g_loop.request_mode(loop::mode_from_fields(g_mode_msg));
 }
 
+/// One received byte: the datagram of the frame it completes, or null (the other root of the
+/// integer-only check).
+link::LcmPacketView g_packet{};
+
+[[gnu::noinline]] const link::LcmPacketView* receive_byte(std::uint8_t byte) {
+  link::LcmPacketView& v = g_packet;
+  g_frame_end_ticks = board::systick::now();  // (the frame's last byte if it ends one)
+  if (g_decoder.push(byte) != link::FrameEvent::kPacket) return nullptr;
+  if (link::decode_lcm_packet(g_decoder.packet(), g_decoder.size(), v) != link::LcmPacketStatus::kOk) return nullptr;
+  return v.channel_bytes <= kMaxChannelBytes ? &v : nullptr;
+}
+
 void dispatch(const link::LcmPacketView& v) {
-  if (v.channel_bytes > kMaxChannelBytes) return;
   if (std::strcmp(v.channel, kChannelState) == 0) {
-    on_state(v.payload, v.payload_bytes);
+    // Telemetry after the command has gone out, outside the state's path (soft double).
+    if (on_state(v.payload, v.payload_bytes)) maybe_telemetry(g_last_tick_us);
   } else if (std::strcmp(v.channel, kChannelConfig) == 0) {
     on_config(v.payload, v.payload_bytes);
   } else if (std::strcmp(v.channel, kChannelMode) == 0) {
@@ -241,9 +252,6 @@ int main() {
   for (;;) {
     std::uint8_t byte = 0;
     if (!board::uart::try_read(byte)) continue;
-    g_frame_end_ticks = board::systick::now();  // (the frame's last byte if it ends one)
-    if (g_decoder.push(byte) != link::FrameEvent::kPacket) continue;
-    link::LcmPacketView v;
-    if (link::decode_lcm_packet(g_decoder.packet(), g_decoder.size(), v) == link::LcmPacketStatus::kOk) dispatch(v);
+    if (const link::LcmPacketView* v = receive_byte(byte)) dispatch(*v);
   }
 }

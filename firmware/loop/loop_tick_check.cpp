@@ -8,6 +8,7 @@
 #include "mpic/link/frame.hpp"
 #include "mpic/link/lcm_packet.hpp"
 #include "mpic/loop/control_loop.hpp"
+#include "mpic/loop/wire.hpp"
 
 namespace mpic::loop::check {
 
@@ -32,6 +33,10 @@ link::LcmPacketStatus decode_packet(const std::uint8_t* p, std::size_t n, link::
 }
 
 fx::Binary64Value angle_from_wire(std::uint64_t bits) { return fx::from_binary64(bits, 25); }
+
+void sample_from_wire(const WireSample& w, RawSample<fx::Fixed<25>>& out) { to_raw_sample(w, out); }
+
+double torque_as_double(control::Torque<fx::Fixed<25>> tau) { return to_double(tau); }
 
 std::uint64_t torque_to_wire(std::int32_t raw) { return fx::to_binary64(raw, 16); }
 

@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <type_traits>
 
 #include "mpic/control/types.hpp"
 #include "mpic/fixed/binary64.hpp"
@@ -47,8 +48,20 @@ void to_raw_sample(const WireSample& w, RawSample<Scalar>& out) {
   out.num_virtual = w.num_virtual;
   bool finite = true, fits = true;
   const auto cv = [&](double x, auto& dst) {
-    finite &= std::isfinite(x);
-    fits &= control::convert(x, dst);
+    using T = std::decay_t<decltype(dst)>;
+    if constexpr (fx::is_fixed_v<T>) {
+      // Integer only (no floating-point compare on a core without an FPU): the conversion
+      // itself tells a NaN or Inf from a value beyond the format.
+      std::uint64_t bits = 0;
+      std::memcpy(&bits, &x, sizeof bits);
+      const fx::Binary64Value v = fx::from_binary64(bits, T::kFracBits);
+      dst = T::from_raw_unchecked(v.raw);
+      finite &= v.status != fx::Binary64Status::kNotFinite;
+      fits &= v.status == fx::Binary64Status::kOk;
+    } else {
+      finite &= std::isfinite(x);
+      fits &= control::convert(x, dst);
+    }
   };
   for (int k = 0; k < kMaxJoints; ++k) {
     cv(w.q_rad[k], out.q_rad[k]);
