@@ -134,7 +134,7 @@ std::uint32_t g_first_out_ticks = 0;  ///< SysTick when the last command's frame
 /// is handed to the UART, in g_first_out_ticks).
 void send(const char* channel, std::size_t n, bool timed = false) {
   const std::size_t m = link::encode_lcm_packet(g_datagram_seq++, channel, g_payload, n, g_datagram, sizeof g_datagram);
-  const std::size_t f = link::encode_frame<kMaxPacketBytes>(g_datagram, m, g_frame, sizeof g_frame);
+  const std::size_t f = m > 0 ? link::encode_frame<kMaxPacketBytes>(g_datagram, m, g_frame, sizeof g_frame) : 0;
   if (timed) g_first_out_ticks = board::systick::now();
   if (f > 0) board::uart::write(g_frame, f);
 }

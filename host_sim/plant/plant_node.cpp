@@ -189,11 +189,14 @@ void PlantNode::on_command_bytes(const lcm::ReceiveBuffer* rbuf, const std::stri
   }
   const bool answers = awaited_seq_ != 0 && msg->state_seq == awaited_seq_ && !have_fresh_;
   if (answers && awaited_seq_ == 1 && !start_checked_) {
-    // The answer to this run's first state: safe mode then predates the run (a restarted
-    // plant; the firmware timed out meanwhile).
+    // The answer to this run's first state: a safe mode entered by the state timeout then
+    // predates the run (a restarted plant; the firmware timed out while none ran). A safe
+    // mode of another cause (saturation, an operator's request) is left to the operator.
     start_checked_ = true;
     start_faults_ = msg->faults;
-    rearm_due_ = spec_.rearm_at_start && (msg->faults & mpic::torque_command_t::FAULT_SAFE_MODE) != 0;
+    constexpr std::int32_t kTimedOut =
+        mpic::torque_command_t::FAULT_SAFE_MODE | mpic::torque_command_t::FAULT_STATE_TIMEOUT;
+    rearm_due_ = spec_.rearm_at_start && (msg->faults & kTimedOut) == kTimedOut;
   }
   if (answers) {
     have_fresh_ = true;

@@ -130,8 +130,9 @@ class PlantNode {
   // without one.
   StepRecord close_period();
   // The recoveries of docs/hil.md ("Restarts"), at most once per period: a restarted firmware
-  // answers "not configured" -> the configuration again; a firmware in safe mode from before
-  // this run (the command answering state 1) -> one re-arm request (rearm_at_start).
+  // answers "not configured" -> the configuration again; a firmware in safe mode by the state
+  // timeout at this run's start (the command answering state 1) -> one re-arm request
+  // (rearm_at_start).
   void send_recovery_requests();
   void publish_state(const Sample& s, int64_t seq, int64_t utime_us);
   bool command_ok(const mpic::torque_command_t& c);

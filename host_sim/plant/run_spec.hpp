@@ -78,7 +78,7 @@ struct RunSpec {
   uint64_t seed = 1;
   Mode mode = Mode::kLockstep;
   bool spin = false;        // lockstep: poll LCM without sleeping while awaiting a command
-  bool rearm_at_start = true;  // the command answering state 1 in safe mode: send one re-arm
+  bool rearm_at_start = true;  // the command answering state 1 in safe mode by timeout: one re-arm
   std::string config_path;  // LCM-encoded controller_config_t; empty: none sent
   std::string csv_path;     // trajectory CSV; empty: none written
   std::string log_path;     // LCM log of all channels; empty: none

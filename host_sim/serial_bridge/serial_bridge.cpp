@@ -41,7 +41,11 @@ long SerialBridge::pump_serial() {
   std::uint8_t buf[kReadChunkBytes];
   const ssize_t n = read(fd_, buf, sizeof buf);
   if (n == 0) return -1;
-  if (n < 0) return (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) ? 0 : -1;
+  if (n < 0) {
+    if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) return 0;
+    line_failed_ = true;
+    return -1;
+  }
   counters_.bytes_in += n;
   for (ssize_t i = 0; i < n; ++i) {
     if (decoder_.push(buf[i]) != link::FrameEvent::kPacket) continue;
@@ -101,9 +105,10 @@ int SerialBridge::run(const volatile std::sig_atomic_t* stop, double max_idle_s)
     const int r = poll(fds, 2, kPollSliceMs);
     if (r < 0 && errno != EINTR) return 1;
     bool active = false;
+    if (r > 0 && (fds[0].revents & POLLNVAL) != 0) return 1;  // not an open line
     if (r > 0 && (fds[0].revents & (POLLIN | POLLHUP | POLLERR)) != 0) {
       const long n = pump_serial();
-      if (n < 0) return 0;  // the line ended
+      if (n < 0) return line_failed_ ? 1 : 0;  // an error, or the line's end
       active |= n > 0;
     }
     if (r > 0 && (fds[1].revents & POLLIN) != 0) {

@@ -4,8 +4,9 @@
 //                   on its channel with its payload (bad frames and datagrams are counted,
 //                   never published)
 //   LCM -> serial   every message on the to-board channels (default MPIC_STATE, MPIC_CONFIG,
-//                   MPIC_MODE: what the firmware subscribes to) is framed and written; the
-//                   board's own channels are not sent back
+//                   MPIC_MODE: what the firmware subscribes to) is framed and written (the
+//                   bridge does not filter: a to-board channel the board also publishes on
+//                   would come back to it)
 // The line is a file descriptor (a tty or pty in raw mode, or a connected socket such as
 // QEMU's -serial unix:PATH,server). Single-threaded: the caller polls both descriptors and
 // calls pump_serial() and lcm.handle*() (run() does).
@@ -50,7 +51,7 @@ class SerialBridge {
 
   /// poll() both the line and LCM until the line ends, *stop becomes nonzero (a signal
   /// handler's flag) or nothing arrived for max_idle_s (> 0; 0: no limit): 0, or 1 if the line
-  /// failed.
+  /// failed (a read error, or not an open descriptor).
   int run(const volatile std::sig_atomic_t* stop, double max_idle_s);
 
   const BridgeCounters& counters() const { return counters_; }
@@ -66,6 +67,7 @@ class SerialBridge {
   std::vector<lcm::Subscription*> subs_;
   link::FrameDecoder<kMaxPacketBytes> decoder_{};
   std::uint32_t datagram_seq_ = 0;
+  bool line_failed_ = false;  ///< a read failed (not the line's end)
   std::vector<std::uint8_t> datagram_, frame_;
   BridgeCounters counters_{};
 };

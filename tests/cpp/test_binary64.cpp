@@ -195,20 +195,25 @@ TEST(Binary64, ToBinary64IsExact) {
   check_to_binary64<29>();
 }
 
-TEST(Binary64, ControlConvertIsTheIntegerConversion) {
-  // The configuration path and the message boundary take it too (control::convert).
+TEST(Binary64, ControlConvertIsExact) {
+  // The configuration path and the message boundary (control::convert) against the exact
+  // reference, at every edge of two formats.
   for (double x : edge_cases<22>()) {
     mpic::fx::Fixed<22> out{};
     const bool ok = mpic::control::convert(x, out);
-    const auto want = mpic::fx::from_binary64(bits_of(x), 22);
+    const auto want = host<22>(x);
     EXPECT_EQ(ok, want.status == Binary64Status::kOk) << x;
     EXPECT_EQ(out.raw(), want.raw) << x;
+  }
+  for (double x : edge_cases<16>()) {
+    mpic::fx::Fixed<16> out{};
+    EXPECT_EQ(mpic::control::convert(x, out), host<16>(x).status == Binary64Status::kOk) << x;
+    EXPECT_EQ(out.raw(), host<16>(x).raw) << x;
   }
 }
 
 TEST(Binary64, TheDoubleBelowATieRoundsDown) {
   EXPECT_EQ(mpic::fx::from_binary64(bits_of(0.49999999999999994), 0).raw, 0);
-  EXPECT_EQ(std::floor(0.49999999999999994 + 0.5), 1.0);  // why floor(v + 1/2) is not used
   EXPECT_EQ(mpic::fx::from_binary64(bits_of(std::nextafter(-0.5, 0.0)), 0).raw, 0);
   EXPECT_EQ(mpic::fx::from_binary64(bits_of(std::nextafter(1.5, 0.0)), 0).raw, 1);
 }

@@ -373,6 +373,38 @@ TEST(SampleGate, TheAheadOfTimeProductIsExactWithoutDivision) {
   EXPECT_TRUE(loop::detail::product_exceeds(std::int64_t{1} << 53, (std::int64_t{1} << 21) - 1, (std::int64_t{1} << 62) - 1));
 }
 
+TEST(Plausibility, TheLargestSettingsAndGapsDoNotOverflow) {
+  // a = 1e7 rad/s^2 and tol = 1 rad (the limits), dt = 2^16 us (the largest gap checked), the
+  // largest speeds and angle changes: the int64 arithmetic stays exact (run under UBSan by the
+  // sanitizer build), and decides as double.
+  using F = fx::Fixed<25>;
+  using R = control::Rate<F>;
+  const auto pf = loop::Plausibility<F>::compile(loop::kPlausibleAccelMaxRadps2, loop::kPlausibleAngleTolMaxRad);
+  const auto pd = loop::Plausibility<double>::compile(loop::kPlausibleAccelMaxRadps2, loop::kPlausibleAngleTolMaxRad);
+  const auto pf_small = loop::Plausibility<F>::compile(loop::kPlausibleAccelMinRadps2, 0.0);
+  const auto pd_small = loop::Plausibility<double>::compile(loop::kPlausibleAccelMinRadps2, 0.0);
+  const double qs[] = {-12.5, 0.0, 12.5}, qds[] = {-100.0, 0.0, 100.0};
+  const std::int64_t dts[] = {1, 1000, loop::kPlausibilityGapMaxUs};
+  for (double q1 : qs)
+    for (double q2 : qs)
+      for (double v1 : qds)
+        for (double v2 : qds)
+          for (std::int64_t dt : dts) {
+            const F a[1] = {fx::from_double<F::kFracBits>(q2)}, b[1] = {fx::from_double<F::kFracBits>(q1)};
+            const R c[1] = {fx::from_double<R::kFracBits>(v2)}, d[1] = {fx::from_double<R::kFracBits>(v1)};
+            const double ad[1] = {q2}, bd[1] = {q1}, cd[1] = {v2}, dd[1] = {v1};
+            EXPECT_EQ((pf.template plausible<R, 1>(a, b, c, d, dt)), (pd.template plausible<double, 1>(ad, bd, cd, dd, dt)))
+                << q1 << " " << q2 << " " << v1 << " " << v2 << " " << dt;
+            EXPECT_EQ((pf_small.template plausible<R, 1>(a, b, c, d, dt)),
+                      (pd_small.template plausible<double, 1>(ad, bd, cd, dd, dt)))
+                << q1 << " " << q2 << " " << v1 << " " << v2 << " " << dt;
+          }
+  // At rest after the largest gap: plausible under the largest bound.
+  const F z[1] = {F{}};
+  const R zr[1] = {R{}};
+  EXPECT_TRUE((pf.template plausible<R, 1>(z, z, zr, zr, loop::kPlausibilityGapMaxUs)));
+}
+
 TEST(Plausibility, FixedPointDecidesAsDoubleAwayFromTheBound) {
   // Random consecutive samples around the bound: wherever |r| is more than 1e-6 rad from it,
   // the integer rule of Fixed<25> decides as the double one (its arithmetic is exact; the
@@ -880,8 +912,8 @@ TYPED_TEST(ControlLoopTyped, ReArmForgetsTheSeqBaselineOfARestartedSender) {
 TYPED_TEST(ControlLoopTyped, ANewConfigurationAcceptsARestartedSenderWithItsClockFromZero) {
   // A plant restarted (seq from 1, utime from 0) after the loop timed out (docs/hil.md,
   // "Restarts"): its states are out of order, and a re-arm alone would find them stale (the
-  // delay baseline); its configuration drops both baselines, so its next state is valid and
-  // answered in safe mode (latched), and a re-arm then leaves safe mode.
+  // delay baseline); its configuration, in safe mode, drops both baselines, so its next state
+  // is valid and answered in safe mode (latched), and a re-arm then leaves safe mode.
   auto l = configured_loop<TypeParam>();
   typename Loop<TypeParam>::Command out{};
   constexpr std::int64_t kOffsetUs = 7000;  // the first sender's clock against the loop's
@@ -909,6 +941,26 @@ TYPED_TEST(ControlLoopTyped, ANewConfigurationAcceptsARestartedSenderWithItsCloc
   EXPECT_EQ(out.state_seq, 3);
   EXPECT_EQ(l->counters().rearms, 1);
   EXPECT_EQ(l->counters().rejected[static_cast<int>(Reject::kStale)], 0);
+}
+
+TYPED_TEST(ControlLoopTyped, AReconfigurationWhileRunningKeepsTheSampleBaselines) {
+  // The same sender goes on after a new configuration in RUN: a repeated seq is still a
+  // duplicate, and a state delayed past the timeout still stale.
+  auto l = configured_loop<TypeParam>();
+  typename Loop<TypeParam>::Command out{};
+  std::int64_t t = 0;
+  for (std::int64_t seq = 1; seq <= 3; ++seq, t += kPeriodUs) {
+    const auto s = raw<TypeParam>(wire(seq, t));
+    ASSERT_EQ(l->tick(t, &s, out), Outcome::kCommand);
+  }
+  ASSERT_TRUE(l->configure(circle_request(2)).accepted);
+  auto s = raw<TypeParam>(wire(3, 2 * kPeriodUs));
+  EXPECT_EQ(l->tick(t, &s, out), Outcome::kNone);
+  EXPECT_EQ(l->config_seq(), 2);
+  EXPECT_EQ(l->counters().rejected[static_cast<int>(Reject::kDuplicate)], 1);
+  s = raw<TypeParam>(wire(4, 3 * kPeriodUs));
+  EXPECT_EQ(l->tick(t, &s, out), Outcome::kCommand);
+  EXPECT_EQ(l->mode(), loop::Mode::kRun);
 }
 
 TYPED_TEST(ControlLoopTyped, ReArmByASampleAfterALongGapDoesNotReEnterSafeMode) {

@@ -285,7 +285,7 @@ TEST(PlantNode, AFirmwareInSafeModeAtTheFirstStateGetsOneReArmRequest) {
   EXPECT_EQ(node.records().back().faults, 0);  // the fake left safe mode
 }
 
-TEST(PlantNode, NoReArmWhenItIsSwitchedOffOrSafeModeComesLater) {
+TEST(PlantNode, NoReArmWhenItIsSwitchedOffOrSafeModeComesLaterOrNotByTimeout) {
   {  // rearm_at_start false: the firmware stays in safe mode
     RunSpec spec = parse_run_spec_text(spec_json(0.01, R"(, "rearm_at_start": false)"), "");
     lcm::LCM lcm("memq://");
@@ -307,6 +307,16 @@ TEST(PlantNode, NoReArmWhenItIsSwitchedOffOrSafeModeComesLater) {
     ASSERT_EQ(node.run(), kExitOk) << node.error();
     EXPECT_TRUE(fw.modes.empty());
     EXPECT_EQ(node.records().back().faults, kSafeAfterTimeout);
+  }
+  {  // safe mode at the start, but by an operator's request (no timeout): not the plant's to clear
+    RunSpec spec = parse_run_spec_text(spec_json(0.01), "");
+    lcm::LCM lcm("memq://");
+    FakeFirmware fw(lcm, true);
+    fw.faults = mpic::torque_command_t::FAULT_SAFE_MODE;
+    PlantNode node(lcm, spec);
+    ASSERT_EQ(node.run(), kExitOk) << node.error();
+    EXPECT_TRUE(fw.modes.empty());
+    EXPECT_EQ(node.stats().rearms_sent, 0);
   }
   EXPECT_THROW(parse_run_spec_text(spec_json(0.01, R"(, "rearm_at_start": 1)"), ""), SpecError);
 }

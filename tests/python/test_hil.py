@@ -259,6 +259,7 @@ def test_a_killed_firmware_process_is_restarted_and_configured_again(tmp_path):
     assert not run.diverged and np.all(np.isfinite(run.tau))
 
 
+@needs_netns
 def test_a_killed_plant_is_restarted_and_the_firmware_recovers_by_its_configuration_and_a_rearm(tmp_path):
     """The plant killed (SIGKILL) 0.4 s into a triggered real-time run and a new one started at
     0.6 s, its seq and clock from the start (docs/hil.md, "Restarts"): meanwhile the firmware

@@ -112,7 +112,8 @@ def _firmware_lines(r: Result) -> list[str]:
 
 HIL_TELEMETRY_KEYS = (
     "utime", "mode", "faults", "steps", "overruns", "rejected_decode", "rejected_size",
-    "rejected_not_finite", "rejected_range", "rejected_seq", "timeouts", "saturation_trips",
+    "rejected_not_finite", "rejected_range", "rejected_seq", "rejected_implausible", "timeouts",
+    "saturation_trips",
     "saturated_steps",
     "torque_limit_steps", "slew_limit_steps", "near_singular_steps", "configs_accepted",
     "configs_rejected", "compute_mean_ns", "compute_max_ns", "channels")
@@ -150,14 +151,14 @@ def _hil_lines(r: Result) -> list[str]:
     p = r.info["plant"]
     lat = p.get("latency_ns", {})
     tel = _hil_telemetry(r)
-    rejected = sum(int(tel.get(k, 0)) for k in ("rejected_decode", "rejected_size",
-                                                 "rejected_not_finite", "rejected_range", "rejected_seq"))
+    rejected = sum(int(tel.get(k, 0)) for k in ("rejected_decode", "rejected_size", "rejected_not_finite",
+                                                 "rejected_range", "rejected_seq", "rejected_implausible"))
     plant = (f"plant: {p.get('steps', 0)} states, {p.get('steps_per_s', 0):.0f} steps/s, command "
              f"round trip p50 {lat.get('p50', -1) / 1e3:.1f} us, p99 {lat.get('p99', -1) / 1e3:.1f} us, "
              f"max {lat.get('max', -1) / 1e3:.1f} us")
     if "steps" not in tel:
         b = r.info.get("bridge") or {}
-        return [plant, f"firmware: no telemetry (the {r.info.get('target')} image sends none yet); "
+        return [plant, f"firmware: no telemetry in the log (the first comes after 0.1 s of loop time); "
                        f"serial bridge: {b.get('packets_to_lcm', '?')} packets from the board, "
                        f"{b.get('frames_to_serial', '?')} frames to it, "
                        f"{int(b.get('bad_crc', 0)) + int(b.get('bad_cobs', 0))} bad frames"]

@@ -213,11 +213,14 @@ def pil_timing(semihost_log: Path) -> dict | None:
         return None
     w = lines[-1]
     out = {}
-    for part in PIL_TIMING_PARTS:
-        i = w.index(part)
-        out[part] = {"min_instructions": int(w[i + 1]), "max_instructions": int(w[i + 2])}
-    i = w.index("stack")
-    out["stack_used_bytes"], out["stack_size_bytes"] = int(w[i + 1]), int(w[i + 2])
+    try:
+        for part in PIL_TIMING_PARTS:
+            i = w.index(part)
+            out[part] = {"min_instructions": int(w[i + 1]), "max_instructions": int(w[i + 2])}
+        i = w.index("stack")
+        out["stack_used_bytes"], out["stack_size_bytes"] = int(w[i + 1]), int(w[i + 2])
+    except (ValueError, IndexError):  # a line cut short when QEMU was stopped
+        return None
     return out
 
 
@@ -283,14 +286,15 @@ def _netns_inner(args: dict) -> int:
         import time
         sock = Path(args["qemu_socket"])
         sock.unlink(missing_ok=True)
-        qemu_log = open(args["qemu_log"], "w")
-        qemu = subprocess.Popen(args["qemu_cmd"], stdout=qemu_log, stderr=subprocess.STDOUT)
+        with open(args["qemu_log"], "w") as qemu_log:  # the child keeps its own descriptor
+            qemu = subprocess.Popen(args["qemu_cmd"], stdout=qemu_log, stderr=subprocess.STDOUT)
         t_end = time.monotonic() + PIL_SOCKET_WAIT_S
         while not sock.exists() and qemu.poll() is None and time.monotonic() < t_end:
             time.sleep(0.02)
         if not sock.exists():
             print(f"hil: QEMU did not open {sock} (see {args['qemu_log']})", file=sys.stderr)
             qemu.kill()
+            qemu.wait()
             return 1
     with open(args["node_log"], "w") as node_err:
         node = subprocess.Popen(args["node_cmd"], stdout=node_err, stderr=subprocess.STDOUT)

@@ -2,8 +2,9 @@
 // doubles (LCM carries binary64) and the fixed-point loop, on a core without an FPU.
 //
 // from_binary64(bits, F): the raw value round(x 2^F) of the double x with bit pattern `bits`,
-// rounding to nearest with ties towards +infinity, exactly as the host's conversion
-// control::convert (floor(ldexp(x, F) + 0.5), exact in double below 2^52) does, bit for bit:
+// rounding to nearest with ties towards +infinity, exactly (control::convert, the host's and
+// the target's conversion, is this function; docs/fixed_point.md says why not
+// floor(ldexp(x, F) + 0.5), which rounds twice for the double just below a tie):
 //   NaN, +-Inf                   -> kNotFinite, raw 0
 //   |round(x 2^F)| > kRawMax     -> kRange, raw 0
 //   +-0, subnormals, tiny values -> 0 (x 2^F < 2^-993 for F <= 29: rounds to zero)

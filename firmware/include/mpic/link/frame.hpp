@@ -2,9 +2,10 @@
 //     COBS(packet || crc32(packet), 4 bytes little-endian) 0x00
 // The zero byte delimits frames (COBS leaves none inside); the CRC-32 (crc32.hpp) detects
 // corruption: a damaged byte on the wire either breaks the COBS structure or changes the
-// decoded packet, whose CRC-32 then fails (every error of up to 3 bits and every burst of up
-// to 32 bits of packet and CRC under 11 KiB; any other with probability 1 - 2^-32). The
-// decoder takes one byte at a time
+// decoded packet and CRC (a damaged code byte can move many decoded bytes), which then fail
+// the CRC-32 but with probability 2^-32 (among errors of the decoded packet and CRC, every one
+// of up to 3 bits and every burst of up to 32 bits is caught, under 11 KiB). The decoder
+// takes one byte at a time
 // (a UART receive interrupt or a read() on the host), never allocates, and resynchronises at
 // the next delimiter after any error.
 #pragma once

@@ -6,8 +6,8 @@
 //
 // A tick, in order:
 //   1. a configuration accepted since the last tick comes into force (the loop's settings
-//      and the controller's parameters together; a new session: the sample gate's
-//      baselines are dropped, trajectory time restarts)
+//      and the controller's parameters together; trajectory time restarts; the first one or
+//      one in safe mode starts a new session: the sample gate's baselines are dropped)
 //   2. operator requests (safe mode, re-arm)                            supervisor.hpp
 //   3. the fresh sample, if any, through the sample gate                sample_gate.hpp
 //   4. the schedule: interval, deadline, overrun                        schedule.hpp
@@ -240,16 +240,17 @@ class ControlLoop {
   }
 
   /// A configuration accepted since the last tick comes into force now; trajectory time
-  /// restarts with it, and the sample baselines (seq / utime and delay) are dropped: a
-  /// configuration starts a new session, whose sender may be a restarted plant with its seq
-  /// and clock from the start again (the unconfigured loop's baselines, for the first one,
-  /// were never checked against a timeout). Safe mode stays as it is (latched: a re-arm
-  /// leaves it). The first one also anchors the deadlines.
+  /// restarts with it. The first one, and one that comes in safe mode, drop the sample
+  /// baselines (seq / utime and delay): the unconfigured loop's were never checked against a
+  /// timeout, and a configuration in safe mode starts a new session, whose sender may be a
+  /// restarted plant with its seq and clock from the start again. Running, the baselines stay
+  /// (the same sender goes on: a delayed old state stays stale). Safe mode stays as it is
+  /// (latched: a re-arm leaves it). The first one also anchors the deadlines.
   void apply_configuration(std::int64_t now_us, bool deadlines) {
     const bool first = !configured();
     if (!settings_.apply()) return;
     if (first && deadlines) schedule_.anchor(now_us + settings_.value().period_us);
-    gate_.forget_history();
+    if (first || supervisor_.safe()) gate_.forget_history();
     ctl_.apply_pending();
     gate_.restart_trajectory();
   }

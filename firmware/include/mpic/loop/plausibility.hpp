@@ -64,14 +64,20 @@ struct Plausibility<fx::Fixed<F>> {
   /// 10^6 is needed), in units of S's LSB (2^-F rad):
   ///   X = 2e6 (Q - Q') - 2^(F - Fr) (V + V') u           (Q angles' raw, V rates' raw, Fr <= F)
   ///   B = a' u^2 + 2e6 tol_raw,  a' = a 2^F / 1e6 held with kAccelFrac fractional bits
-  /// |X| < 2^52 (|Q - Q'| < 2^30, |V + V'| < 2^30 for |qd| <= 100 rad/s, u <= 2^16) and
-  /// B < 2^57 (a <= 1e7): exact int64 arithmetic, a' u^2 as two partial products (u^2 split
-  /// at 16 bits). Its only rounding is a' (relative 2^-kAccelFrac / a').
+  /// Bounds (a <= 1e7 rad/s^2, u <= 2^16 us, |Q - Q'| < 2^30, |V + V'| < 2^30):
+  ///   a' <= 10 2^(F + kAccelFrac) < 2^(F + 19.33); a' u^2 as one product would reach
+  ///   2^(F + 51.33), so it is two partial products with u^2 split at kAccelFrac bits, each
+  ///   < 2^(F + 35.33), and B < 2^(F + 36.33) + 2e6 2^F < 2^(F + 36.34): < 2^63 for F <= 26
+  ///   (2^61.34 for the loop's F = 25); |X| < 2^50.9 + 2^(46 + F - Fr) < 2^63 for F - Fr <= 15.
+  /// Roundings: a' (to 2^-kAccelFrac, relative < 2^-kAccelFrac / a') and the floor of the low
+  /// partial product (< 1 unit); X is exact.
   static constexpr int kAccelFrac = 16;
   static constexpr std::int64_t kScale = 2000000;  ///< 2 dt [us] / dt [s]
   bool enabled = false;
-  std::int64_t accel_raw = 0;  ///< a' = a 2^F / 1e6, with kAccelFrac fractional bits (<= 2^40.3)
+  std::int64_t accel_raw = 0;  ///< a' = a 2^F / 1e6, with kAccelFrac fractional bits
   std::int64_t tol_scaled = 0; ///< 2e6 tol_raw
+
+  static_assert(F <= 26, "the bound a' u^2 + 2e6 tol must stay below 2^63 (see above)");
 
   static Plausibility compile(double accel_radps2, double tol_rad) {
     Plausibility p{};
@@ -86,7 +92,7 @@ struct Plausibility<fx::Fixed<F>> {
   bool plausible(const S* q, const S* q_last, const Rate* qd, const Rate* qd_last, std::int64_t dt_us) const {
     static_assert(fx::is_fixed_v<Rate>, "the fixed-point loop's rates are fixed point");
     constexpr int kShift = F - Rate::kFracBits;
-    static_assert(kShift >= 0, "the rates' format must not be finer than the angles'");
+    static_assert(kShift >= 0 && kShift <= 15, "the angles' and rates' formats: 0 <= F - Fr <= 15");
     if (!enabled || dt_us <= 0 || dt_us > kPlausibilityGapMaxUs) return true;
     const std::int64_t u2 = dt_us * dt_us;  // <= 2^32
     constexpr std::int64_t kLow = (std::int64_t{1} << kAccelFrac) - 1;

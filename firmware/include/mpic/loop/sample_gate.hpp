@@ -97,8 +97,8 @@ class SampleGate {
   /// Forget the seq / utime baseline (a re-arm: a restarted sender can be accepted); the
   /// delay baseline stays (a delayed old state stays stale).
   void forget_order() { have_seq_ = false; }
-  /// Forget both baselines (a configuration comes into force: a new session, whose sender
-  /// may have restarted its seq and its clock).
+  /// Forget both baselines (the first configuration, or one in safe mode: a new session,
+  /// whose sender may have restarted its seq and its clock).
   void forget_history() { have_seq_ = have_delay_ = false; }
   /// Restart the trajectory time at the next accepted sample (a configuration came into force).
   void restart_trajectory() { started_ = false; }
