@@ -346,7 +346,14 @@ TEST(LcmPacket, LcmReceivesTheDatagramItWrites) {
         last = *m;
       }
     } sink;
-    lc.subscribe("MPIC_STATE", &Sink::on, &sink);
+    // subscribeFunction, not lcm-cpp's member-pointer subscribe, which GCC's -fsanitize=vptr
+    // flags inside lcm-cpp (as the host programs do: host_sim/plant/plant_node.cpp).
+    lc.subscribeFunction(
+        "MPIC_STATE",
+        +[](const lcm::ReceiveBuffer* rb, const std::string& ch, const mpic::joint_state_t* m, Sink* self) {
+          self->on(rb, ch, m);
+        },
+        &sink);
     const int fd = socket(AF_INET, SOCK_DGRAM, 0);
     const unsigned char ttl = 0;
     setsockopt(fd, IPPROTO_IP, IP_MULTICAST_TTL, &ttl, sizeof ttl);

@@ -104,8 +104,11 @@ TEST(SerialBridge, RelaysBothWaysAndDropsWhatIsBad) {
   lcm::LCM lcm("memq://");
   ASSERT_TRUE(lcm.good());
   Sink sink;
-  lcm.subscribe("MPIC_COMMAND", &Sink::on, &sink);
-  lcm.subscribe("MPIC_TELEMETRY", &Sink::on, &sink);
+  // subscribeFunction, not lcm-cpp's member-pointer subscribe, which GCC's -fsanitize=vptr
+  // flags inside lcm-cpp (as the host programs do).
+  const auto on = +[](const lcm::ReceiveBuffer* rb, const std::string& ch, Sink* self) { self->on(rb, ch); };
+  lcm.subscribeFunction("MPIC_COMMAND", on, &sink);
+  lcm.subscribeFunction("MPIC_TELEMETRY", on, &sink);
   mpic::bridge::SerialBridge bridge(lcm, pty.slave, {"MPIC_STATE", "MPIC_CONFIG", "MPIC_MODE"});
 
   // Board -> LCM: a command, then a corrupted frame, a frame that is no datagram, junk, and a
