@@ -188,15 +188,11 @@ void maybe_telemetry(std::int64_t now_us) {
   g_loop.note_compute_ns(compute_ns);
   g_last_tick_us = g_loop.clock_us();
   if (o == loop::Outcome::kNone) return true;
+  double tau_Nm[loop::kMaxJoints] = {};
+  for (int k = 0; k < kN; ++k) tau_Nm[k] = loop::to_double(g_command.tau_Nm(k));
   mpic_torque_command_t m{};
-  m.utime = g_last_tick_us;
-  m.seq = ++g_command_seq;
-  m.state_seq = g_command.state_seq;
-  m.num_joints = static_cast<std::int8_t>(kN);
-  for (int k = 0; k < kN; ++k) m.tau_Nm[k] = loop::to_double(g_command.tau_Nm(k));
-  m.status = static_cast<std::int32_t>(g_command.status);
-  m.faults = static_cast<std::int32_t>(g_command.faults);
-  m.compute_ns = static_cast<std::int32_t>(compute_ns);
+  loop::command_to_fields(g_last_tick_us, ++g_command_seq, g_command.state_seq, kN, tau_Nm, g_command.status,
+                          g_command.faults, compute_ns, m);
   const std::uint32_t t_encode = board::systick::now();
   const int len_out = mpic_torque_command_t_encode(g_payload, 0, sizeof g_payload, &m);
   if (len_out > 0) send(kChannelCommand, static_cast<std::size_t>(len_out), true);

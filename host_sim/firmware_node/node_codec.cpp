@@ -69,14 +69,7 @@ loop::ModeRequest to_mode_request(const mpic::mode_command_t& m) { return loop::
 mpic::torque_command_t command_message(const PortCommand& cmd, std::int64_t utime_us, std::int64_t seq,
                                        int joints) {
   mpic::torque_command_t m{};
-  m.utime = utime_us;
-  m.seq = seq;
-  m.state_seq = cmd.state_seq;
-  m.num_joints = static_cast<std::int8_t>(joints);
-  for (int k = 0; k < loop::kMaxJoints; ++k) m.tau_Nm[k] = k < joints ? cmd.tau_Nm[k] : 0.0;
-  m.status = static_cast<std::int32_t>(cmd.status);
-  m.faults = static_cast<std::int32_t>(cmd.faults);
-  m.compute_ns = static_cast<std::int32_t>(cmd.compute_ns > INT32_MAX ? INT32_MAX : cmd.compute_ns);
+  loop::command_to_fields(utime_us, seq, cmd.state_seq, joints, cmd.tau_Nm, cmd.status, cmd.faults, cmd.compute_ns, m);
   return m;
 }
 

@@ -81,23 +81,6 @@ def test_the_image_closes_the_loop_as_the_host_node_does(tmp_path, preset, name,
     assert 0 < timing["stack_used_bytes"] < 0.75 * timing["stack_size_bytes"]
 
 
-def reachable_from(code: dict, roots: list[str]) -> set[str]:
-    """The functions reachable from roots in the image's disassembly (target_checks' walk)."""
-    import target_checks as tc
-    seen, todo = set(), list(roots)
-    while todo:
-        fn = todo.pop()
-        if fn in seen:
-            continue
-        seen.add(fn)
-        for mnemonic, operands in code.get(fn, []):
-            if tc.BRANCH_MNEMONIC.match(mnemonic):
-                m = tc.BRANCH_TARGET.search(operands)
-                if m and m.group(1) != fn and (m.group(1) in code or tc.SOFT_FLOAT.search(m.group(1))):
-                    todo.append(m.group(1))
-    return seen
-
-
 @pytest.mark.parametrize("preset", hil.PIL_PRESETS)
 def test_the_state_path_of_every_image_is_integer_only(preset):
     """From a received byte to the command's frame (the image's receive_byte and on_state, which
@@ -114,13 +97,9 @@ def test_the_state_path_of_every_image_is_integer_only(preset):
             code = tc.disassembly(tools["objdump"], str(elf))
             roots = [f for f in code if "8on_state" in f or "12receive_byte" in f]
             assert len(roots) == 2, roots
-            reach = reachable_from(code, roots)
-            bad = sorted(f for f in reach if tc.SOFT_FLOAT.search(f) or "ldivmod" in f)
-            assert not bad, (elf.name, bad)
-            for fn in reach:
-                for mnemonic, operands in code.get(fn, []):
-                    assert not mnemonic.startswith("v"), (elf.name, fn, mnemonic)
-                    assert not (tc.INDIRECT_CALL.match(mnemonic) and operands.strip() != "lr"), (elf.name, fn)
+            reach = tc.reachable_functions(code, roots)
+            assert not tc.integer_only_problems(code, reach, "state path"), elf.name
+            assert not [f for f in reach if "ldivmod" in f], elf.name
             tick = [f for f in reach if "ControlLoop" in f and "4tick" in f]
             assert tick, "the loop's tick is on the path"
             assert not [f for f in reach if "9configure" in f or "telemetry" in f], elf.name

@@ -257,6 +257,41 @@ def disassembly(objdump: str, elf: str) -> dict[str, list[tuple[str, str]]]:
     return functions
 
 
+def reachable_functions(code: dict[str, list[tuple[str, str]]], roots) -> set[str]:
+    """The functions reachable from roots by direct branches in the disassembly (soft-float
+    helpers included by name, even where the image holds no code for them)."""
+    reachable, todo = set(), sorted(roots)
+    while todo:
+        fn = todo.pop()
+        if fn in reachable:
+            continue
+        reachable.add(fn)
+        for mnemonic, operands in code.get(fn, []):
+            if BRANCH_MNEMONIC.match(mnemonic):
+                m = BRANCH_TARGET.search(operands)
+                # objdump names a target by the nearest symbol before it, which can be an
+                # absolute one (the linker script's STACK_SIZE = 0x4000 labels code past
+                # 0x4000): follow functions only (and flag any soft-float name).
+                if m and m.group(1) != fn and (m.group(1) in code or SOFT_FLOAT.search(m.group(1))):
+                    todo.append(m.group(1))
+    return reachable
+
+
+def integer_only_problems(code: dict[str, list[tuple[str, str]]], reachable: set[str], what: str) -> list[str]:
+    """What breaks integer-only, verifiable code among the reachable functions: a soft-float
+    helper, an FP/SIMD instruction, an indirect branch."""
+    problems = []
+    for fn in sorted(reachable):
+        if SOFT_FLOAT.search(fn):
+            problems.append(f"soft-float helper {fn} is reachable from the {what}")
+        for mnemonic, operands in code.get(fn, []):
+            if mnemonic.startswith("v"):
+                problems.append(f"{fn}: FP/SIMD instruction `{mnemonic} {operands}`")
+            if INDIRECT_CALL.match(mnemonic) and operands.strip() != "lr":
+                problems.append(f"{fn}: indirect branch `{mnemonic} {operands}` (unverifiable)")
+    return problems
+
+
 def check_symbols(manifest: dict, args: argparse.Namespace) -> None:
     nm, objdump, elf = tool(manifest, "nm"), tool(manifest, "objdump"), tool(manifest, "elf")
     # 1. Whole image: nothing of the heap, the C++ runtime or the unwinder.
@@ -285,26 +320,8 @@ def check_symbols(manifest: dict, args: argparse.Namespace) -> None:
     roots &= set(code)
     if not roots:
         raise CheckFailed(f"none of the functions of the {what} objects is in the image")
-    reachable, todo, problems = set(), sorted(roots), []
-    while todo:
-        fn = todo.pop()
-        if fn in reachable:
-            continue
-        reachable.add(fn)
-        if SOFT_FLOAT.search(fn):
-            problems.append(f"soft-float helper {fn} is reachable from the {what}")
-        for mnemonic, operands in code.get(fn, []):
-            if mnemonic.startswith("v"):
-                problems.append(f"{fn}: FP/SIMD instruction `{mnemonic} {operands}`")
-            if INDIRECT_CALL.match(mnemonic) and operands.strip() != "lr":
-                problems.append(f"{fn}: indirect branch `{mnemonic} {operands}` (unverifiable)")
-            if BRANCH_MNEMONIC.match(mnemonic):
-                m = BRANCH_TARGET.search(operands)
-                # objdump names a target by the nearest symbol before it, which can be an
-                # absolute one (the linker script's STACK_SIZE = 0x4000 labels code past
-                # 0x4000): follow functions only (and flag any soft-float name).
-                if m and m.group(1) != fn and (m.group(1) in code or SOFT_FLOAT.search(m.group(1))):
-                    todo.append(m.group(1))
+    reachable = reachable_functions(code, roots)
+    problems = integer_only_problems(code, reachable, what)
     steps = sorted(fn for fn in reachable if CONTROLLER_STEP.search(fn))
     if manifest["image"] == "step" and not steps:
         problems.append("no Controller<...>::step/compute function is reachable from the roots")

@@ -269,6 +269,18 @@ def can_make_netns() -> bool:
     return r.returncode == 0
 
 
+def _kill_and_restart(proc, restart: tuple[float, float], cmd: list[str], **popen):
+    """Kill proc (SIGKILL: no final telemetry, no cleanup) restart[0] s from now and start cmd
+    at restart[1] s: the new process."""
+    import subprocess
+    import time
+    time.sleep(restart[0])
+    proc.kill()
+    proc.wait()
+    time.sleep(restart[1] - restart[0])
+    return subprocess.Popen(cmd, **popen)
+
+
 def _netns_inner(args: dict) -> int:
     """Inside `unshare -n`: loopback up, multicast routed on lo, the firmware node in the
     background, the plant in the foreground; then stop the node. Exit code: the plant's, or 1
@@ -300,27 +312,15 @@ def _netns_inner(args: dict) -> int:
         node = subprocess.Popen(args["node_cmd"], stdout=node_err, stderr=subprocess.STDOUT)
         try:
             plant = subprocess.Popen(args["plant_cmd"])
-            restart = args.get("node_restart")
-            if restart:
-                # Kill the firmware process mid-run (SIGKILL: no final telemetry, no cleanup)
-                # and start a new one: the plant's recovery is what is under test.
-                import time
-                time.sleep(restart[0])
-                node.kill()
-                node.wait()
-                time.sleep(restart[1] - restart[0])
-                node = subprocess.Popen(args["node_cmd"], stdout=node_err, stderr=subprocess.STDOUT)
-            restart = args.get("plant_restart")
-            if restart:
-                # Kill the plant mid-run (SIGKILL) and start a new one, with its seq and clock
-                # from the start: the firmware's recovery is under test (docs/hil.md,
-                # "Restarts"). The first plant logs to its own file; the run is the second's.
-                import time
-                time.sleep(restart[0])
-                plant.kill()
-                plant.wait()
-                time.sleep(restart[1] - restart[0])
-                plant = subprocess.Popen(args["plant_cmd_after_restart"])
+            if args.get("node_restart"):
+                # The firmware process: the plant's recovery is what is under test.
+                node = _kill_and_restart(node, args["node_restart"], args["node_cmd"],
+                                         stdout=node_err, stderr=subprocess.STDOUT)
+            if args.get("plant_restart"):
+                # The plant, its seq and clock from the start: the firmware's recovery is under
+                # test (docs/hil.md, "Restarts"). The first plant logs to its own file; the run
+                # is the second's.
+                plant = _kill_and_restart(plant, args["plant_restart"], args["plant_cmd_after_restart"])
             rc = plant.wait(timeout=args["timeout_s"])
         except subprocess.TimeoutExpired:
             print(f"hil: the plant did not finish within {args['timeout_s']:g} s", file=sys.stderr)

@@ -104,21 +104,27 @@ struct ControlTypes<fx::Fixed<F>> {
   using proj_coef_type = fx::Fixed<18>;      // +-2048
 };
 
-/// double -> T for the configuration path and the message boundary: false if x is not
-/// finite or does not fit T's range (out is then 0 in fixed point). Fixed point: round(x 2^F)
-/// with ties towards +infinity, exactly, by integer operations on x's bits
+/// double -> fixed-point T, and what the conversion found (kNotFinite, kRange: out is then
+/// 0): round(x 2^F) with ties towards +infinity, exactly, by integer operations on x's bits
 /// (fx::from_binary64: the same instructions on a core without an FPU).
+template <typename T>
+fx::Binary64Status convert_fixed(double x, T& out) {
+  std::uint64_t bits = 0;
+  std::memcpy(&bits, &x, sizeof bits);
+  const fx::Binary64Value v = fx::from_binary64(bits, T::kFracBits);
+  out = T::from_raw_unchecked(v.raw);
+  return v.status;
+}
+
+/// double -> T for the configuration path and the message boundary: false if x is not
+/// finite or does not fit T's range (out is then 0 in fixed point; convert_fixed).
 template <typename T>
 bool convert(double x, T& out) {
   if constexpr (std::is_floating_point_v<T>) {
     out = static_cast<T>(x);
     return std::isfinite(x) && std::fabs(x) <= static_cast<double>(std::numeric_limits<T>::max());
   } else {
-    std::uint64_t bits = 0;
-    std::memcpy(&bits, &x, sizeof bits);
-    const fx::Binary64Value v = fx::from_binary64(bits, T::kFracBits);
-    out = T::from_raw_unchecked(v.raw);
-    return v.status == fx::Binary64Status::kOk;
+    return convert_fixed(x, out) == fx::Binary64Status::kOk;
   }
 }
 

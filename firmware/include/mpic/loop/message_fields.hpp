@@ -1,5 +1,6 @@
 // The loop's inputs from messages with the fields of lcmtypes/ (joint_state_t,
-// controller_config_t, mode_command_t) and its telemetry into telemetry_t's fields, for any
+// controller_config_t, mode_command_t) and its outputs into torque_command_t's and
+// telemetry_t's fields, for any
 // struct that has them: lcm-gen's C++ types on the host (host_sim/firmware_node/node_codec.cpp)
 // and its C types on the target (firmware/app/), so that both take and give exactly the same
 // values.
@@ -58,6 +59,24 @@ ConfigRequest request_from_fields(const Msg& m) {
 template <typename Msg>
 ModeRequest mode_from_fields(const Msg& m) {
   return ModeRequest{m.seq, m.request};
+}
+
+/// torque_command_t's fields: a command of `joints` joints (tau_Nm [N m], kMaxJoints entries
+/// of which those from `joints` on are sent as 0) answering state_seq, the loop's clock
+/// utime_us [us], the node's seq, the tick's compute time [ns] (clamped to int32).
+template <typename Msg>
+void command_to_fields(std::int64_t utime_us, std::int64_t seq, std::int64_t state_seq, int joints,
+                       const double (&tau_Nm)[kMaxJoints], std::uint32_t status, std::uint32_t faults,
+                       std::int64_t compute_ns, Msg& m) {
+  constexpr std::int64_t kInt32Max = 2147483647;
+  m.utime = utime_us;
+  m.seq = seq;
+  m.state_seq = state_seq;
+  m.num_joints = static_cast<std::int8_t>(joints);
+  for (int k = 0; k < kMaxJoints; ++k) m.tau_Nm[k] = k < joints ? tau_Nm[k] : 0.0;
+  m.status = static_cast<std::int32_t>(status);
+  m.faults = static_cast<std::int32_t>(faults);
+  m.compute_ns = static_cast<std::int32_t>(compute_ns > kInt32Max ? kInt32Max : compute_ns);
 }
 
 /// The telemetry's header: what the node (not the loop) knows.

@@ -52,12 +52,9 @@ void to_raw_sample(const WireSample& w, RawSample<Scalar>& out) {
     if constexpr (fx::is_fixed_v<T>) {
       // Integer only (no floating-point compare on a core without an FPU): the conversion
       // itself tells a NaN or Inf from a value beyond the format.
-      std::uint64_t bits = 0;
-      std::memcpy(&bits, &x, sizeof bits);
-      const fx::Binary64Value v = fx::from_binary64(bits, T::kFracBits);
-      dst = T::from_raw_unchecked(v.raw);
-      finite &= v.status != fx::Binary64Status::kNotFinite;
-      fits &= v.status == fx::Binary64Status::kOk;
+      const fx::Binary64Status status = control::convert_fixed(x, dst);
+      finite &= status != fx::Binary64Status::kNotFinite;
+      fits &= status == fx::Binary64Status::kOk;
     } else {
       finite &= std::isfinite(x);
       fits &= control::convert(x, dst);
