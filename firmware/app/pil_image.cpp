@@ -1,16 +1,26 @@
 // The processor-in-the-loop image (docs/link.md, "The image"): the control loop of the
-// firmware's host process (host_sim/firmware_node, lockstep) on the board, one shape
-// (MPIC_PIL_JOINTS, MPIC_PIL_VIRTUAL) per image, in the fixed-point build, everything in static
-// storage. It speaks LCM over UART0 in the serial link's frames (mpic/link/); a host bridge
-// (mpic_serial_bridge) makes it one more LCM peer, so that mpic_plant runs unchanged.
+// firmware's host process (host_sim/firmware_node) on the board, one shape (MPIC_PIL_JOINTS,
+// MPIC_PIL_VIRTUAL) per image, in the fixed-point build, everything in static storage. It speaks
+// LCM over UART0 in the serial link's frames (mpic/link/); a host bridge (mpic_serial_bridge)
+// makes it one more LCM peer, so that mpic_plant runs unchanged.
 //
-//   MPIC_STATE   joint_state_t      -> tick (lockstep: the loop's clock is the states' utime)
-//                                      -> torque_command_t on MPIC_COMMAND if the tick answers
+// Two modes, chosen at start-up by the semihosting command line:
+//   lockstep (default)  the tick runs on each state's arrival; the loop's clock is the states'
+//                       utime, no deadlines (the host node's --mode lockstep)
+//   real time           (the word `realtime` on the command line) the tick runs at each release
+//                       of TIMER0, at the period of the configuration in force (1 kHz before
+//                       one), with the latest state that arrived since the last tick; the
+//                       loop's clock is SysTick's, extended to int64 microseconds, and the loop
+//                       checks its deadlines on it (the host node's --mode realtime)
+// Between bytes and releases the core sleeps (WFI; the interrupts only wake it: PRIMASK).
+//
+//   MPIC_STATE   joint_state_t      -> (lockstep) tick -> torque_command_t on MPIC_COMMAND if
+//                                      the tick answers; (real time) the next release's sample
 //   MPIC_CONFIG  controller_config_t -> configure -> config_ack_t on MPIC_CONFIG_ACK
 //   MPIC_MODE    mode_command_t      -> the operator's request
-//   every kTelemetryPeriodUs of loop time, after a tick's command: telemetry_t on MPIC_TELEMETRY
-//   (its means and deviation are formatted in soft double, after the command has gone out: not
-//   on the state -> command path)
+//   every kTelemetryPeriodUs of loop time, after a tick: telemetry_t on MPIC_TELEMETRY (its
+//   means and deviation are formatted in soft double, after the command has gone out: not on
+//   the state -> command path)
 // A message that does not decode (or has trailing bytes) is counted and dropped, as on the
 // host: a state as the loop's decode rejection, a configuration with an ERROR_DECODE ack.
 //
@@ -22,12 +32,17 @@
 //
 // Timing and memory, on SysTick, each part's minimum and maximum over the run since reset, in
 // instructions (ticks x 40), printed on the semihosting console with each telemetry:
-//   pil decode MIN MAX tick MIN MAX encode MIN MAX response MIN MAX stack USED SIZE
+//   pil decode MIN MAX validate MIN MAX step MIN MAX limits MIN MAX tick MIN MAX
+//       encode MIN MAX response MIN MAX release MIN MAX stack USED SIZE
 // decode: from reading a state frame's last byte to the loop's sample (frame CRC and COBS,
-// datagram, message, binary64 -> Q); tick: the loop's tick (gate, supervisor, step, limits);
-// encode: the command's message, datagram and frame; response: from the state frame's last
-// byte to the command frame's first byte handed to the UART. stack: the painted stack's
-// high-water mark and its size [bytes].
+// datagram, message, binary64 -> Q); tick: the loop's tick (gate, supervisor, step, limits),
+// and of the ticks that ran the control step: validate, from the tick's start to the step
+// (configuration, requests, sample gate, schedule, supervisor); step, the law
+// (Controller::step_marked up to its limits); limits, the slew-rate and torque limits and the
+// step's flags; encode: the command's message, datagram and frame; response: from the state
+// frame's last byte to the command frame's first byte handed to the UART (real time: with the
+// wait for the release); release (real time): from the timer's release to the tick's start.
+// stack: the painted stack's high-water mark and its size [bytes].
 #include <cstdint>
 #include <cstring>
 
@@ -35,6 +50,7 @@
 #include "mpic/board/semihosting.hpp"
 #include "mpic/board/startup.hpp"
 #include "mpic/board/systick.hpp"
+#include "mpic/board/timer.hpp"
 #include "mpic/board/uart.hpp"
 #include "mpic/link/frame.hpp"
 #include "mpic/link/lcm_packet.hpp"
@@ -81,6 +97,19 @@ loop::LoopOptions lockstep_options() {
   return o;
 }
 
+loop::LoopOptions realtime_options() {
+  loop::LoopOptions o{};
+  o.check_deadlines = true;  // the loop's clock is the board's: deadlines and overruns
+  o.sample_clock = false;
+  return o;
+}
+
+/// The word on the semihosting command line that selects the real-time mode.
+constexpr const char* kRealtimeArgument = "realtime";
+/// The release period before the first configuration (then the configuration's) [us].
+constexpr std::uint32_t kDefaultPeriodUs = 1000;
+constexpr std::size_t kCommandLineBytes = 64;
+
 // Static storage: the loop (with its controller), the link's buffers, the messages.
 Loop g_loop{lockstep_options()};
 link::FrameDecoder<kMaxPacketBytes> g_decoder;
@@ -110,8 +139,45 @@ struct Span {
     max = ticks > max ? ticks : max;
   }
 };
-Span g_decode, g_tick, g_encode, g_response;
+Span g_decode, g_validate, g_step, g_limits, g_tick, g_encode, g_response;
+
+/// The tick's marks (ControlLoop::tick_marked, Controller::step_marked): SysTick before the
+/// control step, before its limits and after it.
+struct TickMarks {
+  static inline std::uint32_t step_ticks = 0, limits_ticks = 0, done_ticks = 0;
+  static inline bool stepped = false;
+  static void before_step() { step_ticks = board::systick::now(); }
+  static void before_limits() { limits_ticks = board::systick::now(); }
+  static void after_step() {
+    done_ticks = board::systick::now();
+    stepped = true;
+  }
+};
 std::uint32_t g_frame_end_ticks = 0;  ///< SysTick when the current frame's last byte was read
+Span g_release;  ///< real time: from the timer's release to the tick's start
+
+/// Real time: the loop's clock [us], SysTick's 24-bit count of 40-ns ticks extended in
+/// software; read at least once per SysTick wrap (0.67 s), which every release (<= 10 ms in
+/// the envelope) guarantees.
+struct MicrosecondClock {
+  std::uint32_t last_ticks = 0;  ///< SysTick at the last read
+  std::uint32_t rest_ticks = 0;  ///< ticks not yet a whole microsecond
+  std::int64_t us = 0;
+  std::int64_t now() {
+    const std::uint32_t t = board::systick::now();
+    const std::uint32_t e = board::systick::elapsed_ticks(last_ticks, t) + rest_ticks;
+    last_ticks = t;
+    constexpr std::uint32_t kTicksPerUs = board::timer0::kTicksPerMicrosecond;
+    us += static_cast<std::int64_t>(e / kTicksPerUs);  // UDIV: a 32-bit division
+    rest_ticks = e % kTicksPerUs;
+    return us;
+  }
+};
+
+bool g_realtime = false;
+MicrosecondClock g_clock;
+bool g_fresh = false;                ///< real time: a state has arrived since the last tick
+std::uint32_t g_timer_period_us = 0;  ///< real time: the release period in force
 
 void report_timing() {
   bench::LineWriter w(board::semihosting::write0);
@@ -121,9 +187,13 @@ void report_timing() {
     w.str(" ").str(name).str(" ").dec(s.max == 0 ? 0 : s.min * k).str(" ").dec(s.max * k);
   };
   span("decode", g_decode);
+  span("validate", g_validate);
+  span("step", g_step);
+  span("limits", g_limits);
   span("tick", g_tick);
   span("encode", g_encode);
   span("response", g_response);
+  span("release", g_release);
   w.str(" stack ").dec(board::stack_used_bytes()).str(" ").dec(board::stack_size_bytes());
   w.end_line();
 }
@@ -169,9 +239,8 @@ void maybe_telemetry(std::int64_t now_us) {
   report_timing();
 }
 
-/// The receive -> tick -> send path of a state (a root of the image's integer-only check,
-/// tests/python/test_pil.py: no soft-float helper reachable). True if the loop ticked.
-[[gnu::noinline]] bool on_state(const std::uint8_t* p, std::size_t n) {
+/// A state's message into g_sample; false (counted) if it does not decode.
+bool decode_state(const std::uint8_t* p, std::size_t n) {
   const int len = static_cast<int>(n);
   if (mpic_joint_state_t_decode(p, 0, len, &g_state_msg) != len) {
     g_loop.count_decode_failure();  // no command; the timeout logic sees no valid state
@@ -179,15 +248,26 @@ void maybe_telemetry(std::int64_t now_us) {
   }
   const loop::WireSample w = loop::wire_from_fields(g_state_msg);
   loop::to_raw_sample(w, g_sample);
+  g_decode.note(board::systick::elapsed_ticks(g_frame_end_ticks, board::systick::now()));
+  return true;
+}
+
+/// The loop's tick at now_us with the fresh sample (or none), and its command on the UART.
+void tick_and_send(std::int64_t now_us, const Loop::Sample* fresh) {
   const std::uint32_t t0 = board::systick::now();
-  g_decode.note(board::systick::elapsed_ticks(g_frame_end_ticks, t0));
-  const loop::Outcome o = g_loop.tick(g_state_msg.utime, &g_sample, g_command);
+  TickMarks::stepped = false;
+  const loop::Outcome o = g_loop.tick_marked<TickMarks>(now_us, fresh, g_command);
   const std::uint32_t ticks = board::systick::elapsed_ticks(t0, board::systick::now());
   g_tick.note(ticks);
+  if (TickMarks::stepped) {
+    g_validate.note(board::systick::elapsed_ticks(t0, TickMarks::step_ticks));
+    g_step.note(board::systick::elapsed_ticks(TickMarks::step_ticks, TickMarks::limits_ticks));
+    g_limits.note(board::systick::elapsed_ticks(TickMarks::limits_ticks, TickMarks::done_ticks));
+  }
   const std::int64_t compute_ns = static_cast<std::int64_t>(ticks) * board::systick::kNanosecondsPerTick;
   g_loop.note_compute_ns(compute_ns);
   g_last_tick_us = g_loop.clock_us();
-  if (o == loop::Outcome::kNone) return true;
+  if (o == loop::Outcome::kNone) return;
   double tau_Nm[loop::kMaxJoints] = {};
   for (int k = 0; k < kN; ++k) tau_Nm[k] = loop::to_double(g_command.tau_Nm(k));
   mpic_torque_command_t m{};
@@ -197,8 +277,38 @@ void maybe_telemetry(std::int64_t now_us) {
   const int len_out = mpic_torque_command_t_encode(g_payload, 0, sizeof g_payload, &m);
   if (len_out > 0) send(kChannelCommand, static_cast<std::size_t>(len_out), true);
   g_encode.note(board::systick::elapsed_ticks(t_encode, g_first_out_ticks));
-  g_response.note(board::systick::elapsed_ticks(g_frame_end_ticks, g_first_out_ticks));
+  if (fresh != nullptr) g_response.note(board::systick::elapsed_ticks(g_frame_end_ticks, g_first_out_ticks));
+}
+
+/// The receive -> tick -> send path of a state (a root of the image's integer-only check,
+/// tests/python/test_pil.py: no soft-float helper reachable). Lockstep: the tick at the state's
+/// utime, true if the loop ticked. Real time: the state waits for the next release.
+[[gnu::noinline]] bool on_state(const std::uint8_t* p, std::size_t n) {
+  if (!decode_state(p, n)) return false;
+  if (g_realtime) {
+    g_fresh = true;
+    return false;
+  }
+  tick_and_send(g_state_msg.utime, &g_sample);
   return true;
+}
+
+/// Real time: the tick of a release on the board's clock, with the state that arrived since
+/// the last one, if any (the other root of the integer-only check with on_state and
+/// receive_byte). The release period follows the configuration in force.
+[[gnu::noinline]] void on_release() {
+  const board::timer0::Registers& t = board::timer0::registers();
+  // TIMER0 counts the 40-ns ticks of SysTick's clock down from its reload since the release.
+  static_assert(board::timer0::kClockHz == board::systick::kProcessorClockHz, "one tick unit");
+  g_release.note(t.reload - t.value);
+  const std::int64_t now_us = g_clock.now();
+  tick_and_send(now_us, g_fresh ? &g_sample : nullptr);
+  g_fresh = false;
+  const std::int64_t period_us = g_loop.period_us();
+  if (period_us > 0 && period_us != static_cast<std::int64_t>(g_timer_period_us)) {
+    g_timer_period_us = static_cast<std::uint32_t>(period_us);
+    board::timer0::start_periodic(g_timer_period_us);
+  }
 }
 
 void on_config(const std::uint8_t* p, std::size_t n) {
@@ -240,14 +350,42 @@ void dispatch(const link::LcmPacketView& v) {
   }
 }
 
+/// True if the semihosting command line has the word kRealtimeArgument.
+bool realtime_requested() {
+  char line[kCommandLineBytes];
+  if (!board::semihosting::command_line(line, sizeof line)) return false;
+  const std::size_t n = std::strlen(kRealtimeArgument);
+  for (const char* p = line; *p != '\0'; ++p) {
+    const bool starts = p == line || p[-1] == ' ';
+    if (starts && std::strncmp(p, kRealtimeArgument, n) == 0 && (p[n] == '\0' || p[n] == ' ')) return true;
+  }
+  return false;
+}
+
 }  // namespace
 
 int main() {
   board::systick::start();
   board::uart::init();
+  g_realtime = realtime_requested();
+  if (g_realtime) {
+    g_loop.set_options(realtime_options());
+    g_clock.last_ticks = board::systick::now();
+    g_timer_period_us = kDefaultPeriodUs;
+    board::timer0::start_periodic(g_timer_period_us);
+  }
   for (;;) {
+    // Real time: a release first, so that a stream of bytes cannot delay the tick.
+    if (g_realtime && board::timer0::take_release()) {
+      on_release();
+      maybe_telemetry(g_last_tick_us);
+      continue;
+    }
     std::uint8_t byte = 0;
-    if (!board::uart::try_read(byte)) continue;
+    if (!board::uart::try_read(byte)) {
+      board::uart::wait();  // until a byte or a release
+      continue;
+    }
     if (const link::LcmPacketView* v = receive_byte(byte)) dispatch(*v);
   }
 }

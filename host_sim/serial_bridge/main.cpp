@@ -2,7 +2,7 @@
 // docs/link.md), so that a board on a UART (or QEMU's emulated one) is one more LCM peer.
 //
 //   mpic_serial_bridge --serial PATH|unix:PATH --lcm-url URL [--to-board CH,CH,...]
-//                      [--summary PATH] [--max-idle-s S]
+//                      [--latest-only CH,CH,...] [--summary PATH] [--max-idle-s S]
 //
 // The LCM URL is always given: memq:// in one process, or udpm:// with ttl=0 only inside a
 // private network namespace (host_sim/README.md, "The network rule"). Ends at the line's end,
@@ -26,10 +26,12 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: mpic_serial_bridge --serial PATH|unix:PATH --lcm-url URL [--to-board CH,CH,...]\n"
-    "                          [--summary PATH] [--max-idle-s S]\n"
+    "                          [--latest-only CH,CH,...] [--summary PATH] [--max-idle-s S]\n"
     "  relays LCM datagrams in CRC-checked COBS frames (docs/link.md) between a serial line\n"
     "  (a tty or pty, set to raw mode, or a unix stream socket) and LCM; --to-board: the\n"
-    "  channels sent to the board (default MPIC_STATE,MPIC_CONFIG,MPIC_MODE)\n";
+    "  channels sent to the board (default MPIC_STATE,MPIC_CONFIG,MPIC_MODE); --latest-only:\n"
+    "  those whose frame still waiting for the line a newer message replaces (default\n"
+    "  MPIC_STATE; '' none)\n";
 
 volatile std::sig_atomic_t g_stop = 0;
 extern "C" void on_signal(int) { g_stop = 1; }
@@ -45,7 +47,7 @@ std::vector<std::string> split(const std::string& s) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string serial, url, to_board = "MPIC_STATE,MPIC_CONFIG,MPIC_MODE", summary;
+  std::string serial, url, to_board = "MPIC_STATE,MPIC_CONFIG,MPIC_MODE", latest_only = "MPIC_STATE", summary;
   double max_idle_s = 0.0;
   mpic::cli::ArgParser p;
   p.help({"-h", "--help"})
@@ -54,6 +56,7 @@ int main(int argc, char** argv) {
       .text("--lcm-url", &url)
       .required()
       .text("--to-board", &to_board)
+      .text("--latest-only", &latest_only)
       .text("--summary", &summary)
       .number("--max-idle-s", 0.0, 86400.0, &max_idle_s);
   const mpic::cli::Parse r = p.parse(argc, argv);
@@ -84,7 +87,7 @@ int main(int argc, char** argv) {
   }
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  mpic::bridge::SerialBridge bridge(lcm, fd, channels);
+  mpic::bridge::SerialBridge bridge(lcm, fd, channels, split(latest_only));
   const int rc = bridge.run(&g_stop, max_idle_s);
   close(fd);
   const std::string json = bridge.summary_json();

@@ -8,6 +8,7 @@
 #include <termios.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstring>
@@ -21,11 +22,15 @@ constexpr std::size_t kReadChunkBytes = 4096;
 constexpr int kPollSliceMs = 100;  ///< run(): how often the stop flag is looked at
 }  // namespace
 
-SerialBridge::SerialBridge(lcm::LCM& lcm, int fd, std::vector<std::string> to_board)
+SerialBridge::SerialBridge(lcm::LCM& lcm, int fd, std::vector<std::string> to_board,
+                           std::vector<std::string> latest_only)
     : lcm_(lcm),
       fd_(fd),
       datagram_(kMaxPacketBytes),
-      frame_(link::frame_max_bytes(kMaxPacketBytes)) {
+      frame_(link::frame_max_bytes(kMaxPacketBytes)),
+      latest_only_(std::move(latest_only)) {
+  const int flags = fcntl(fd_, F_GETFL);
+  if (flags >= 0) fcntl(fd_, F_SETFL, flags | O_NONBLOCK);
   for (const std::string& ch : to_board) {
     subs_.push_back(lcm_.subscribeFunction(
         ch, +[](const lcm::ReceiveBuffer* rb, const std::string& c, SerialBridge* self) { self->on_lcm(rb, c); },
@@ -73,26 +78,48 @@ void SerialBridge::on_lcm(const lcm::ReceiveBuffer* rb, const std::string& chann
   }
   ++datagram_seq_;
   const std::size_t f = link::encode_frame<kMaxPacketBytes>(datagram_.data(), m, frame_.data(), frame_.size());
-  if (f == 0 || !write_all(frame_.data(), f)) {
-    ++counters_.write_errors;
+  if (f == 0) {
+    ++counters_.too_large;
     return;
   }
-  ++counters_.frames_to_serial;
+  std::vector<std::uint8_t> bytes(frame_.begin(), frame_.begin() + static_cast<std::ptrdiff_t>(f));
+  bool replaced = false;
+  if (std::find(latest_only_.begin(), latest_only_.end(), channel) != latest_only_.end()) {
+    for (QueuedFrame& q : queue_) {
+      if (q.channel == channel && q.sent == 0) {  // not started: the newer one goes instead
+        q.bytes = std::move(bytes);
+        ++counters_.superseded;
+        replaced = true;
+        break;
+      }
+    }
+  }
+  if (!replaced) {
+    if (queue_.size() >= kMaxQueuedFrames) {
+      ++counters_.queue_full;
+      return;
+    }
+    queue_.push_back(QueuedFrame{channel, std::move(bytes), 0});
+  }
+  flush();
 }
 
-bool SerialBridge::write_all(const std::uint8_t* p, std::size_t n) {
-  while (n > 0) {
-    const ssize_t w = write(fd_, p, n);
+bool SerialBridge::flush() {
+  while (!queue_.empty()) {
+    QueuedFrame& q = queue_.front();
+    const ssize_t w = write(fd_, q.bytes.data() + q.sent, q.bytes.size() - q.sent);
     if (w < 0) {
       if (errno == EINTR) continue;
-      if (errno != EAGAIN && errno != EWOULDBLOCK) return false;
-      pollfd pf{fd_, POLLOUT, 0};
-      if (poll(&pf, 1, 1000) <= 0) return false;  // no room for a second: the line is stuck
-      continue;
+      if (errno == EAGAIN || errno == EWOULDBLOCK) return true;  // the line is full: later
+      ++counters_.write_errors;
+      queue_.pop_front();
+      return false;
     }
     counters_.bytes_out += w;
-    p += w;
-    n -= static_cast<std::size_t>(w);
+    q.sent += static_cast<std::size_t>(w);
+    if (q.sent < q.bytes.size()) return true;
+    ++counters_.frames_to_serial;
+    queue_.pop_front();
   }
   return true;
 }
@@ -101,11 +128,16 @@ int SerialBridge::run(const volatile std::sig_atomic_t* stop, double max_idle_s)
   using Clock = std::chrono::steady_clock;
   auto last = Clock::now();
   while (stop == nullptr || *stop == 0) {
-    pollfd fds[2] = {{fd_, POLLIN, 0}, {lcm_.getFileno(), POLLIN, 0}};
+    const short line_events = queue_.empty() ? POLLIN : static_cast<short>(POLLIN | POLLOUT);
+    pollfd fds[2] = {{fd_, line_events, 0}, {lcm_.getFileno(), POLLIN, 0}};
     const int r = poll(fds, 2, kPollSliceMs);
     if (r < 0 && errno != EINTR) return 1;
     bool active = false;
     if (r > 0 && (fds[0].revents & POLLNVAL) != 0) return 1;  // not an open line
+    if (r > 0 && (fds[0].revents & POLLOUT) != 0) {
+      flush();
+      active = true;
+    }
     if (r > 0 && (fds[0].revents & (POLLIN | POLLHUP | POLLERR)) != 0) {
       const long n = pump_serial();
       if (n < 0) return line_failed_ ? 1 : 0;  // an error, or the line's end
@@ -128,7 +160,8 @@ std::string SerialBridge::summary_json() const {
       {"packets_to_lcm", c.packets_to_lcm}, {"frames_to_serial", c.frames_to_serial},
       {"bad_cobs", c.bad_cobs},           {"bad_crc", c.bad_crc},
       {"overflows", c.overflows},         {"bad_datagrams", c.bad_datagrams},
-      {"too_large", c.too_large},         {"write_errors", c.write_errors}};
+      {"too_large", c.too_large},         {"write_errors", c.write_errors},
+      {"superseded", c.superseded},       {"queue_full", c.queue_full}};
   std::string s = "{";
   for (const auto& [k, v] : kv) s += std::string(s.size() > 1 ? ", " : "") + "\"" + k + "\": " + std::to_string(v);
   return s + "}\n";

@@ -3,12 +3,14 @@
 // own layers (mpic/link/). Frames from the board reach LCM on their channel with their
 // payload; LCM messages on the to-board channels reach the board as frames, the others do
 // not; corrupted frames and non-datagrams are counted and never published; the line's end
-// ends run().
+// ends run(); a full line queues frames without blocking, and a newer state replaces one that
+// waits (a socket pair the test stops reading).
 #include <gtest/gtest.h>
 
 #include <fcntl.h>
 #include <poll.h>
 #include <pty.h>
+#include <sys/socket.h>
 #include <termios.h>
 #include <unistd.h>
 
@@ -181,6 +183,92 @@ TEST(SerialBridge, RunEndsAtTheLinesEnd) {
   EXPECT_EQ(bridge.run(nullptr, 5.0), 0);
   EXPECT_EQ(bridge.counters().packets_to_lcm, 1);
   close(fds[0]);
+}
+
+/// One state per call, seq and utime advancing.
+mpic::joint_state_t numbered_state(std::int64_t seq) {
+  mpic::joint_state_t st{};
+  st.seq = seq;
+  st.utime = seq * 1000;
+  st.num_joints = 3;
+  return st;
+}
+
+TEST(SerialBridge, AFullLineNeverBlocksTheBridgeAndTheBoardGetsTheNewestState) {
+  // A board that does not read for a while (a slow line): the bridge keeps reading the board's
+  // frames, queues what the line does not take, and replaces a state that has not started to
+  // go out by the newer one; a configuration (not latest-only) is never replaced.
+  int fds[2];
+  ASSERT_EQ(socketpair(AF_UNIX, SOCK_STREAM, 0, fds), 0);
+  const int small = 4096;  // the kernel's floor may be larger; the loop below fills whatever it is
+  setsockopt(fds[0], SOL_SOCKET, SO_SNDBUF, &small, sizeof small);
+  setsockopt(fds[1], SOL_SOCKET, SO_RCVBUF, &small, sizeof small);
+  fcntl(fds[1], F_SETFL, fcntl(fds[1], F_GETFL) | O_NONBLOCK);
+  lcm::LCM lcm("memq://");
+  ASSERT_TRUE(lcm.good());
+  Sink sink;
+  lcm.subscribeFunction("MPIC_COMMAND", +[](const lcm::ReceiveBuffer* rb, const std::string& ch, Sink* self) {
+    self->on(rb, ch);
+  }, &sink);
+  mpic::bridge::SerialBridge bridge(lcm, fds[0], {"MPIC_STATE", "MPIC_CONFIG"});
+  std::int64_t seq = 0;
+  // States until the line is full and one waits (every publish returns: nothing blocks).
+  while (bridge.queued() < 1 && seq < 100000) {
+    const mpic::joint_state_t st = numbered_state(++seq);
+    lcm.publish("MPIC_STATE", &st);
+    while (lcm.handleTimeout(0) > 0) {
+    }
+  }
+  ASSERT_EQ(bridge.queued(), 1u) << "the line never filled";
+  const std::int64_t first_waiting = seq;
+  const Bytes config = {9, 8, 7};
+  lcm.publish("MPIC_CONFIG", config.data(), static_cast<unsigned>(config.size()));
+  for (int i = 0; i < 5; ++i) {
+    const mpic::joint_state_t st = numbered_state(++seq);
+    lcm.publish("MPIC_STATE", &st);
+  }
+  while (lcm.handleTimeout(0) > 0) {
+  }
+  // The waiting state: if it has not started, it was replaced (5 times); the configuration
+  // and at most one more state wait behind it.
+  const mpic::bridge::BridgeCounters& c = bridge.counters();
+  EXPECT_GE(c.superseded, 4);
+  EXPECT_LE(bridge.queued(), 3u);
+  EXPECT_EQ(c.queue_full, 0);
+  EXPECT_EQ(c.write_errors, 0);
+  // The board's own frame still comes through while the line to it is full.
+  write_bytes(fds[1], board_frame("MPIC_COMMAND", {4, 5}));
+  settle(bridge, lcm);
+  ASSERT_EQ(sink.got.size(), 1u);
+  // The board reads: every frame arrives whole, the configuration among them, and the last
+  // state it reads is the newest.
+  Board board;
+  for (int i = 0; i < 200 && (bridge.queued() > 0 || i < 3); ++i) {
+    board.read_from(fds[1]);
+    bridge.flush();
+  }
+  board.read_from(fds[1]);
+  EXPECT_EQ(bridge.queued(), 0u);
+  EXPECT_EQ(board.decoder.counters().bad_crc + board.decoder.counters().bad_cobs, 0u);
+  int configs = 0;
+  std::int64_t last_seq = 0;
+  for (const auto& [ch, payload] : board.received) {
+    if (ch == "MPIC_CONFIG") {
+      ++configs;
+      EXPECT_EQ(payload, config);
+      continue;
+    }
+    mpic::joint_state_t st{};
+    ASSERT_EQ(st.decode(payload.data(), 0, static_cast<int>(payload.size())), static_cast<int>(payload.size()));
+    EXPECT_GT(st.seq, last_seq);  // in order
+    last_seq = st.seq;
+  }
+  EXPECT_EQ(configs, 1);
+  EXPECT_EQ(last_seq, seq);
+  EXPECT_GE(first_waiting, 2);
+  EXPECT_EQ(static_cast<std::int64_t>(board.received.size()) + c.superseded, seq + 1);
+  close(fds[0]);
+  close(fds[1]);
 }
 
 TEST(SerialBridge, OpenLineSaysWhyItFails) {

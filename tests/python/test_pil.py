@@ -7,6 +7,7 @@ node_wake_ns), for both cores and both shapes of the paper's scenarios."""
 from __future__ import annotations
 
 import csv
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -71,14 +72,77 @@ def test_the_image_closes_the_loop_as_the_host_node_does(tmp_path, preset, name,
         cols = list(csv.DictReader(f))
     compute = [int(r["compute_ns"]) for r in cols]
     assert all(5_000 < c < 400_000 for c in compute), compute[:5]
+    # One instruction count per tick whatever the data: every tick after the first (the one that
+    # brings the configuration into force) within two SysTick ticks (80 instructions, 0.3 % of
+    # a tick: the 40-instruction tick's quantisation of each end, docs/link.md).
+    assert max(compute[1:]) - min(compute[1:]) <= 80, sorted(set(compute))
     # The image's own timing line (instructions) and stack: each part nonzero, the tick within
     # the response, and the painted stack's high-water mark below three quarters of its size.
     timing = pil["target_timing"]
     for part in hil.PIL_TIMING_PARTS:
-        assert 0 < timing[part]["min_instructions"] <= timing[part]["max_instructions"], timing
+        if part != "release":  # lockstep: no timer, no release
+            assert 0 < timing[part]["min_instructions"] <= timing[part]["max_instructions"], timing
+    assert timing["release"]["max_instructions"] == 0
     assert timing["tick"]["max_instructions"] < timing["response"]["min_instructions"]
+    # The tick's parts (the ticks that ran the step): validation, law and limits inside it.
+    parts = sum(timing[p]["min_instructions"] for p in ("validate", "step", "limits"))
+    assert parts <= timing["tick"]["max_instructions"] <= parts + 3 * 40 + 1_000, timing
+    assert timing["step"]["max_instructions"] - timing["step"]["min_instructions"] <= 40, timing
     assert abs(timing["tick"]["max_instructions"] - max(compute)) <= 40  # the same SysTick
     assert 0 < timing["stack_used_bytes"] < 0.75 * timing["stack_size_bytes"]
+
+
+@needs_netns
+@pytest.mark.parametrize("preset", hil.PIL_PRESETS)
+def test_every_experiment_on_the_image_meets_its_criteria_and_is_the_hil_run_byte_for_byte(tmp_path, preset):
+    """The paper's seven experiments over their 2-s criteria windows: controlled by the image,
+    each meets its scenario's criteria, and its trajectory.csv is the lockstep HIL run's (the
+    fixed-point host node) byte for byte: the whole loop is bit-exact between target and host."""
+    from mpic_ref import engines, runio
+    names = list(scenarios.SCENARIOS)
+    s = engines.Settings(rate_hz=1000.0, duration_s=2.0, preset=preset, jobs=1)
+    pil = engines.run_scenarios("pil", names, s, {n: tmp_path / "pil" / n for n in names}, compared=False)
+    s_host = dataclasses.replace(s, transport="inproc")
+    host = engines.run_scenarios("hil", names, s_host, {n: tmp_path / "hil" / n for n in names}, compared=False)
+    for n in names:
+        failed = [c.name for c in pil[n].criteria if not c.passed]
+        assert not failed, (n, failed)
+        a, b = tmp_path / "pil" / n / "trajectory.csv", tmp_path / "hil" / n / "trajectory.csv"
+        runio.write_trajectory(pil[n].window, a)
+        runio.write_trajectory(host[n].window, b)
+        assert a.read_bytes() == b.read_bytes(), n
+        assert len(a.read_text().splitlines()) == 2002  # header + 0 .. 2 s at 1 kHz
+
+
+@needs_netns
+def test_the_image_in_real_time_ticks_on_its_timer_at_the_configured_rate(tmp_path):
+    """--mode realtime: the image's loop ticks at the releases of its board timer (TIMER0 at the
+    configuration's rate, the clock SysTick's), with the latest state that came since the last
+    tick; the plant runs on the wall clock. What the run can show whatever the machine's load:
+    it completes, the bridge neither blocks nor loses a frame to a full queue, the image ticks
+    at the configured period on its own clock (mean of the telemetry window), the timing line
+    has the release latency, and commands come back. (How many periods lack a fresh command
+    depends on how fast QEMU's UART model carries the states: docs/link.md, "Real time".)"""
+    sc = scenarios.get("fig12")
+    rate_hz = 500.0
+    _, info = hil.run_hil(sc, rate_hz, 0.5, 2, tmp_path, target="cortex-m4", mode="realtime")
+    assert info["mode"] == "realtime"
+    bridge = info["bridge"]
+    assert bridge["write_errors"] == 0 and bridge["queue_full"] == 0, bridge
+    assert bridge["bad_crc"] == bridge["bad_cobs"] == 0
+    tel = telemetry_messages(tmp_path / "run.lcmlog")
+    assert tel, "the image sent telemetry"
+    last = tel[-1]
+    assert last["configs_accepted"] == 1
+    period_us = 1e6 / rate_hz
+    # Before the configuration the image ticks at its default 1 kHz: the windows that began
+    # with the configuration in force.
+    windows = [b["period_mean_us"] for a, b in zip(tel, tel[1:]) if a["config_seq"] > 0 and b["period_mean_us"] > 0]
+    assert windows and all(abs(p - period_us) < 0.1 * period_us for p in windows), \
+        [t["period_mean_us"] for t in tel]
+    timing = info["target_timing"]
+    assert timing["release"]["max_instructions"] > 0
+    assert info["plant"]["commands"] > 0
 
 
 @pytest.mark.parametrize("preset", hil.PIL_PRESETS)
@@ -95,13 +159,16 @@ def test_the_state_path_of_every_image_is_integer_only(preset):
         for nv in range(3):
             elf, _ = hil.pil_image(preset, n, nv)
             code = tc.disassembly(tools["objdump"], str(elf))
-            roots = [f for f in code if "8on_state" in f or "12receive_byte" in f]
-            assert len(roots) == 2, roots
+            roots = [f for f in code if "8on_state" in f or "12receive_byte" in f or "10on_release" in f]
+            assert len(roots) == 3, roots
             reach = tc.reachable_functions(code, roots)
             assert not tc.integer_only_problems(code, reach, "state path"), elf.name
             assert not [f for f in reach if "ldivmod" in f], elf.name
-            tick = [f for f in reach if "ControlLoop" in f and "4tick" in f]
+            # The loop's tick (inlined into the image's tick_and_send, or out of line) and the
+            # control law's stages are on it.
+            tick = [f for f in reach if ("ControlLoop" in f and "4tick" in f) or "13tick_and_send" in f]
             assert tick, "the loop's tick is on the path"
+            assert [f for f in reach if "12hierarchical" in f or "14first_approach" in f], "the law is on the path"
             assert not [f for f in reach if "9configure" in f or "telemetry" in f], elf.name
 
 
@@ -109,8 +176,10 @@ def test_pil_arguments(tmp_path):
     sc = scenarios.get("fig12")
     with pytest.raises(hil.HilError, match="must be one of"):
         hil.run_hil(sc, 1000.0, 0.01, 2, tmp_path, target="cortex-m7")
-    with pytest.raises(hil.HilError, match="lockstep, fixed point"):
-        hil.run_hil(sc, 1000.0, 0.01, 2, tmp_path, target="cortex-m4", mode="realtime")
+    with pytest.raises(hil.HilError, match="lockstep or real time, fixed point"):
+        hil.run_hil(sc, 1000.0, 0.01, 2, tmp_path, target="cortex-m4", mode="triggered")
+    with pytest.raises(hil.HilError, match="lockstep or real time, fixed point"):
+        hil.run_hil(sc, 1000.0, 0.01, 2, tmp_path, target="cortex-m4", scalar="float")
     with pytest.raises(hil.HilError, match="no PIL image of 7 joints"):
         hil.pil_image("cortex-m4", 7, 0)
     for n in range(2, 7):  # every shape of the host node has its image

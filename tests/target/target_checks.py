@@ -61,8 +61,8 @@ IMAGES = {
     "step": {"elf": "step_elf", "objects": "step_objects", "what": "control step"},
 }
 # The step image's roots must reach the controller's step (a mangled-name test: the member
-# functions step/compute of mpic::control::Controller<...>).
-CONTROLLER_STEP = re.compile(r"^_ZN4mpic7control10ControllerI.*E(4step|7compute)E")
+# functions step, step_marked<Marks>, compute<Marks> of mpic::control::Controller<...>).
+CONTROLLER_STEP = re.compile(r"^_ZN4mpic7control10ControllerI.*E(4step|11step_marked|7compute)[EI]")
 
 # ---- symbols the image must not contain ----------------------------------------------------
 FORBIDDEN_SYMBOLS = [

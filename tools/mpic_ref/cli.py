@@ -425,6 +425,55 @@ configurations; a progress line on stderr while it runs.
 Exit status: 0 all bars pass, 1 a bar fails, 2 bad arguments or no firmware library."""
 
 
+DEMO_PIL_PRESET = "cortex-m4"
+
+
+def _demo_pil(out: Path, settings: engines.Settings, names: list[str]):
+    """The demo's second part: the same experiments controlled by the Cortex-M4 image under
+    QEMU (the 2-s criteria window of each, lockstep), each judged by its criteria and its
+    trajectory.csv against the HIL run's byte for byte. Returns
+    (table, all passed), or None (said why) where processor in the loop cannot run."""
+    import shutil
+    why = None
+    if not hil.can_make_netns():
+        why = "no private network namespace can be made here (root needed)"
+    elif shutil.which(hil.QEMU) is None:
+        why = f"{hil.QEMU} is not installed"
+    else:
+        try:
+            hil.pil_image(DEMO_PIL_PRESET, 6, 1)
+        except hil.HilError as exc:
+            why = str(exc)
+    if why is not None:
+        print(f"\nCortex-M4 image in the loop: skipped ({why})", flush=True)
+        return None
+    s = engines.Settings(rate_hz=settings.rate_hz, duration_s=settings.window_s, substeps=settings.substeps,
+                         scalar=DEFAULT_SCALAR, mode="lockstep", preset=DEMO_PIL_PRESET, jobs=settings.jobs)
+    print(f"\nThe same experiments controlled by the {DEMO_PIL_PRESET} image under QEMU (processor in "
+          f"the loop, lockstep): {len(names)} scenarios x {s.duration_s:g} s, each against the HIL run's "
+          "trajectory ...", flush=True)
+    dirs = {n: out / "pil" / n for n in names}
+    # Judged by the scenarios' criteria; the agreement is the HIL run's trajectory itself (which
+    # the HIL part compared with the firmware engine), so no firmware-engine runs compete here.
+    results = engines.run_scenarios("pil", names, s, dirs, compared=False)
+    rows, ok = [], True
+    for n, res in results.items():
+        extra = {"criteria_window_s": s.window_s, "wall_time_s": res.wall_s, **res.extra}
+        # No plots: a trajectory identical to the HIL run's has the HIL run's plots.
+        runio.write_run(res.window, dirs[n], "pil", res.criteria, plots=False, extra=extra)
+        same = (dirs[n] / "trajectory.csv").read_bytes() == (out / n / "trajectory.csv").read_bytes()
+        ok = ok and res.passed and same
+        tick = (res.info.get("target_timing") or {}).get("tick", {})
+        rows.append([n, res.scenario.law, report.verdict(res.passed),
+                     "identical" if same else "DIFFERENT",
+                     f"{tick.get('min_instructions', 0):,}-{tick.get('max_instructions', 0):,}",
+                     f"{engines.ENGINES['pil'].steps_per_s(res):.0f}"])
+    t3 = report.table(rows, ["scenario", "law", "criteria", "trajectory.csv vs HIL", "tick [instructions]",
+                             "states/s"])
+    print(t3)
+    return t3, ok
+
+
 def cmd_demo(a) -> int:
     """Every scenario (10 s for boundedness, criteria on the first 2 s), a table, results/.
     --engine hil (default): through host-in-the-loop in lockstep, each run also compared with
@@ -446,8 +495,15 @@ def cmd_demo(a) -> int:
         runio.write_run(res.window, out / n, a.engine, res.criteria, plots=not a.no_plots, extra=extra)
     t1, t2 = report.demo_tables(results)
     print(t1 + "\n\n" + t2)
-    report.write_demo_report(out, report.demo_report(a.engine, settings, results, t1, t2))
+    text = report.demo_report(a.engine, settings, results, t1, t2)
     all_ok = all(res.passed for res in results.values())
+    if a.engine == "hil":
+        pil = _demo_pil(out, settings, names)
+        if pil is not None:
+            t3, pil_ok = pil
+            all_ok = all_ok and pil_ok
+            text += report.demo_pil_report(t3)
+    report.write_demo_report(out, text)
     print(f"\n{'all criteria PASS' if all_ok else 'some criteria FAIL'}; "
           f"wrote {out}/report.md and {out}/<scenario>/ in {time.perf_counter() - t0:.0f} s")
     return 0 if all_ok else 1
@@ -488,17 +544,17 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--scalar", choices=SCALARS, default=None,
                    help=f"firmware build (--engine firmware or hil; default {DEFAULT_SCALAR})")
     s.add_argument("--mode", choices=hil.MODES, default=None,
-                   help="--engine hil: lockstep (deterministic, as fast as possible; default), "
+                   help="--engine hil or pil: lockstep (deterministic, as fast as possible; default), "
                         "realtime (wall clock, the firmware runs its own periodic loop) or triggered "
                         "(wall clock, the firmware ticks on each state's arrival, a watchdog when "
-                        "none comes)")
+                        "none comes; not with pil)")
     s.add_argument("--transport", choices=hil.TRANSPORTS, default=None,
                    help="--engine hil: netns (two processes, UDP multicast inside a private "
                         "network namespace; needs root), inproc (one process over memq://, "
                         "lockstep only), auto (netns if possible; default)")
     s.add_argument("--preset", choices=hil.PIL_PRESETS, default=None,
                    help="--engine pil: the cross preset whose Cortex-M image runs under QEMU "
-                        f"(default {hil.PIL_PRESETS[0]}; lockstep, fixed point)")
+                        f"(default {hil.PIL_PRESETS[0]}; fixed point; --mode lockstep or realtime)")
     s.add_argument("--timeout-periods", type=_positive(int), default=None, metavar="K",
                    help="--engine hil: no valid state for K control periods -> safe mode "
                         f"(default {hil.TIMEOUT_PERIODS}; a real-time run on a loaded, non-real-time "

@@ -46,8 +46,9 @@ class Command:
 
 
 COMMANDS: dict[str, Command] = {c.name: c for c in (
-    Command("demo", "the main job: run the paper's experiments through host-in-the-loop, print "
-                    "the summary table, write plots and a report under results/",
+    Command("demo", "the main job: run the paper's experiments through host-in-the-loop, then "
+                    "controlled by the Cortex-M4 image under QEMU; print the summary tables, write "
+                    "plots and a report under results/",
             engines=("hil", "reference"), default_engine="hil"),
     Command("sim", "run one scenario, e.g. `sim --scenario fig7 --engine reference --out DIR` "
                    "(--engine firmware: the C++ controller in the loop; --engine hil: the plant "

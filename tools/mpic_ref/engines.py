@@ -162,10 +162,17 @@ def _hil_lines(r: Result) -> list[str]:
                        f"serial bridge: {b.get('packets_to_lcm', '?')} packets from the board, "
                        f"{b.get('frames_to_serial', '?')} frames to it, "
                        f"{int(b.get('bad_crc', 0)) + int(b.get('bad_cobs', 0))} bad frames"]
-    return [plant,
-            f"firmware (its last logged telemetry, t = {int(tel.get('utime', 0)) / 1e6:g} s): "
-            f"{tel.get('steps', '?')} steps, {rejected} states rejected, "
-            f"{tel.get('timeouts', '?')} timeouts, faults 0x{int(tel.get('faults', 0)):x}"]
+    lines = [plant,
+             f"firmware (its last logged telemetry, t = {int(tel.get('utime', 0)) / 1e6:g} s): "
+             f"{tel.get('steps', '?')} steps, {rejected} states rejected, "
+             f"{tel.get('timeouts', '?')} timeouts, faults 0x{int(tel.get('faults', 0)):x}"]
+    if r.info["mode"] != "lockstep":
+        b = r.info.get("bridge")
+        link = f", {b.get('superseded', 0)} states superseded on the serial link" if b else ""
+        lines.append(f"real time: {p.get('periods_without_fresh_command', '?')} of {p.get('steps', '?')} "
+                     f"plant periods without a fresh command, {tel.get('overruns', '?')} firmware "
+                     f"overruns{link}")
+    return lines
 
 
 ENGINES: dict[str, Engine] = {e.name: e for e in (
@@ -186,7 +193,8 @@ ENGINES: dict[str, Engine] = {e.name: e for e in (
            steps_per_s=lambda r: r.info["plant"].get("steps_per_s", float("nan")),
            errors=(hil.HilError, ValueError, firmware.FirmwareLibraryError),
            compare_with="firmware", compare_what="the firmware-engine run", in_pool=False,
-           files="trajectory.csv, target.csv, summary.json, run.lcmlog", normalised_out=True),
+           files="trajectory.csv, target.csv, summary.json, run.lcmlog", normalised_out=True,
+           judge_agreement=lambda r: r.settings.mode == "lockstep"),
 )}
 assert set(ENGINES) == set(commands.ENGINES)
 
@@ -283,9 +291,10 @@ def judge(res: Result, baseline: Result | None, compared: sim.Run | None) -> Non
 
 
 def run_scenarios(engine: str, names: list[str], settings: Settings,
-                  out_dirs: dict[str, Path] | None = None, judged: bool = True) -> dict[str, Result]:
-    """Run the scenarios on the engine; judged: also their baselines (same engine) and the
-    runs they are compared with, and judge each of names. out_dirs: the HIL engine's
+                  out_dirs: dict[str, Path] | None = None, judged: bool = True,
+                  compared: bool = True) -> dict[str, Result]:
+    """Run the scenarios on the engine; judged: also their baselines (same engine) and (if
+    compared) the runs they are compared with, and judge each of names. out_dirs: the HIL engine's
     directory per scenario (its LCM log and working files); a baseline that has none gets
     <first scenario's directory>/hil/baseline_<name>. Returns {name: Result} for names."""
     eng = ENGINES[engine]
@@ -299,7 +308,7 @@ def run_scenarios(engine: str, names: list[str], settings: Settings,
         first = dirs[names[0]]
         for n in every:
             dirs.setdefault(n, Path(first) / "hil" / f"baseline_{n}")
-    compare = names if judged and eng.compare_with else []
+    compare = names if judged and compared and eng.compare_with else []
     runs, refs = _run_all(eng, every, compare, settings, dirs)
     if judged:
         for n in names:

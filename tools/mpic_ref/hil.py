@@ -189,17 +189,20 @@ def pil_image(preset: str, n: int, nv: int, build_dir: Path = DEFAULT_BUILD) -> 
                    f"(the images: {shapes}; firmware/app/CMakeLists.txt, MPIC_PIL_SHAPES)")
 
 
-def qemu_pil_command(elf: Path, manifest: dict, socket: Path, semihost_log: Path) -> list[str]:
+def qemu_pil_command(elf: Path, manifest: dict, socket: Path, semihost_log: Path,
+                     realtime: bool = False) -> list[str]:
     """QEMU running a PIL image, its UART0 a unix socket server that waits for the bridge, its
-    semihosting console (the timing lines) into semihost_log."""
+    semihosting console (the timing lines) into semihost_log; realtime: the image's real-time
+    mode (its semihosting command line says `realtime`)."""
+    args = ",arg=mpic_pil,arg=realtime" if realtime else ""
     return [QEMU, "-M", manifest["qemu_machine"], "-cpu", manifest["qemu_cpu"], "-display", "none",
             "-monitor", "none", "-nic", "none", "-serial", f"unix:{socket},server=on,wait=on",
             "-chardev", f"file,id=semihost,path={semihost_log}",
-            "-semihosting-config", "enable=on,target=native,chardev=semihost",
+            "-semihosting-config", f"enable=on,target=native,chardev=semihost{args}",
             "-icount", f"shift={QEMU_ICOUNT_SHIFT}", "-kernel", str(elf)]
 
 
-PIL_TIMING_PARTS = ("decode", "tick", "encode", "response")
+PIL_TIMING_PARTS = ("decode", "validate", "step", "limits", "tick", "encode", "response", "release")
 
 
 def pil_timing(semihost_log: Path) -> dict | None:
@@ -298,8 +301,17 @@ def _netns_inner(args: dict) -> int:
         import time
         sock = Path(args["qemu_socket"])
         sock.unlink(missing_ok=True)
+        # QEMU's I/O thread hands each received byte to its vCPU thread (the UART holds one
+        # byte): with all of QEMU's threads on one CPU, and the bridge and the plant on the
+        # others, that hand-off takes no cross-CPU wake-up, which doubles the link's
+        # throughput (docs/link.md, "Measured").
+        cpus = sorted(os.sched_getaffinity(0))
+        qemu_cpus = {cpus[-1]} if len(cpus) >= 2 else set(cpus)
         with open(args["qemu_log"], "w") as qemu_log:  # the child keeps its own descriptor
-            qemu = subprocess.Popen(args["qemu_cmd"], stdout=qemu_log, stderr=subprocess.STDOUT)
+            qemu = subprocess.Popen(args["qemu_cmd"], stdout=qemu_log, stderr=subprocess.STDOUT,
+                                    preexec_fn=lambda: os.sched_setaffinity(0, qemu_cpus))
+        if len(cpus) >= 2:
+            os.sched_setaffinity(0, set(cpus[:-1]))  # this runner, the bridge and the plant
         t_end = time.monotonic() + PIL_SOCKET_WAIT_S
         while not sock.exists() and qemu.poll() is None and time.monotonic() < t_end:
             time.sleep(0.02)
@@ -448,9 +460,10 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
     pil = None
     if target is not None:
         import shutil
-        if mode != "lockstep" or scalar != "fixed" or faults is not None or node_restart is not None:
-            raise HilError("processor in the loop runs lockstep, fixed point, without faults or a "
-                           "firmware restart (the image's real-time mode is not built yet)")
+        if mode not in ("lockstep", "realtime") or scalar != "fixed" or faults is not None \
+                or node_restart is not None:
+            raise HilError("processor in the loop runs lockstep or real time, fixed point, without "
+                           "faults or a firmware restart")
         if transport == "inproc":
             raise HilError("processor in the loop needs the two-process run (--transport netns, root)")
         if shutil.which(QEMU) is None:
@@ -522,7 +535,8 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
                  "node_log": str(work / "firmware_node.log"), "node_restart": node_restart,
                  "plant_restart": plant_restart}
         if pil is not None:
-            inner.update(qemu_cmd=qemu_pil_command(pil[0], pil[1], work / "uart0.sock", work / "semihost.log"),
+            inner.update(qemu_cmd=qemu_pil_command(pil[0], pil[1], work / "uart0.sock", work / "semihost.log",
+                                                   realtime=mode == "realtime"),
                          qemu_socket=str(work / "uart0.sock"), qemu_log=str(work / "qemu.log"))
         if plant_restart is not None:
             first = dict(spec, log_path=str(work / "plant_before_restart.lcmlog"),

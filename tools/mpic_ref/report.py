@@ -102,6 +102,19 @@ def demo_report(engine: str, settings, results: dict, t1: str, t2: str) -> str:
     return "\n".join(lines)
 
 
+def demo_pil_report(t3: str) -> str:
+    """The demo report's section on the Cortex-M4 image in the loop."""
+    return "\n".join([
+        "## The Cortex-M4 image in the loop", "",
+        "The same experiments over their 2-s criteria windows, controlled by the firmware's "
+        "Cortex-M4 image (`firmware/app/`, fixed point) under QEMU (`-icount shift=0`), its UART "
+        "bridged to LCM by `mpic_serial_bridge` (processor in the loop, lockstep: docs/link.md). "
+        "`trajectory.csv vs HIL` compares `pil/<scenario>/trajectory.csv` with the HIL run's "
+        "`<scenario>/trajectory.csv` byte for byte; the tick is the image's instructions per "
+        "control tick (SysTick under QEMU's instruction clock, to 40 instructions).", "",
+        "```", t3, "```", ""])
+
+
 def write_demo_report(out: Path, text: str) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     path = out / "report.md"

@@ -25,7 +25,7 @@ set(MPIC_MPS2_LINKER_SCRIPT "${CMAKE_CURRENT_SOURCE_DIR}/mps2.ld")
 # Also for the images linked elsewhere with mpic_board_mps2_link_options() (firmware/app/).
 set(MPIC_MPS2_LINKER_SCRIPT "${MPIC_MPS2_LINKER_SCRIPT}" PARENT_SCOPE)
 
-add_library(mpic_board_mps2 OBJECT startup.cpp semihosting.cpp systick.cpp uart.cpp)
+add_library(mpic_board_mps2 OBJECT startup.cpp semihosting.cpp systick.cpp timer.cpp uart.cpp)
 target_include_directories(mpic_board_mps2 PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 mpic_target_warnings(mpic_board_mps2)
 

@@ -22,6 +22,18 @@ std::uint32_t call(Operation op, const void* argument) {
 
 void write0(const char* text) { call(Operation::kWrite0, text); }
 
+bool command_line(char* buffer, std::uint32_t size) {
+  if (size == 0) return false;
+  buffer[0] = '\0';
+  std::uint32_t block[2] = {reinterpret_cast<std::uint32_t>(buffer), size};  // {buffer, length}
+  if (call(Operation::kGetCmdline, block) != 0) {
+    buffer[0] = '\0';
+    return false;
+  }
+  buffer[size - 1] = '\0';
+  return true;
+}
+
 void exit(std::uint32_t status) {
   const std::uint32_t block[2] = {kAdpStoppedApplicationExit, status};
   call(Operation::kExitExtended, block);

@@ -57,6 +57,12 @@ MPIC_STAGE void joint_torque(const StepData<S, N, NV>& d, Vec<Torque<S>, N>& tau
   }
 }
 
+/// The marks of Controller::step_marked: Marks::before_limits() is called once a step, after
+/// the law's torque and before the limits (apply_limits). This one does nothing.
+struct NoStepMarks {
+  static void before_limits() {}
+};
+
 template <typename Scalar, int N, int NV>
 class Controller {
   static_assert(model::kMinJoints <= N && N <= model::kMaxJoints, "2..6 joints");
@@ -108,9 +114,14 @@ class Controller {
 
   /// One control step with the slew-rate memory. Applies a pending configuration first.
   /// The sample must be finite (the loop's sample gate and the C ABI check it).
-  void step(const Sample& s, Command& out) {
+  void step(const Sample& s, Command& out) { step_marked<NoStepMarks>(s, out); }
+
+  /// The same, calling Marks::before_limits() between the law and the limits (a target's
+  /// timer reads: docs/link.md, "The image").
+  template <typename Marks>
+  void step_marked(const Sample& s, Command& out) {
     apply_pending();
-    compute(s, out, &memory_);
+    compute<Marks>(s, out, &memory_);
     if (params_.active()) {
       memory_.last_tau_Nm = out.tau_Nm;
       memory_.valid = true;
@@ -120,7 +131,7 @@ class Controller {
   /// The same computation with no memory carried (no slew-rate limit state).
   void evaluate(const Sample& s, Command& out) {
     apply_pending();
-    compute(s, out, nullptr);
+    compute<NoStepMarks>(s, out, nullptr);
   }
 
   /// Forget the slew-rate memory (the next step is not slew-limited against the past).
@@ -134,6 +145,7 @@ class Controller {
   const Params& params() const { return params_.value(); }
 
  private:
+  template <typename Marks>
   void compute(const Sample& s, Command& out, const SlewMemory<Scalar, N>* memory) {
     out.status = rejected_ ? std::uint32_t{kStatusConfigRejected} : 0u;
     out.level_rank[0] = out.level_rank[1] = 0;
@@ -164,6 +176,7 @@ class Controller {
     out.level_rank[1] = ranks.level[1];
     joint_torque(d, out.tau_Nm);
     out.status |= flag(!d.m_ok | (d.rank_e < full_rank_of(p.pts[kEndEffector<NV>])), kStatusNearSingular);
+    Marks::before_limits();
     apply_limits(p, memory, out.tau_Nm, out.status);
     if constexpr (!std::is_floating_point_v<Scalar>) out.status |= flag(fx::overflowed(), kStatusSaturated);
   }

@@ -44,6 +44,13 @@
 
 namespace mpic::loop {
 
+/// The marks of ControlLoop::tick_marked (with those of Controller::step_marked). These do
+/// nothing.
+struct NoTickMarks : control::NoStepMarks {
+  static void before_step() {}
+  static void after_step() {}
+};
+
 template <typename Scalar, int N, int NV>
 class ControlLoop {
  public:
@@ -59,6 +66,12 @@ class ControlLoop {
   static constexpr int kVirtual = NV;
 
   explicit ControlLoop(LoopOptions options = LoopOptions{}) : options_(options) {}
+
+  /// The options, chosen before the first tick (a target that reads its mode at start-up, with
+  /// the loop in static storage). Ignored once the loop has ticked.
+  void set_options(LoopOptions options) {
+    if (counters_.ticks == 0) options_ = options;
+  }
 
   // ---------------------------------------------------------------- configuration path
   /// Validate a configuration request (version, loop settings, the controller's checks, the
@@ -98,6 +111,14 @@ class ControlLoop {
   /// One tick at loop time now_in_us [us] with the fresh sample (or null if none arrived
   /// since the last tick). Fills `out` and says whether it is a command to publish.
   Outcome tick(std::int64_t now_in_us, const Sample* fresh, Command& out) {
+    return tick_marked<NoTickMarks>(now_in_us, fresh, out);
+  }
+
+  /// The same, calling Marks::before_step() and Marks::after_step() around the control step
+  /// (and, through it, Marks::before_limits()) when the tick runs one: a target's timer reads
+  /// that split the tick into validation (1-5), law, limits and the rest (6).
+  template <typename Marks>
+  Outcome tick_marked(std::int64_t now_in_us, const Sample* fresh, Command& out) {
     ++counters_.ticks;
     out = Command{0, linalg::Vec<Torque, N>::zero(), 0u, 0u};
     const bool sample_clock = options_.sample_clock;
@@ -153,7 +174,9 @@ class ControlLoop {
       return Outcome::kCommand;
     }
     typename Ctl::Command cmd{};
-    ctl_.step(gate_.sample(), cmd);
+    Marks::before_step();
+    ctl_.template step_marked<Marks>(gate_.sample(), cmd);
+    Marks::after_step();
     ++counters_.steps;
     const bool saturated = (cmd.status & control::kStatusSaturated) != 0u;
     if (supervisor_.after_step(saturated, s.saturation_steps, counters_)) {
