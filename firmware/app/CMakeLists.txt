@@ -1,7 +1,8 @@
 # The processor-in-the-loop application images (docs/link.md, "The image"): the control loop
 # with its controller in static storage, speaking the project's LCM messages over UART0 in the
 # serial link's frames. Cross builds only. One image per shape (N, NV):
-#   mpic_pil_n<N>_v<NV>.elf
+#   mpic_pil_n<N>_v<NV>.elf   for QEMU (semihosting: the mode word and the timing lines)
+#   mpic_board_n<N>_v<NV>.elf standalone, for a board (no semihosting, real time from reset)
 # and ${CMAKE_BINARY_DIR}/mpic_pil.json, the manifest through which the host tools find them.
 #
 # The stack: 8 KiB. Its measured high-water mark over the paper's scenarios, configuration
@@ -51,33 +52,51 @@ add_library(mpic_lcmtypes_c STATIC ${_c_sources})
 # SYSTEM: the generated code and LCM's core types are not held to the project's warnings.
 target_include_directories(mpic_lcmtypes_c SYSTEM PUBLIC "${_gen}" "${_lcm_include}")
 
-# Every shape the host node has: N = 2..6 joints, NV = 0..2 virtual end-points.
-set(MPIC_PIL_SHAPES "")
-foreach(n RANGE 2 6)
-  foreach(nv RANGE 0 2)
-    list(APPEND MPIC_PIL_SHAPES ${n}:${nv})
-  endforeach()
-endforeach()
-set(_manifest_images "")
-foreach(shape IN LISTS MPIC_PIL_SHAPES)
-  string(REPLACE ":" ";" shape "${shape}")
-  list(GET shape 0 n)
-  list(GET shape 1 nv)
-  set(name mpic_pil_n${n}_v${nv})
+# One image: the shape (n, nv), the board library (with or without semihosting) and the mode
+# it starts in without a semihosting command line (0 lockstep, 1 real time); its manifest entry
+# is appended to the list variable `entries`.
+function(mpic_pil_image name n nv board realtime entries)
   add_executable(${name} pil_image.cpp)
-  target_compile_definitions(${name} PRIVATE MPIC_PIL_JOINTS=${n} MPIC_PIL_VIRTUAL=${nv})
-  target_link_libraries(${name} PRIVATE mpic_board_mps2 mpic_bench_report mpic_lcmtypes_c mpic::model)
+  target_compile_definitions(${name} PRIVATE MPIC_PIL_JOINTS=${n} MPIC_PIL_VIRTUAL=${nv}
+                                             MPIC_PIL_REALTIME=${realtime})
+  target_link_libraries(${name} PRIVATE ${board} mpic_bench_report mpic_lcmtypes_c mpic::model)
   mpic_target_warnings(${name})
   mpic_board_mps2_link_options(${name})
   target_link_options(${name} PRIVATE "LINKER:--defsym=STACK_SIZE=${MPIC_PIL_STACK_BYTES}")
-  string(APPEND _manifest_images "    {\"joints\": ${n}, \"virtual\": ${nv}, \"elf\": \"$<TARGET_FILE:${name}>\"},\n")
+  set(_e "${${entries}}")
+  string(APPEND _e "    {\"joints\": ${n}, \"virtual\": ${nv}, \"elf\": \"$<TARGET_FILE:${name}>\"},\n")
+  set(${entries} "${_e}" PARENT_SCOPE)
+endfunction()
+
+# The emulator's images, every shape the host node has (N = 2..6 joints, NV = 0..2 virtual
+# end-points): mpic_pil_n<N>_v<NV>.elf, semihosting on (the mode word, the timing lines).
+set(_manifest_images "")
+foreach(n RANGE 2 6)
+  foreach(nv RANGE 0 2)
+    mpic_pil_image(mpic_pil_n${n}_v${nv} ${n} ${nv} mpic_board_mps2 0 _manifest_images)
+  endforeach()
 endforeach()
-string(REGEX REPLACE ",\n$" "\n" _manifest_images "${_manifest_images}")
+# Standalone images for a board without a debugger (no semihosting; real time from reset):
+# mpic_board_n<N>_v<NV>.elf for the shapes of MPIC_BOARD_SHAPES ("N:NV;..."; default the
+# paper's 6-joint shape, a user adds theirs: -DMPIC_BOARD_SHAPES="6:1;4:0").
+set(MPIC_BOARD_SHAPES "6:1" CACHE STRING "shapes N:NV of the standalone board images")
+set(_manifest_board "")
+foreach(shape IN LISTS MPIC_BOARD_SHAPES)
+  string(REPLACE ":" ";" shape "${shape}")
+  list(GET shape 0 n)
+  list(GET shape 1 nv)
+  mpic_pil_image(mpic_board_n${n}_v${nv} ${n} ${nv} mpic_board_mps2_standalone 1 _manifest_board)
+endforeach()
+foreach(v IN ITEMS _manifest_images _manifest_board)
+  string(REGEX REPLACE ",\n$" "\n" ${v} "${${v}}")
+endforeach()
 file(GENERATE OUTPUT "${CMAKE_BINARY_DIR}/mpic_pil.json" CONTENT "{
   \"cpu\": \"${MPIC_CPU}\",
   \"qemu_machine\": \"${MPIC_QEMU_MACHINE}\",
   \"qemu_cpu\": \"${MPIC_CPU}\",
   \"images\": [
-${_manifest_images}  ]
+${_manifest_images}  ],
+  \"board_images\": [
+${_manifest_board}  ]
 }
 ")

@@ -4,7 +4,8 @@
 // LCM over UART0 in the serial link's frames (mpic/link/); a host bridge (mpic_serial_bridge)
 // makes it one more LCM peer, so that mpic_plant runs unchanged.
 //
-// Two modes, chosen at start-up by the semihosting command line:
+// Two modes, chosen at start-up by the semihosting command line (a standalone image, built
+// without semihosting for a board without a debugger, has the build's MPIC_PIL_REALTIME):
 //   lockstep (default)  the tick runs on each state's arrival; the loop's clock is the states'
 //                       utime, no deadlines (the host node's --mode lockstep)
 //   real time           (the word `realtime` on the command line) the tick runs at each release
@@ -52,6 +53,7 @@
 #include "mpic/board/systick.hpp"
 #include "mpic/board/timer.hpp"
 #include "mpic/board/uart.hpp"
+#include "mpic/control/envelope_text.hpp"
 #include "mpic/link/frame.hpp"
 #include "mpic/link/lcm_packet.hpp"
 #include "mpic/loop/control_loop.hpp"
@@ -67,6 +69,9 @@
 
 #ifndef MPIC_PIL_JOINTS
 #error "MPIC_PIL_JOINTS and MPIC_PIL_VIRTUAL (the image's shape) must be defined by the build"
+#endif
+#ifndef MPIC_PIL_REALTIME
+#error "MPIC_PIL_REALTIME (the mode without a semihosting command line: 0 lockstep, 1 real time) must be defined by the build"
 #endif
 
 namespace {
@@ -109,6 +114,8 @@ constexpr const char* kRealtimeArgument = "realtime";
 /// The release period before the first configuration (then the configuration's) [us].
 constexpr std::uint32_t kDefaultPeriodUs = 1000;
 constexpr std::size_t kCommandLineBytes = 64;
+/// A rejecting ack's text (the envelope violation's, under 120 characters) [bytes].
+constexpr std::size_t kAckDetailBytes = 160;
 
 // Static storage: the loop (with its controller), the link's buffers, the messages.
 Loop g_loop{lockstep_options()};
@@ -180,6 +187,7 @@ bool g_fresh = false;                ///< real time: a state has arrived since t
 std::uint32_t g_timer_period_us = 0;  ///< real time: the release period in force
 
 void report_timing() {
+  if (!board::semihosting::kEnabled) return;  // a standalone image has no console
   bench::LineWriter w(board::semihosting::write0);
   w.str("pil");
   const auto span = [&w](const char* name, const Span& s) {
@@ -216,7 +224,9 @@ void send_ack(const loop::ConfigAck& a) {
   ack.accepted = a.accepted ? 1 : 0;
   ack.error = a.error;
   ack.error_name = const_cast<char*>(a.error_name);  // encode only reads it
-  ack.detail = const_cast<char*>("");
+  char detail[kAckDetailBytes];
+  control::envelope_text(a.violation, detail, sizeof detail);  // the host node's text
+  ack.detail = detail;
   const int n = mpic_config_ack_t_encode(g_payload, 0, sizeof g_payload, &ack);
   if (n > 0) send(kChannelConfigAck, static_cast<std::size_t>(n));
 }
@@ -350,10 +360,11 @@ void dispatch(const link::LcmPacketView& v) {
   }
 }
 
-/// True if the semihosting command line has the word kRealtimeArgument.
+/// The mode: real time if the semihosting command line has the word kRealtimeArgument;
+/// without a command line (a standalone image) the build's MPIC_PIL_REALTIME.
 bool realtime_requested() {
   char line[kCommandLineBytes];
-  if (!board::semihosting::command_line(line, sizeof line)) return false;
+  if (!board::semihosting::command_line(line, sizeof line)) return MPIC_PIL_REALTIME != 0;
   const std::size_t n = std::strlen(kRealtimeArgument);
   for (const char* p = line; *p != '\0'; ++p) {
     const bool starts = p == line || p[-1] == ' ';

@@ -83,6 +83,10 @@ mpic_host_test(test_fixed PREFIX "fixed." SOURCES test_fixed.cpp)
 # floating-point conversion bit for bit: every edge and random doubles.
 mpic_host_test(test_binary64 PREFIX "fixed." SOURCES test_binary64.cpp)
 
+# Heap-free text (mpic/text/format.hpp): printf's %.6g of a double against glibc's, edges and
+# random doubles; the envelope violation's text (mpic/control/envelope_text.hpp).
+mpic_host_test(test_text PREFIX "text." SOURCES test_text.cpp)
+
 # Linear-algebra kernels (mpic/linalg/) in the float, double and fixed-point builds.
 mpic_host_test(test_linalg PREFIX "linalg." SOURCES test_linalg.cpp
   GOLDEN linalg.txt DEFINE MPIC_GOLDEN_LINALG_TXT GENERATOR gen_golden_linalg.py

@@ -145,6 +145,61 @@ def test_the_image_in_real_time_ticks_on_its_timer_at_the_configured_rate(tmp_pa
     assert info["plant"]["commands"] > 0
 
 
+@needs_netns
+def test_a_configuration_outside_the_envelope_is_rejected_by_the_image_naming_the_parameter(tmp_path):
+    """The image's ack of a rejected configuration carries the host node's text of the envelope
+    violation (control::envelope_text: the same code, its numbers as printf's %.6g)."""
+    from mpic_ref.arm import Arm, TABLE_I_LINK
+    sc = scenarios.get("fig7")
+    heavy = dataclasses.replace(TABLE_I_LINK, mass_kg=25.0)
+    bad = dataclasses.replace(sc, arm=Arm(links=(TABLE_I_LINK, TABLE_I_LINK, heavy) + (TABLE_I_LINK,) * 3))
+    with pytest.raises(hil.HilError) as exc:
+        hil.run_hil(bad, 1000.0, 0.05, 2, tmp_path, target="cortex-m4")
+    assert "outside_envelope" in str(exc.value)
+    assert "link 3: link mass [kg] = 25 is above the envelope's 20" in str(exc.value)
+
+
+@pytest.mark.parametrize("preset", hil.PIL_PRESETS)
+def test_the_standalone_board_image_has_no_semihosting_call(preset):
+    """The board image (mpic_board_n6_v1.elf: the loop without semihosting, for a board without
+    a debugger) has no `bkpt` instruction anywhere, while the emulator's image of the same shape
+    has its semihosting trap; both come from the same source."""
+    import json
+    import subprocess
+    tools = json.loads((hil.DEFAULT_BUILD.parent / preset / "mpic_target.json").read_text())
+
+    def bkpts(elf):
+        text = subprocess.run([tools["objdump"], "-d", str(elf)], capture_output=True, text=True, check=True).stdout
+        return [ln for ln in text.splitlines() if "\tbkpt" in ln]
+
+    board, _ = hil.pil_image(preset, 6, 1, standalone=True)
+    emulator, _ = hil.pil_image(preset, 6, 1)
+    assert bkpts(board) == []
+    assert bkpts(emulator), "the emulator's image traps to the host"
+    with pytest.raises(hil.HilError, match="no standalone board image of 3 joints"):
+        hil.pil_image(preset, 3, 1, standalone=True)
+
+
+@needs_netns
+def test_the_standalone_board_image_runs_in_real_time_from_reset(tmp_path):
+    """The board image under QEMU with no semihosting at all: it starts in real time, takes its
+    configuration, ticks at the configured period on its own clock and answers; it writes no
+    timing line."""
+    sc = scenarios.get("fig7")
+    rate_hz = 500.0
+    with pytest.raises(hil.HilError, match="real time from reset"):
+        hil.run_hil(sc, rate_hz, 0.1, 2, tmp_path / "ls", target="cortex-m4", standalone=True)
+    _, info = hil.run_hil(sc, rate_hz, 0.5, 2, tmp_path, target="cortex-m4", mode="realtime", standalone=True)
+    assert info["target"] == "cortex-m4 (standalone)"
+    assert info["target_timing"] is None
+    assert (tmp_path / "hil" / "semihost.log").read_text() == ""
+    tel = telemetry_messages(tmp_path / "run.lcmlog")
+    assert tel and tel[-1]["configs_accepted"] == 1
+    windows = [b["period_mean_us"] for a, b in zip(tel, tel[1:]) if a["config_seq"] > 0 and b["period_mean_us"] > 0]
+    assert windows and all(abs(p - 1e6 / rate_hz) < 0.1e6 / rate_hz for p in windows), windows
+    assert info["plant"]["commands"] > 0
+
+
 @pytest.mark.parametrize("preset", hil.PIL_PRESETS)
 def test_the_state_path_of_every_image_is_integer_only(preset):
     """From a received byte to the command's frame (the image's receive_byte and on_state, which
@@ -155,21 +210,21 @@ def test_the_state_path_of_every_image_is_integer_only(preset):
     import target_checks as tc
     manifest = hil.DEFAULT_BUILD.parent / preset / "mpic_target.json"
     tools = __import__("json").loads(manifest.read_text())
-    for n in range(2, 7):
-        for nv in range(3):
-            elf, _ = hil.pil_image(preset, n, nv)
-            code = tc.disassembly(tools["objdump"], str(elf))
-            roots = [f for f in code if "8on_state" in f or "12receive_byte" in f or "10on_release" in f]
-            assert len(roots) == 3, roots
-            reach = tc.reachable_functions(code, roots)
-            assert not tc.integer_only_problems(code, reach, "state path"), elf.name
-            assert not [f for f in reach if "ldivmod" in f], elf.name
-            # The loop's tick (inlined into the image's tick_and_send, or out of line) and the
-            # control law's stages are on it.
-            tick = [f for f in reach if ("ControlLoop" in f and "4tick" in f) or "13tick_and_send" in f]
-            assert tick, "the loop's tick is on the path"
-            assert [f for f in reach if "12hierarchical" in f or "14first_approach" in f], "the law is on the path"
-            assert not [f for f in reach if "9configure" in f or "telemetry" in f], elf.name
+    images = [hil.pil_image(preset, n, nv)[0] for n in range(2, 7) for nv in range(3)]
+    images.append(hil.pil_image(preset, 6, 1, standalone=True)[0])
+    for elf in images:
+        code = tc.disassembly(tools["objdump"], str(elf))
+        roots = [f for f in code if "8on_state" in f or "12receive_byte" in f or "10on_release" in f]
+        assert len(roots) == 3, roots
+        reach = tc.reachable_functions(code, roots)
+        assert not tc.integer_only_problems(code, reach, "state path"), elf.name
+        assert not [f for f in reach if "ldivmod" in f], elf.name
+        # The loop's tick (inlined into the image's tick_and_send, or out of line) and the
+        # control law's stages are on it.
+        tick = [f for f in reach if ("ControlLoop" in f and "4tick" in f) or "13tick_and_send" in f]
+        assert tick, "the loop's tick is on the path"
+        assert [f for f in reach if "12hierarchical" in f or "14first_approach" in f], "the law is on the path"
+        assert not [f for f in reach if "9configure" in f or "telemetry" in f], elf.name
 
 
 def test_pil_arguments(tmp_path):

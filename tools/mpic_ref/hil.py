@@ -169,24 +169,29 @@ QEMU_ICOUNT_SHIFT = 0  # 1 ns of virtual time per instruction (docs/target.md)
 PIL_SOCKET_WAIT_S = 10.0  # QEMU's socket appears within this [s]
 
 
-def pil_image(preset: str, n: int, nv: int, build_dir: Path = DEFAULT_BUILD) -> tuple[Path, dict]:
+def pil_image(preset: str, n: int, nv: int, build_dir: Path = DEFAULT_BUILD,
+              standalone: bool = False) -> tuple[Path, dict]:
     """(ELF, manifest) of the PIL image of shape (n, nv) for the cross preset (built beside the
-    host build: build/<preset>/mpic_pil.json)."""
+    host build: build/<preset>/mpic_pil.json); standalone: the board image (no semihosting, real
+    time from reset: firmware/app/CMakeLists.txt, MPIC_BOARD_SHAPES)."""
     if preset not in PIL_PRESETS:
         raise HilError(f"the PIL target must be one of {', '.join(PIL_PRESETS)}, got {preset!r}")
     manifest = Path(build_dir).parent / preset / "mpic_pil.json"
     if not manifest.is_file():
         raise HilError(f"{manifest} is missing: build the {preset} preset (`./tools/mpic build`)")
     m = json.loads(manifest.read_text())
-    for img in m["images"]:
+    key = "board_images" if standalone else "images"
+    for img in m.get(key, []):
         if img["joints"] == n and img["virtual"] == nv:
             elf = Path(img["elf"])
             if not elf.is_file():
                 raise HilError(f"{elf} is missing: build the {preset} preset (`./tools/mpic build`)")
             return elf, m
-    shapes = ", ".join(f"({i['joints']}, {i['virtual']})" for i in m["images"])
-    raise HilError(f"no PIL image of {n} joints and {nv} virtual end-points for {preset} "
-                   f"(the images: {shapes}; firmware/app/CMakeLists.txt, MPIC_PIL_SHAPES)")
+    shapes = ", ".join(f"({i['joints']}, {i['virtual']})" for i in m.get(key, []))
+    what = "standalone board image" if standalone else "PIL image"
+    where = "MPIC_BOARD_SHAPES" if standalone else "the emulator's images"
+    raise HilError(f"no {what} of {n} joints and {nv} virtual end-points for {preset} "
+                   f"(the images: {shapes}; firmware/app/CMakeLists.txt, {where})")
 
 
 def qemu_pil_command(elf: Path, manifest: dict, socket: Path, semihost_log: Path,
@@ -432,7 +437,8 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
             saturation_steps: int = SATURATION_STEPS, rt_priority: int = 0,
             cpus: str | None = None, faults: dict | None = None,
             node_restart: tuple[float, float] | None = None,
-            plant_restart: tuple[float, float] | None = None, target: str | None = None):
+            plant_restart: tuple[float, float] | None = None, target: str | None = None,
+            standalone: bool = False):
     """One HIL run of a scenario. Returns (sim.Run of the plant's true trajectory, info dict:
     transport, plant summary (steps/s, latency), the firmware's last telemetry, files).
     rt_priority > 0: both processes ask for SCHED_FIFO at that priority with memory locked;
@@ -445,8 +451,9 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
     duration again and its records are the run's (the first one's LCM log:
     hil/plant_before_restart.lcmlog).
     target ("cortex-m4", "cortex-m3"): processor in the loop, the firmware the PIL image of that
-    cross preset under QEMU behind the serial bridge (docs/link.md), lockstep and fixed point,
-    in the two-process run; info["target"] names it."""
+    cross preset under QEMU behind the serial bridge (docs/link.md), lockstep or real time, fixed
+    point, in the two-process run; info["target"] names it. standalone: with target, the board
+    image built without semihosting (real time from reset, no timing line)."""
     import json
     import subprocess
     if mode not in MODES:
@@ -468,7 +475,9 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
             raise HilError("processor in the loop needs the two-process run (--transport netns, root)")
         if shutil.which(QEMU) is None:
             raise HilError(f"{QEMU} is not installed (./tools/mpic setup installs it)")
-        pil = pil_image(target, sc.arm.n, len(sc.virtual_points), build_dir)
+        if standalone and mode != "realtime":
+            raise HilError("the standalone board image runs in real time from reset: --mode realtime")
+        pil = pil_image(target, sc.arm.n, len(sc.virtual_points), build_dir, standalone=standalone)
         transport = "netns"
     if faults is not None:
         if mode != "lockstep" or transport == "netns":
@@ -536,7 +545,7 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
                  "plant_restart": plant_restart}
         if pil is not None:
             inner.update(qemu_cmd=qemu_pil_command(pil[0], pil[1], work / "uart0.sock", work / "semihost.log",
-                                                   realtime=mode == "realtime"),
+                                                   realtime=mode == "realtime" and not standalone),
                          qemu_socket=str(work / "uart0.sock"), qemu_log=str(work / "qemu.log"))
         if plant_restart is not None:
             first = dict(spec, log_path=str(work / "plant_before_restart.lcmlog"),
@@ -581,7 +590,8 @@ def run_hil(sc: Scenario, rate_hz: float, duration_s: float, substeps: int, out_
     run = run_from_plant(sc, rate_hz, substeps, cols)
     plant_summary = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
     info = {"transport": transport, "lcm_url": NETNS_LCM_URL if transport == "netns" else "memq://",
-            "mode": mode, "scalar": scalar, "plant": plant_summary, "target": target or "host",
+            "mode": mode, "scalar": scalar, "plant": plant_summary,
+            "target": (f"{target} (standalone)" if standalone else target) if target else "host",
             "bridge": (json.loads((work / "bridge_summary.json").read_text())
                        if pil is not None and (work / "bridge_summary.json").is_file() else None),
             "target_timing": pil_timing(work / "semihost.log") if pil is not None else None,

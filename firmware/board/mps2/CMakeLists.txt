@@ -1,7 +1,10 @@
 # Board port: ARM MPS2 with the AN385 (Cortex-M3) or AN386 (Cortex-M4) FPGA image, as QEMU
 # models it (qemu-system-arm -M mps2-an385 / mps2-an386). Cross builds only (cortex-m* presets).
-#   mpic_board_mps2    OBJECT library: vector table and start-up, semihosting, SysTick, UART0 and
-#                      instruction counting; link it with mpic_board_mps2_link_options()
+#   mpic_board_mps2    OBJECT library: vector table and start-up, semihosting, SysTick, TIMER0,
+#                      UART0 and instruction counting; link it with mpic_board_mps2_link_options()
+#   mpic_board_mps2_standalone  the same without semihosting (MPIC_BOARD_SEMIHOSTING=0), for
+#                      an image that runs on a board without a debugger: text output is dropped,
+#                      exit and faults stop the core (semihosting.hpp)
 #   mpic_board_mps2_bench  OBJECT library: what the benchmark images share (bench_image.cpp:
 #                      calibration, the count/stack loop, the closing lines)
 #   mpic_kernel_bench  the benchmark image (kernel_bench.cpp): mpic_kernel_bench.elf
@@ -25,9 +28,13 @@ set(MPIC_MPS2_LINKER_SCRIPT "${CMAKE_CURRENT_SOURCE_DIR}/mps2.ld")
 # Also for the images linked elsewhere with mpic_board_mps2_link_options() (firmware/app/).
 set(MPIC_MPS2_LINKER_SCRIPT "${MPIC_MPS2_LINKER_SCRIPT}" PARENT_SCOPE)
 
-add_library(mpic_board_mps2 OBJECT startup.cpp semihosting.cpp systick.cpp timer.cpp uart.cpp)
-target_include_directories(mpic_board_mps2 PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
-mpic_target_warnings(mpic_board_mps2)
+foreach(_variant IN ITEMS mpic_board_mps2 mpic_board_mps2_standalone)
+  add_library(${_variant} OBJECT startup.cpp semihosting.cpp systick.cpp timer.cpp uart.cpp)
+  target_include_directories(${_variant} PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
+  mpic_target_warnings(${_variant})
+endforeach()
+target_compile_definitions(mpic_board_mps2 PUBLIC MPIC_BOARD_SEMIHOSTING=1)
+target_compile_definitions(mpic_board_mps2_standalone PUBLIC MPIC_BOARD_SEMIHOSTING=0)
 
 # Link options of an MPS2 image: our start-up instead of crt0 (-nostartfiles), our memory map,
 # and a map file next to the ELF.

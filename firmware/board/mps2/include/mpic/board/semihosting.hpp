@@ -4,12 +4,24 @@
 //
 // Under QEMU (-semihosting-config enable=on,target=native) the text goes to the semihosting
 // chardev and exit() ends QEMU with the given status (tools/qemu_run.py). On a board without a
-// debugger attached a semihosting call faults: these images are for the emulator (docs/target.md).
+// debugger attached a semihosting call faults, so the build has two variants: with
+// MPIC_BOARD_SEMIHOSTING=1 (the emulator's images, docs/target.md) the calls trap to the host;
+// with MPIC_BOARD_SEMIHOSTING=0 (mpic_board_mps2_standalone: an image for a board) no `bkpt`
+// is compiled, write0() drops its text, command_line() gives none, and exit() masks the
+// interrupts and stops the core (WFI forever: no command leaves it, which a plant's own
+// watchdog must meet).
 #pragma once
 
 #include <cstdint>
 
+#ifndef MPIC_BOARD_SEMIHOSTING
+#error "MPIC_BOARD_SEMIHOSTING (0 or 1) is set by the board library the image links"
+#endif
+
 namespace mpic::board::semihosting {
+
+/// True if the calls reach a host (a debugger or QEMU), false in a standalone image.
+inline constexpr bool kEnabled = MPIC_BOARD_SEMIHOSTING != 0;
 
 /// Semihosting operation numbers (r0).
 enum class Operation : std::uint32_t {
