@@ -27,6 +27,16 @@ list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/cmake")
 include(Warnings)   # mpic_target_warnings(<target>)
 include(Sanitizers) # applies MPIC_SANITIZE to the whole build
 
+# The fuzz preset: libFuzzer targets of the image's parsers (clang, ASan, UBSan), nothing else.
+option(MPIC_FUZZ "Build only the libFuzzer targets (tests/fuzz/; clang)" OFF)
+if(MPIC_FUZZ)
+  add_library(mpic_model INTERFACE)
+  add_library(mpic::model ALIAS mpic_model)
+  target_include_directories(mpic_model INTERFACE "${PROJECT_SOURCE_DIR}/firmware/include")
+  add_subdirectory(tests/fuzz)
+  return()
+endif()
+
 # The pure, templated control core (no I/O, no heap); the benchmark kernels; in cross builds
 # the board port and its image (firmware/board/).
 add_subdirectory(firmware)

@@ -9,48 +9,12 @@
 # included, is 5.8 KB (docs/link.md); the image reports it with its timing.
 set(MPIC_PIL_STACK_BYTES 8192)
 
-# The messages' code is lcm-gen's C output (lcm-gen -c --c-no-pubsub: no LCM library, only
-# its header-only core types lcm_coretypes.h), generated here at build time from lcmtypes/ with
-# the venv's lcm-gen (rule 5). Its string decoder allocates; the image decodes no string (it
-# only encodes config_ack_t's), and the link has no heap (a malloc would not link).
+# The messages' code is lcm-gen's C output, generated at build time (cmake/MpicLcmC.cmake). Its
+# string decoder allocates; the image decodes no string (it only encodes config_ack_t's), and
+# the link has no heap (a malloc would not link).
 enable_language(C)
-
-if(Python3_EXECUTABLE)
-  set(_python "${Python3_EXECUTABLE}")
-else()
-  set(_python "${PROJECT_SOURCE_DIR}/.venv/bin/python")
-endif()
-execute_process(
-  COMMAND "${_python}" -c
-          "import lcm, os; print(os.path.dirname(os.path.dirname(os.path.abspath(lcm.__file__))))"
-  OUTPUT_VARIABLE _lcm_prefix RESULT_VARIABLE _rc OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT _rc EQUAL 0 OR NOT EXISTS "${_lcm_prefix}/bin/lcm-gen")
-  message(FATAL_ERROR "PIL images: lcm-gen not found through ${_python} (run ./tools/mpic setup)")
-endif()
-set(_lcm_gen "${_lcm_prefix}/bin/lcm-gen")
-set(_lcm_include "${_lcm_prefix}/include")
-
-file(GLOB _lcm_files CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/lcmtypes/*.lcm")
-list(SORT _lcm_files)
-set(_gen "${CMAKE_CURRENT_BINARY_DIR}/lcm_c")
-set(_c_out "")
-foreach(f IN LISTS _lcm_files)
-  get_filename_component(t "${f}" NAME_WE)
-  list(APPEND _c_out "${_gen}/mpic_${t}.c" "${_gen}/mpic_${t}.h")
-endforeach()
-add_custom_command(
-  OUTPUT ${_c_out}
-  COMMAND ${CMAKE_COMMAND} -E rm -rf "${_gen}"
-  COMMAND ${CMAKE_COMMAND} -E make_directory "${_gen}"
-  COMMAND "${_lcm_gen}" -c --c-no-pubsub --c-cpath "${_gen}" --c-hpath "${_gen}" ${_lcm_files}
-  DEPENDS ${_lcm_files}
-  COMMENT "lcm-gen: C of the mpic LCM types for the target"
-  VERBATIM)
-set(_c_sources ${_c_out})
-list(FILTER _c_sources INCLUDE REGEX "\\.c$")
-add_library(mpic_lcmtypes_c STATIC ${_c_sources})
-# SYSTEM: the generated code and LCM's core types are not held to the project's warnings.
-target_include_directories(mpic_lcmtypes_c SYSTEM PUBLIC "${_gen}" "${_lcm_include}")
+include("${PROJECT_SOURCE_DIR}/cmake/MpicLcmC.cmake")
+mpic_lcm_c_library(mpic_lcmtypes_c)
 
 # One image: the shape (n, nv), the board library (with or without semihosting) and the mode
 # it starts in without a semihosting command line (0 lockstep, 1 real time); its manifest entry
