@@ -3,12 +3,10 @@
 # the venv's lcm-gen (never committed). Used by the Cortex-M images (firmware/app/) and by the
 # fuzzers of the messages' decoders (tests/fuzz/).
 #   mpic_lcm_c_library(<target>)  a static library of the generated C, its headers SYSTEM.
+include("${CMAKE_CURRENT_LIST_DIR}/VenvPython.cmake")
+
 function(mpic_lcm_c_library target)
-  if(Python3_EXECUTABLE)
-    set(_python "${Python3_EXECUTABLE}")
-  else()
-    set(_python "${PROJECT_SOURCE_DIR}/.venv/bin/python")
-  endif()
+  mpic_venv_python(_python)
   execute_process(
     COMMAND "${_python}" -c
             "import lcm, os; print(os.path.dirname(os.path.dirname(os.path.abspath(lcm.__file__))))"

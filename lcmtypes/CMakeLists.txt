@@ -11,12 +11,8 @@
 #                            configure time; the files it names exist after the build)
 
 # --- the venv's LCM
-# The interpreter of the venv: what ./tools/mpic passes, else <source>/.venv (the same venv).
-if(Python3_EXECUTABLE)
-  set(_mpic_lcm_python "${Python3_EXECUTABLE}")
-else()
-  set(_mpic_lcm_python "${PROJECT_SOURCE_DIR}/.venv/bin/python")
-endif()
+include(VenvPython)
+mpic_venv_python(_mpic_lcm_python)
 set(_mpic_lcm_hint "run ./tools/mpic setup (it installs lcm from tools/requirements.txt into .venv)")
 if(NOT EXISTS "${_mpic_lcm_python}")
   message(FATAL_ERROR "LCM: the venv's Python ${_mpic_lcm_python} does not exist; ${_mpic_lcm_hint}")

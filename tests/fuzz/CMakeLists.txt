@@ -24,11 +24,7 @@ endforeach()
 target_link_libraries(mpic_fuzz_messages PRIVATE mpic_fuzz_lcmtypes_c)
 target_compile_options(mpic_fuzz_lcmtypes_c PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
 
-if(Python3_EXECUTABLE)
-  set(_python "${Python3_EXECUTABLE}")
-else()
-  set(_python "${PROJECT_SOURCE_DIR}/.venv/bin/python")
-endif()
+mpic_venv_python(_python)
 set(_corpus "${CMAKE_CURRENT_BINARY_DIR}/corpus")
 add_custom_command(
   OUTPUT "${_corpus}/stamp"

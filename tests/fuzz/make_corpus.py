@@ -10,39 +10,10 @@ from __future__ import annotations
 
 import struct
 import sys
-import zlib
 from pathlib import Path
 
 from mpic_ref import hil, scenarios
-
-LCM_SHORT_MAGIC = 0x4C433032  # "LC02"
-
-
-def cobs(data: bytes) -> bytes:
-    """Canonical COBS: a block ends at a zero byte or after 254 non-zero bytes; a full block is
-    followed by a new one only if more data follows."""
-    out, block = bytearray(), bytearray()
-    for i, b in enumerate(data):
-        if b == 0:
-            out += bytes([len(block) + 1]) + block
-            block = bytearray()
-        else:
-            block.append(b)
-            if len(block) == 254:
-                out += bytes([255]) + block
-                block = bytearray()
-                if i + 1 == len(data):
-                    return bytes(out)
-    return bytes(out + bytes([len(block) + 1]) + block)
-
-
-def datagram(seq: int, channel: str, payload: bytes) -> bytes:
-    return struct.pack(">II", LCM_SHORT_MAGIC, seq) + channel.encode() + b"\0" + payload
-
-
-def frame(packet: bytes) -> bytes:
-    return cobs(packet + struct.pack("<I", zlib.crc32(packet))) + b"\0"
-
+from mpic_ref.link import datagram, frame
 
 def messages() -> list[tuple[int, str, bytes]]:
     """(selector of fuzz_messages.cpp, channel, payload) of every seed message."""

@@ -1,5 +1,5 @@
 """mpic_serial_bridge (host_sim/serial_bridge/, docs/link.md) as a process, against an
-independent Python implementation of the link (zlib's CRC-32, COBS written here): inside a
+independent Python implementation of the link (mpic_ref/link.py: zlib's CRC-32, its own COBS): inside a
 private network namespace (udpm:// with ttl=0), the test plays the board on a pty's master side
 and a plain LCM peer on the bus. A frame the board writes reaches the LCM peer; a message the
 peer publishes on MPIC_STATE reaches the board as a frame; a corrupted frame is dropped; the
@@ -25,39 +25,17 @@ needs_netns = pytest.mark.skipif(not hil.can_make_netns(), reason="no private ne
 
 # Runs inside `unshare -n`: the board (pty master) and an LCM peer around the bridge process.
 INNER = textwrap.dedent(r'''
-    import json, os, pty, select, struct, subprocess, sys, time, tty, zlib
+    import json, os, pty, select, struct, subprocess, sys, time, tty
     import lcm
-    bridge, url, summary, lcm_py = sys.argv[1:5]
+    bridge, url, summary, lcm_py, tools = sys.argv[1:6]
     sys.path.insert(0, lcm_py)
+    sys.path.insert(0, tools)
+    from mpic_ref import link  # the link written from docs/link.md, independent of the C++
     for cmd in (["ip", "link", "set", "lo", "up"], ["ip", "route", "add", "224.0.0.0/4", "dev", "lo"]):
         subprocess.run(cmd, check=True)
 
-    def cobs_encode(data):
-        out, block = bytearray(), bytearray()
-        for b in data:
-            if b == 0:
-                out += bytes([len(block) + 1]) + block
-                block = bytearray()
-            else:
-                block.append(b)
-                if len(block) == 254:
-                    out += b"\xff" + block
-                    block = bytearray()
-        return bytes(out + bytes([len(block) + 1]) + block)
-
-    def cobs_decode(data):
-        out, i = bytearray(), 0
-        while i < len(data):
-            code = data[i]
-            out += data[i + 1:i + code]
-            i += code
-            if code != 0xFF and i < len(data):
-                out.append(0)
-        return bytes(out)
-
     def frame(channel, payload, seq=0):
-        dgram = struct.pack(">II", 0x4C433032, seq) + channel.encode() + b"\0" + payload
-        return cobs_encode(dgram + struct.pack("<I", zlib.crc32(dgram))) + b"\0"
+        return link.frame(link.datagram(seq, channel, payload))
 
     master, slave = pty.openpty()
     tty.setraw(master)
@@ -88,9 +66,8 @@ INNER = textwrap.dedent(r'''
     frames = [f for f in buf.split(b"\0") if f]
     decoded = []
     for f in frames:
-        raw = cobs_decode(f)
-        dgram, crc = raw[:-4], struct.unpack("<I", raw[-4:])[0]
-        assert zlib.crc32(dgram) == crc, "bad CRC from the bridge"
+        dgram, crc_ok = link.unframe(f)
+        assert crc_ok, "bad CRC from the bridge"
         magic, seq = struct.unpack(">II", dgram[:8])
         ch, _, body = dgram[8:].partition(b"\0")
         decoded.append((magic, ch.decode(), body))
@@ -112,7 +89,8 @@ def bridge_binary():
 def test_the_bridge_process_relays_between_a_pty_and_lcm(tmp_path, bridge_binary):
     summary = tmp_path / "bridge.json"
     r = subprocess.run(["unshare", "-n", "--", sys.executable, "-c", INNER, str(bridge_binary),
-                        "udpm://239.255.76.67:7667?ttl=0", str(summary), str(hil.lcm_python_dir(hil.DEFAULT_BUILD))],
+                        "udpm://239.255.76.67:7667?ttl=0", str(summary), str(hil.lcm_python_dir(hil.DEFAULT_BUILD)),
+                        str(REPO / "tools")],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout.strip().splitlines()[-1])
