@@ -1347,6 +1347,48 @@ TYPED_TEST(LinalgProperties, PsdPseudoInverseIsMoorePenroseAndFindsTheRank) {
               "random null space); h h^T vs Moore-Penrose SNR %.1f dB\n", B::kName, worst);
 }
 
+// psd_pinv_factor's rank cap: a = U diag(4, 1, 1e-4) U^T (its third eigenvalue above
+// rank_tol: the rounding noise a Gram matrix of more rows than free joints carries) with
+// max_rank 2 keeps two pivots, and h h^T is the pseudo-inverse of the rank-2 part to the
+// perturbation's order (1e-4 of the second eigenvalue: >= 60 dB); max_rank 0 gives rank 0 and
+// h = 0; max_rank 3 keeps the noise (rank 3).
+TYPED_TEST(LinalgProperties, PsdPseudoInverseKeepsAtMostMaxRankPivots) {
+  using B = TypeParam;
+  using T = typename B::Mass;
+  using TY = la::UnitOf<T>;
+  std::mt19937_64 rng(31);
+  for (int trial = 0; trial < 50; ++trial) {
+    const DMat u = random_orthogonal(rng, 3);
+    const double lam[3] = {4.0, 1.0, 1e-4};
+    DMat a(3, 3), ref(3, 3);
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j)
+        for (int k = 0; k < 3; ++k) {
+          a(i, j) += u(i, k) * lam[k] * u(j, k);
+          if (k < 2) ref(i, j) += u(i, k) * u(j, k) / lam[k];
+        }
+    const auto am = to_mat<T, 3, 3>(a);
+    const T tol = from_d<T>(1e-5 * 5.0);
+    la::Mat<T, 3, 3> h{};
+    EXPECT_EQ(la::psd_pinv_factor<TY>(am, tol, h), 3) << "trial " << trial;
+    EXPECT_EQ(la::psd_pinv_factor<TY>(am, tol, h, 3), 3) << "trial " << trial;
+    EXPECT_EQ(la::psd_pinv_factor<TY>(am, tol, h, 0), 0) << "trial " << trial;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) EXPECT_EQ(to_d(h(i, j)), 0.0) << "trial " << trial;
+    ASSERT_EQ(la::psd_pinv_factor<TY>(am, tol, h, 2), 2) << "trial " << trial;
+    la::Mat<typename B::TaskInertia, 3, 3> p{};
+    la::gram_a_at<typename B::TaskInertia>(h, p);
+    double sum_ref = 0.0, sum_err = 0.0;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) {
+        const double e = to_d(p(i, j)) - ref(i, j);
+        sum_ref += ref(i, j) * ref(i, j);
+        sum_err += e * e;
+      }
+    EXPECT_GE(10.0 * std::log10(sum_ref / std::max(sum_err, 1e-300)), 60.0) << "trial " << trial;
+  }
+}
+
 // Near-singular (sigma_min = 1e-6, below rank_tol) and damped: the damped inverse stays
 // within 1/(2 lambda) whatever the conditioning and without the rank threshold doing it.
 TYPED_TEST(LinalgProperties, DampingBoundsTheSolution) {

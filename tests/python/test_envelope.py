@@ -9,7 +9,7 @@ import json
 import numpy as np
 import pytest
 
-from mpic_ref import cli, envelope, firmware
+from mpic_ref import accuracy, cli, envelope, firmware
 from mpic_ref import controller as ctl
 
 SEED = 0
@@ -19,6 +19,12 @@ STATES = 12
 # case 19's light arm) and of the first approach's SPD inverses (1e-6: case 69's stiff target
 # under a small weight).
 REGRESSION_CASES = (19, 69)
+# Second approach where level 1 takes every joint (N = 2, or N = 3 with a 3-D end-effector):
+# level 2's Gram matrix is rounding noise, which the float build kept above the rank threshold
+# and inverted (float vs double over the sweep's 100 states -3.5, 6.3 and 6.4 dB; at these 12,
+# -3.9 dB and the like) until the levels' ranks were capped by the joints left free.
+FREE_JOINTS_CASES = (688, 42, 259)
+FREE_JOINTS_FLOAT_SNR_DB = 60.0
 AGREE_REL = 1e-8  # |tau_double - tau_ref| / |tau_ref| per state
 
 
@@ -80,6 +86,26 @@ def test_the_double_build_realises_the_reference_law(cases):
             assert err <= AGREE_REL, (f"case {c.index} state {s}: relative torque error {err:.3g}",
                                       c.describe())
     assert compared >= 0.9 * (compared + mismatched)
+
+
+@pytest.mark.parametrize("index", FREE_JOINTS_CASES)
+def test_a_level_has_at_most_the_joints_the_level_above_leaves_free(index):
+    """The float build against the double build at the float32-rounded states (the sweep's
+    float_vs_double) on a second-approach case whose end-effector takes every joint: level 2
+    gets at most the N - rank_1 joints level 1 leaves free (0 where the end-effector is not
+    singular), not the rank of its Gram matrix's rounding noise."""
+    c = _case(index)
+    args32 = [accuracy.as_float32(a) for a in (c.t, c.Q, c.QD, c.FE, c.FV)]
+    with firmware.FirmwareController(c.scenario, c.rate_hz, "double", cfg=c.cfg) as fd:
+        td, _ = fd.evaluate_many(*args32)
+        ranks = fd.evaluate_samples(fd.samples(*args32))["level_rank"]
+    with firmware.FirmwareController(c.scenario, c.rate_hz, "float", cfg=c.cfg) as ff:
+        tf, _ = ff.evaluate_many(*args32)
+    assert c.cfg.law == "second" and c.scenario.arm.n <= 3
+    ranks = np.asarray(ranks)
+    assert (ranks[:, 1] <= c.scenario.arm.n - ranks[:, 0]).all()
+    assert (ranks[:, 1] == 0).sum() >= len(ranks) // 2
+    assert accuracy.snr_db(td, tf) >= FREE_JOINTS_FLOAT_SNR_DB, c.describe()
 
 
 def test_the_fixed_build_flags_every_wrong_torque(cases):

@@ -175,7 +175,7 @@ class Controller {
     out.level_rank[0] = ranks.level[0];
     out.level_rank[1] = ranks.level[1];
     joint_torque(d, out.tau_Nm);
-    out.status |= flag(!d.m_ok | (d.rank_e < full_rank_of(p.pts[kEndEffector<NV>])), kStatusNearSingular);
+    out.status |= flag(!d.m_ok | (d.rank_e < full_rank_of(p.pts[kEndEffector<NV>], N)), kStatusNearSingular);
     Marks::before_limits();
     apply_limits(p, memory, out.tau_Nm, out.status);
     if constexpr (!std::is_floating_point_v<Scalar>) out.status |= flag(fx::overflowed(), kStatusSaturated);

@@ -44,8 +44,9 @@ MPIC_STAGE void dissipation(const Params<S, N, NV>& p, const Vec<Rate<S>, N>& qd
       for (int k = 0; k < N; ++k)
         MPIC_UNROLL for (int c = 0; c < kV; ++c) xv_sq.mac(d.xm(k, c), d.xm(k, c));
       Mat<GramFactor<S>, kV, kV> h;
+      // Y's columns lie in the N - rank(Lambda) dimensions the end-effector leaves free.
       (void)linalg::psd_pinv_factor<Unit<S>>(
-          yty, threshold<S>(Tol::kEigen, xv_sq.template result<GramWork<S>>()), h);
+          yty, threshold<S>(Tol::kEigen, xv_sq.template result<GramWork<S>>()), h, N - d.rank_lambda);
       Vec<MobRate<S>, kV> u;
       linalg::matvec_t(y, qd_radps, u);
       Vec<ProjCoef<S>, kV> hu;

@@ -26,12 +26,13 @@ struct LevelRanks {
 
 /// A level's task inertia P = C^T G^+ C from its Gram matrix G = C (J Q J^T) C^T:
 /// G^+ = h h^T (psd_pinv_factor, eigenvalues of G at or below rank_tol dropped), so
-/// P = n n^T with n = C^T h (exactly symmetric, positive semi-definite). Returns rank G.
+/// P = n n^T with n = C^T h (exactly symmetric, positive semi-definite). Returns rank G, at
+/// most max_rank: the joints the level has free (G = C J Q J^T C^T has the rank of Q at most).
 template <typename S, int K>
 int task_inertia(const Mat<SqrtMass<S>, K, K>& c, const Mat<GramWork<S>, K, K>& g,
-                 GramWork<S> rank_tol, Mat<TaskInertia<S>, K, K>& p_out) {
+                 GramWork<S> rank_tol, int max_rank, Mat<TaskInertia<S>, K, K>& p_out) {
   Mat<GramFactor<S>, K, K> h;
-  const int rank = linalg::psd_pinv_factor<Unit<S>>(g, rank_tol, h);
+  const int rank = linalg::psd_pinv_factor<Unit<S>>(g, rank_tol, h, max_rank);
   Mat<InertiaFactor<S>, K, K> n;
   linalg::matmul_at_b(c, h, n);
   linalg::gram_a_at<TaskInertia<S>>(n, p_out);
@@ -39,29 +40,33 @@ int task_inertia(const Mat<SqrtMass<S>, K, K>& c, const Mat<GramWork<S>, K, K>& 
 }
 
 /// The rank level 1 has when the end-effector is not singular: its task dimension (2 for a
-/// polar or 2-D point, 3 with the orientation).
+/// polar or 2-D point, 3 with the orientation), or the N joints if fewer.
 template <typename S>
-int full_rank_of(const PointParams<S>& e) {
-  return (e.polar || !e.angular[model::kAxisPhi]) ? 2 : 3;
+int full_rank_of(const PointParams<S>& e, int joints) {
+  const int dim = (e.polar || !e.angular[model::kAxisPhi]) ? 2 : 3;
+  return dim < joints ? dim : joints;
 }
 
-/// d.p1, d.lambda and d.rank_e (reads d.s).
+/// d.p1, d.lambda, d.rank_e and d.rank_lambda (reads d.s). The end-effector's 3 task rows
+/// have rank N at most (J_e is 3 x N).
 template <typename S, int N, int NV>
 MPIC_STAGE void end_effector_inertia(const Params<S, N, NV>& p, StepData<S, N, NV>& d) {
   constexpr int kE = kVirtualRows<NV>;
+  constexpr int kMaxRankE = N < 3 ? N : 3;
   const PointParams<S>& e = p.pts[kEndEffector<NV>];
   const auto s_ee = block<kE, kE, 3, 3>(d.s);
   Mat<GramWork<S>, 3, 3> g1;
   linalg::congruence<TaskMobility<S>>(e.c, s_ee, g1);
-  d.rank_e = task_inertia<S>(e.c, g1, threshold<S>(Tol::kEigen, trace(g1)), d.p1);
+  d.rank_e = task_inertia<S>(e.c, g1, threshold<S>(Tol::kEigen, trace(g1)), kMaxRankE, d.p1);
   d.lambda = d.p1;
+  d.rank_lambda = d.rank_e;
   if (!e.all_axes_used) {
     // Lambda = S_ee^+ (41) = h h^T.
     Mat<GramWork<S>, 3, 3> see;
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 3; ++j) see(i, j) = linalg::multiply<GramWork<S>>(s_ee(i, j), one_unit<S>());
     Mat<GramFactor<S>, 3, 3> h;
-    (void)linalg::psd_pinv_factor<Unit<S>>(see, threshold<S>(Tol::kEigen, trace(see)), h);
+    d.rank_lambda = linalg::psd_pinv_factor<Unit<S>>(see, threshold<S>(Tol::kEigen, trace(see)), h, kMaxRankE);
     linalg::gram_a_at<TaskInertia<S>>(h, d.lambda);
   }
 }
@@ -118,7 +123,9 @@ LevelRanks hierarchical(const Params<S, N, NV>& p, StepData<S, N, NV>& d) {
         MPIC_UNROLL for (int c = 0; c < 3; ++c) tr.mac(s_vv(3 * j + r, 3 * j + c), p.pts[j].m_eff(c, r));
     // z2 = P2 dv, P2 = C_v^T G2^+ C_v.
     Mat<TaskInertia<S>, kV, kV> p2;
-    ranks.level[1] = task_inertia<S>(p.c_v, g2, threshold<S>(Tol::kEigen, tr.template result<GramWork<S>>()), p2);
+    // At most the N - rank_e joints level 1 leaves free.
+    ranks.level[1] = task_inertia<S>(p.c_v, g2, threshold<S>(Tol::kEigen, tr.template result<GramWork<S>>()),
+                                     N - d.rank_e, p2);
     Vec<TaskForce<S>, kV> z2;
     linalg::matvec(p2, dv, z2);
     // f_v = z2, f_e = z1 - P1 S_ev z2.

@@ -50,6 +50,7 @@ struct StepData {
   Mat<TaskInertia<S>, 3, 3> p1;             ///< level 1's task inertia C_e^T G1^+ C_e [kg]
   Mat<TaskInertia<S>, 3, 3> lambda;         ///< Lambda = S_ee^+ of (41) [kg]
   std::int32_t rank_e;                      ///< rank of level 1's Gram matrix
+  std::int32_t rank_lambda;                 ///< rank of Lambda (rank_e when every axis is targeted)
   // Dissipation (51)/(52) and the natural task acceleration (dissipation.hpp, task_space.hpp).
   Vec<Torque<S>, N> tau_d;                  ///< tau_d [N m]
   Vec<TaskAccel<S>, kRows> nu;              ///< nu = J_c M^-1 (J_c^T F_c + tau_d)

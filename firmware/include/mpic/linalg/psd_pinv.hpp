@@ -16,6 +16,9 @@
 //      factored by Cholesky with the dropped rows and columns replaced by the identity (F's
 //      dropped columns are zero, so they stay zero in h): h^T = (F^T F)^-1 F^T by one
 //      cholesky_solve with K right-hand sides. For a full-rank a, h = F^-T (h h^T = a^-1).
+// A pivot is also dropped once max_rank pivots are kept: a caller that knows a bound on the
+// rank from the problem's dimensions (a Gram matrix of K rows over fewer free joints) keeps
+// rounding noise out of the inverse that way, whatever its size relative to rank_tol.
 // Returns the rank (kept pivots). rank_tol is absolute, in the units of a (an eigenvalue-like
 // threshold: every kept pivot is >= the smallest eigenvalue, and a pivot at or below rank_tol
 // means the residual's largest diagonal, hence its eigenvalues, are at most rank_tol).
@@ -54,11 +57,12 @@ constexpr T smallest_positive() {
 }  // namespace detail
 
 /// a^+ = h h^T for a symmetric PSD K x K matrix a (its upper triangle is read); returns the
-/// rank (pivots > rank_tol, units of a). T (a's type) is the working type of the residual, F,
-/// F^T F and its Cholesky factor with 1/diagonal: it must hold trace(a) and 1/sqrt of the
-/// smallest kept pivot. TY: the intermediate l^-1 F^T (|.| <= 1); TH: h.
+/// rank (pivots > rank_tol, units of a, at most max_rank of them). T (a's type) is the working
+/// type of the residual, F, F^T F and its Cholesky factor with 1/diagonal: it must hold
+/// trace(a) and 1/sqrt of the smallest kept pivot. TY: the intermediate l^-1 F^T (|.| <= 1);
+/// TH: h.
 template <typename TY, typename TH, typename T, int K>
-int psd_pinv_factor(const Mat<T, K, K>& a, T rank_tol, Mat<TH, K, K>& h) {
+int psd_pinv_factor(const Mat<T, K, K>& a, T rank_tol, Mat<TH, K, K>& h, int max_rank = K) {
   using Ops = ScalarOps<T>;
   Mat<T, K, K> r;  // the residual, symmetric
   MPIC_UNROLL for (int i = 0; i < K; ++i)
@@ -80,7 +84,7 @@ int psd_pinv_factor(const Mat<T, K, K>& a, T rank_tol, Mat<TH, K, K>& h) {
       p = detail::select_index(better, j, p);
       found |= better;
     }
-    const bool keep = rank_tol < best;
+    const bool keep = (rank_tol < best) & (rank < max_rank);
     kept[k] = keep;
     rank += static_cast<int>(keep);
     // Column p of the residual, without indexing by p (selects over the columns).
