@@ -25,6 +25,12 @@ REGRESSION_CASES = (19, 69)
 # -3.9 dB and the like) until the levels' ranks were capped by the joints left free.
 FREE_JOINTS_CASES = (688, 42, 259)
 FREE_JOINTS_FLOAT_SNR_DB = 60.0
+# The first approach under a non-identity weight W: the realised impedance G H_A^-1 G
+# inverted H_A = U^T W^2 A^-1 W^2 U (condition up to cond(W)^4 cond(A)); in the float build
+# that gave -85.2, -77.6 and -56.4 dB against the double build (100 states) until it was
+# computed as R^T (Q^T W A^-1 W Q)^-1 R from W U = Q R.
+WEIGHTED_FIRST_CASES = (417, 206, 671)
+WEIGHTED_FIRST_FLOAT_SNR_DB = 50.0
 AGREE_REL = 1e-8  # |tau_double - tau_ref| / |tau_ref| per state
 
 
@@ -106,6 +112,20 @@ def test_a_level_has_at_most_the_joints_the_level_above_leaves_free(index):
     assert (ranks[:, 1] <= c.scenario.arm.n - ranks[:, 0]).all()
     assert (ranks[:, 1] == 0).sum() >= len(ranks) // 2
     assert accuracy.snr_db(td, tf) >= FREE_JOINTS_FLOAT_SNR_DB, c.describe()
+
+
+@pytest.mark.parametrize("index", WEIGHTED_FIRST_CASES)
+def test_the_first_approach_under_a_weight_keeps_the_float_builds_accuracy(index):
+    """The float build against the double build at the float32-rounded states on a weighted
+    first-approach case (the realised impedance from the QR factorisation of W U_p)."""
+    c = _case(index)
+    assert c.cfg.law == "first" and c.cfg.W is not None
+    args32 = [accuracy.as_float32(a) for a in (c.t, c.Q, c.QD, c.FE, c.FV)]
+    with firmware.FirmwareController(c.scenario, c.rate_hz, "double", cfg=c.cfg) as fd:
+        td, _ = fd.evaluate_many(*args32)
+    with firmware.FirmwareController(c.scenario, c.rate_hz, "float", cfg=c.cfg) as ff:
+        tf, _ = ff.evaluate_many(*args32)
+    assert accuracy.snr_db(td, tf) >= WEIGHTED_FIRST_FLOAT_SNR_DB, c.describe()
 
 
 def test_the_fixed_build_flags_every_wrong_torque(cases):

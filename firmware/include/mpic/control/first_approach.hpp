@@ -3,7 +3,11 @@
 //
 // In the basis U_p of the range of J_c from its SVD (J_c = J_ca J_cb with J_ca = U_p, (17)):
 // with G = U_p^T W^2 U_p and H_A = U_p^T W^2 A^-1 W^2 U_p, the realised A~ = U_p (G H_A^-1 G)
-// U_p^T for A = M_c, B_c, K_c (the paper's (27), (30), (32) and (35)-(37) for that J_ca). The
+// U_p^T for A = M_c, B_c, K_c (the paper's (27), (30), (32) and (35)-(37) for that J_ca),
+// evaluated as R^T (Q^T D_A Q)^-1 R from the QR factorisation W U_p = Q R and D_A = W A^-1 W
+// (the same matrix: G = R^T R, H_A = R^T Q^T D_A Q R), which inverts a matrix of condition
+// cond(W)^2 cond(A) at most instead of cond(W)^4 cond(A) and multiplies by R (cond <= cond W)
+// instead of G (cond(W)^2; docs/controller.md, "First approach: conditioning"). The
 // level's p equations U_p^T (J_c qdd + J̇q̇) = E^-1 U_p^T g (E = U_p^T M~_eff U_p, g of (34)
 // with its term (M~ - M_c) J̇q̇) hold exactly; the remaining freedom is closest to the natural
 // motion in the metric M. Every inverse runs the same instructions for every rank (the
@@ -64,15 +68,55 @@ void masked_spd_inverse(const Mat<T, N, N>& a, const bool (&keep)[linalg::detail
     for (int j = 0; j < N; ++j) out(i, j) = IOps::select(keep[i] & keep[j], inv(i, j), IOps::zero());
 }
 
-/// G H_A^-1 G with H_A = U^T Q_A U (Q_A = W^2 A^-1 W^2), inverted on the kept columns.
+/// R^T (Q^T D_A Q)^-1 R (= G H_A^-1 G), inverted on the kept columns.
 template <typename S, typename TQ, typename TE, int R, int N>
-void realised(const Mat<Unit<Svd<S>>, R, N>& u, const Mat<TQ, R, R>& q, const Mat<WeightSq<S>, N, N>& g,
+void realised(const Mat<Unit<Svd<S>>, R, N>& q, const Mat<TQ, R, R>& d_a, const Mat<Weight<S>, N, N>& r,
               const bool (&keep)[linalg::detail::extent(N)], Mat<TE, N, N>& out) {
   Mat<TQ, N, N> h{};
-  linalg::congruence_t<TQ>(u, q, h);
+  linalg::congruence_t<TQ>(q, d_a, h);
   Mat<TE, N, N> h_inv{};
   masked_spd_inverse<S>(h, keep, h_inv);
-  linalg::congruence<TE>(g, h_inv, out);
+  linalg::congruence_t<TE>(r, h_inv, out);
+}
+
+/// W U = Q R by modified Gram-Schmidt (W = diag w, U with orthonormal kept columns and zero
+/// dropped ones): Q's kept columns orthonormal, its dropped ones zero; R upper triangular,
+/// 1 on the dropped diagonal (R^T X R is then zero on the dropped rows and columns of X).
+/// W U has condition <= cond W, so the orthogonality lost is of that order times the
+/// rounding; |R_ij| <= |W|, and every kept diagonal is >= min w.
+template <typename S, int R, int N>
+void weighted_qr(const Mat<Unit<Svd<S>>, R, N>& u, const Vec<Weight<S>, R>& w,
+                 const bool (&keep)[linalg::detail::extent(N)], Mat<Unit<Svd<S>>, R, N>& q,
+                 Mat<Weight<S>, N, N>& r) {
+  using WT = Weight<S>;
+  using UnitS = Unit<Svd<S>>;
+  using WOps = linalg::ScalarOps<WT>;
+  using UOps = linalg::ScalarOps<UnitS>;
+  r = Mat<WT, N, N>::zero();
+  for (int j = 0; j < N; ++j) {
+    Vec<WT, R> v{};
+    for (int m = 0; m < R; ++m) v(m) = linalg::multiply<WT>(u(m, j), w(m));
+    for (int i = 0; i < j; ++i) {
+      linalg::Dot<UnitS, WT> rij{};
+      MPIC_UNROLL for (int m = 0; m < R; ++m) rij.mac(q(m, i), v(m));
+      r(i, j) = rij.template result<WT>();
+      MPIC_UNROLL for (int m = 0; m < R; ++m) {
+        linalg::Dot<UnitS, WT> acc{};  // v - r_ij q_i, rounded once
+        acc.add(v(m));
+        acc.msub(q(m, i), r(i, j));
+        v(m) = acc.template result<WT>();
+      }
+    }
+    // r_jj = |v|, q_j = v / |v|; a dropped column (v = 0) takes 1 and stays zero.
+    linalg::Dot<WT, WT> n2{};
+    MPIC_UNROLL for (int m = 0; m < R; ++m) n2.mac(v(m), v(m));
+    n2.add(WOps::select(keep[j], WOps::zero(), WOps::one()));
+    WT root, inv_root;
+    linalg::detail::root_and_inverse(n2, root, inv_root);
+    r(j, j) = root;
+    for (int m = 0; m < R; ++m)
+      q(m, j) = UOps::select(keep[j], linalg::multiply<UnitS>(v(m), inv_root), UOps::zero());
+  }
 }
 
 }  // namespace detail
@@ -105,19 +149,16 @@ LevelRanks first_approach(const Params<S, N, NV>& p, StepData<S, N, NV>& d) {
       u(i, j) = linalg::ScalarOps<UnitS>::select(keep[j], uij, linalg::ScalarOps<UnitS>::zero());
     }
   }
-  // G = U^T W^2 U; H_A = U^T (W^2 A^-1 W^2) U; A~ (in the basis) = G H_A^+ G.
-  Mat<WeightSq<S>, N, N> g{};
-  {
-    Mat<WeightSq<S>, kRows, kRows> wd = Mat<WeightSq<S>, kRows, kRows>::zero();
-    for (int i = 0; i < kRows; ++i) wd(i, i) = p.w_sq(i);
-    linalg::congruence_t<WeightSq<S>>(u, wd, g);
-  }
+  // W U = Q R; A~ (in the basis) = G H_A^+ G = R^T (Q^T D_A Q)^+ R, D_A = W A^-1 W.
+  Mat<UnitS, kRows, N> qw{};
+  Mat<Weight<S>, N, N> rw{};
+  detail::weighted_qr<S>(u, p.w, keep, qw, rw);
   Mat<ImpM<S>, N, N> e_m{};
   Mat<ImpB<S>, N, N> e_b{};
   Mat<ImpK<S>, N, N> e_k{};
-  detail::realised<S>(u, p.q_m, g, keep, e_m);
-  detail::realised<S>(u, p.q_b, g, keep, e_b);
-  detail::realised<S>(u, p.q_k, g, keep, e_k);
+  detail::realised<S>(qw, p.d_m, rw, keep, e_m);
+  detail::realised<S>(qw, p.d_b, rw, keep, e_b);
+  detail::realised<S>(qw, p.d_k, rw, keep, e_k);
   // E = E_M + dt/2 E_B + dt^2/4 E_K = E_M + h (E_B + h E_K), h = dt/2, and its inverse.
   Mat<ImpM<S>, N, N> e_eff{};
   for (int i = 0; i < N; ++i)

@@ -62,11 +62,12 @@ struct Params {
   Period<S> half_dt_s;               ///< dt / 2 [s], fine format (the targets' M_eff)
   PointParams<S> pts[linalg::detail::extent(kPoints<NV>)];  ///< [v1, v2, e]
   Mat<SqrtMass<S>, kVR, kVR> c_v;    ///< block-diagonal C of the virtual end-points
-  // First approach, in J_c row order: W^2 A^-1 W^2 for A = M_c, B_c, K_c; W^2; M_c.
-  Mat<CmpM<S>, kRows, kRows> q_m;
-  Mat<CmpB<S>, kRows, kRows> q_b;
-  Mat<CmpK<S>, kRows, kRows> q_k;
-  Vec<WeightSq<S>, kRows> w_sq;
+  // First approach, in J_c row order: D_A = W A^-1 W for A = M_c, B_c, K_c; |W|'s diagonal;
+  // M_c.
+  Mat<CmpM<S>, kRows, kRows> d_m;
+  Mat<CmpB<S>, kRows, kRows> d_b;
+  Mat<CmpK<S>, kRows, kRows> d_k;
+  Vec<Weight<S>, kRows> w;
   Mat<ImpM<S>, kRows, kRows> m_c;
   Torque<S> tau_max_Nm[linalg::detail::extent(N)];            ///< |tau_k| limit, 0 = none
   Torque<S> slew_max_per_step_Nm[linalg::detail::extent(N)];  ///< slew limit times dt, 0 = none
@@ -196,22 +197,21 @@ ConfigError compile_params(const Config& c, Params<S, N, NV>& p) {
       for (int r = 0; r < 3; ++r)
         for (int s = 0; s < 3; ++s) p.c_v(3 * j + r, 3 * j + s) = p.pts[j].c(r, s);
   }
-  // First approach: W^2 A^-1 W^2 per block (W diagonal; the configured dims of each point
-  // in [v1; v2; e] order; free rows (beyond dim) weight 1, A^-1 = I there: U has no
-  // component on them).
-  p.q_m = Mat<CmpM<S>, kRows, kRows>::zero();
-  p.q_b = Mat<CmpB<S>, kRows, kRows>::zero();
-  p.q_k = Mat<CmpK<S>, kRows, kRows>::zero();
+  // First approach: W A^-1 W per block (W diagonal; the configured dims of each point in
+  // [v1; v2; e] order; free rows (beyond dim) weight 1, A^-1 = I there: U has no component
+  // on them).
+  p.d_m = Mat<CmpM<S>, kRows, kRows>::zero();
+  p.d_b = Mat<CmpB<S>, kRows, kRows>::zero();
+  p.d_k = Mat<CmpK<S>, kRows, kRows>::zero();
   p.m_c = Mat<ImpM<S>, kRows, kRows>::zero();
   bool any_w = false;
   for (double w : c.W_diag) any_w |= w != 0.0;
   int w_index = 0;
   for (int j = 0; j < kPoints<NV>; ++j) {
     const PointConfig& pc = j == kEndEffector<NV> ? c.end_effector : c.virtual_points[j];
-    double w2[3] = {1.0, 1.0, 1.0};
-    for (int r = 0; r < pc.dim; ++r, ++w_index)
-      w2[r] = any_w ? c.W_diag[w_index] * c.W_diag[w_index] : 1.0;
-    for (int r = 0; r < 3; ++r) cv(w2[r], p.w_sq(3 * j + r));
+    double w[3] = {1.0, 1.0, 1.0};
+    for (int r = 0; r < pc.dim; ++r, ++w_index) w[r] = any_w ? std::fabs(c.W_diag[w_index]) : 1.0;
+    for (int r = 0; r < 3; ++r) cv(w[r], p.w(3 * j + r));
     if (c.law != Law::kFirst) continue;
     double inv[3][3][3];  // inverses of the M, B, K blocks (dim x dim, identity beyond)
     block3::invert(pc.M, pc.dim, inv[0]);
@@ -219,10 +219,10 @@ ConfigError compile_params(const Config& c, Params<S, N, NV>& p) {
     block3::invert(pc.K, pc.dim, inv[2]);
     for (int r = 0; r < 3; ++r) {
       for (int s = 0; s < 3; ++s) {
-        const double ww = w2[r] * w2[s];
-        cv(ww * inv[0][r][s], p.q_m(3 * j + r, 3 * j + s));
-        cv(ww * inv[1][r][s], p.q_b(3 * j + r, 3 * j + s));
-        cv(ww * inv[2][r][s], p.q_k(3 * j + r, 3 * j + s));
+        const double ww = w[r] * w[s];
+        cv(ww * inv[0][r][s], p.d_m(3 * j + r, 3 * j + s));
+        cv(ww * inv[1][r][s], p.d_b(3 * j + r, 3 * j + s));
+        cv(ww * inv[2][r][s], p.d_k(3 * j + r, 3 * j + s));
         cv(pc.M[r][s], p.m_c(3 * j + r, 3 * j + s));
       }
     }

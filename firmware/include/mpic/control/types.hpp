@@ -39,13 +39,13 @@ struct ControlTypes {
   using torque_type = Scalar;         ///< joint torques [N m]
   using damping_type = Scalar;        ///< d [N m s/rad]
   using svd_type = Scalar;            ///< J_c in the SVD of the first approach [m]
-  using cmp_m_type = Scalar;          ///< H_M = U^T W^2 M_c^-1 W^2 U [1/kg]
-  using cmp_b_type = Scalar;          ///< H_B [s/N m]
-  using cmp_k_type = Scalar;          ///< H_K [m/N]
+  using cmp_m_type = Scalar;          ///< D_M = W M_c^-1 W and Q^T D_M Q [1/kg]
+  using cmp_b_type = Scalar;          ///< D_B [s/N m]
+  using cmp_k_type = Scalar;          ///< D_K [m/N]
   using imp_m_type = Scalar;          ///< realised M~ in the SVD basis [kg]
   using imp_b_type = Scalar;          ///< realised B~ [N s/m]
   using imp_k_type = Scalar;          ///< realised K~ [N/m]
-  using weight_sq_type = Scalar;      ///< W^2 of (22)
+  using weight_type = Scalar;         ///< |W| of (22), R of W U_p = Q R
   using rel_tol_type = Scalar;        ///< relative rank thresholds
   using mob_rate_type = Scalar;       ///< J M^-1 qd [1/(kg m) rad/s]
   using momentum_type = Scalar;       ///< Lambda J M^-1 qd, (52)'s coefficients [kg m/s]
@@ -88,7 +88,7 @@ struct ControlTypes<fx::Fixed<F>> {
   using imp_m_type = fx::Fixed<24>;          // +-32 kg
   using imp_b_type = fx::Fixed<20>;          // +-512
   using imp_k_type = fx::Fixed<16>;          // +-8192
-  using weight_sq_type = fx::Fixed<24>;      // +-32
+  using weight_type = fx::Fixed<24>;         // +-32
   using rel_tol_type = fx::Fixed<28>;        // +-2
   using mob_rate_type = fx::Fixed<18>;       // +-2048
   using momentum_type = fx::Fixed<16>;       // +-8192
