@@ -263,17 +263,12 @@ def disassemble(objdump: str, elf: str) -> dict[int, Insn]:
 
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--manifest", type=Path, default=REPO / "build" / "cortex-m4" /
-                        "mpic_target.json", help="a cross build's manifest (default: cortex-m4)")
-    parser.add_argument("--scenario", action="append",
-                        help="only this scenario (repeatable; default: all)")
+    step_profile.add_image_arguments(parser)
     parser.add_argument("--clock-mhz", type=float, default=DEFAULT_CLOCK_MHZ,
                         help="core clock for the maximum control rate (default %(default)g)")
     args = parser.parse_args(argv)
     if args.clock_mhz <= 0:
         parser.error("--clock-mhz must be positive")
-    import bench_report  # tools/, stdlib only
-
     manifest = qemu_run.load_manifest(args.manifest)
     for key in ("step_profile_elf", "nm", "objdump"):
         if key not in manifest:
@@ -281,14 +276,8 @@ def main(argv: list[str]) -> int:
     if manifest["cpu"] != "cortex-m4":
         print(f"cycle_estimate: note: the model is the Cortex-M4's; {manifest['cpu']}'s "
               "multiplies and divides are priced as the M4's", file=sys.stderr)
-    elf, nm = manifest["step_profile_elf"], manifest["nm"]
-    begin = step_profile.symbol_address(nm, elf, step_profile.BEGIN_MARKER)
-    end = step_profile.symbol_address(nm, elf, step_profile.END_MARKER)
-    segments, guest = step_profile.trace_segments(manifest, elf, begin, end)
-    parsed = bench_report.parse(guest)
-    names = [line.split()[1] for line in parsed.unknown if line.startswith("profile ")]
-    if len(names) != len(segments):
-        raise SystemExit(f"cycle_estimate: {len(segments)} traced steps for {len(names)} cases")
+    elf = manifest["step_profile_elf"]
+    names, segments, parsed = step_profile.traced_steps(manifest, "cycle_estimate")
     insns = disassemble(manifest["objdump"], elf)
     clock_hz = args.clock_mhz * 1e6
     print(f"cycle_estimate: {manifest['cpu']}, {elf}; P = {REFILL_LOW}..{REFILL_HIGH}, "

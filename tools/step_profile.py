@@ -260,30 +260,43 @@ def report(name: str, case, pcs: array, starts, syms, frames, top: int,
             print(f"| {line} | `{source_line(path, line)}` | {n:,} | {100 * n / total:.1f} % |")
 
 
-def main(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def add_image_arguments(parser: argparse.ArgumentParser) -> None:
+    """--manifest and --scenario, for the tools that trace the profile image."""
     parser.add_argument("--manifest", type=Path, default=REPO / "build" / "cortex-m4" /
                         "mpic_target.json", help="a cross build's manifest (default: cortex-m4)")
     parser.add_argument("--scenario", action="append",
-                        help="profile only this scenario (repeatable; default: all)")
-    parser.add_argument("--top", type=int, default=DEFAULT_TOP, help="rows of the top lists")
-    parser.add_argument("--file", action="append", default=[],
-                        help="also list the heaviest lines of this source file (a name such "
-                             "as psd_pinv.hpp; repeatable)")
-    args = parser.parse_args(argv)
+                        help="only this scenario (repeatable; default: all)")
+
+
+def traced_steps(manifest: dict, tool: str):
+    """Run the profile image traced: the kernel names, the PCs of each one's step and the
+    parsed image output (bench_report.BenchReport, its `case` lines)."""
     import bench_report  # tools/, stdlib only
 
-    manifest = qemu_run.load_manifest(args.manifest)
-    for key in ("step_profile_elf", "nm", "addr2line"):
-        if key not in manifest:
-            raise SystemExit(f"step_profile: {args.manifest} has no {key!r}: rebuild the preset")
-    elf, nm, addr2line = manifest["step_profile_elf"], manifest["nm"], manifest["addr2line"]
+    elf, nm = manifest["step_profile_elf"], manifest["nm"]
     begin, end = symbol_address(nm, elf, BEGIN_MARKER), symbol_address(nm, elf, END_MARKER)
     segments, guest = trace_segments(manifest, elf, begin, end)
     parsed = bench_report.parse(guest)
     names = [line.split()[1] for line in parsed.unknown if line.startswith("profile ")]
     if len(names) != len(segments):
-        raise SystemExit(f"step_profile: {len(segments)} traced steps for {len(names)} cases")
+        raise SystemExit(f"{tool}: {len(segments)} traced steps for {len(names)} cases")
+    return names, segments, parsed
+
+
+def main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    add_image_arguments(parser)
+    parser.add_argument("--top", type=int, default=DEFAULT_TOP, help="rows of the top lists")
+    parser.add_argument("--file", action="append", default=[],
+                        help="also list the heaviest lines of this source file (a name such "
+                             "as psd_pinv.hpp; repeatable)")
+    args = parser.parse_args(argv)
+    manifest = qemu_run.load_manifest(args.manifest)
+    for key in ("step_profile_elf", "nm", "addr2line"):
+        if key not in manifest:
+            raise SystemExit(f"step_profile: {args.manifest} has no {key!r}: rebuild the preset")
+    elf, nm, addr2line = manifest["step_profile_elf"], manifest["nm"], manifest["addr2line"]
+    names, segments, parsed = traced_steps(manifest, "step_profile")
     starts, syms = functions(nm, elf)
     wanted = [(n, s) for n, s in zip(names, segments)
               if not args.scenario or parsed.cases.get(n) and parsed.cases[n].scenario in args.scenario]
