@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
+#include <type_traits>
 #include <new>
 
 #include "mpic/control/controller.hpp"
@@ -523,6 +524,94 @@ TEST(ControllerHeap, HundredThousandClosedLoopStepsAllocateNothing) {
   EXPECT_EQ(status_or & (control::kStatusSaturated | control::kStatusBadSample), 0u);
   EXPECT_LT(max_tau, 2000.0);
   for (int k = 0; k < kN; ++k) EXPECT_TRUE(std::isfinite(plant.q(k)));
+}
+
+// The first approach's range basis (control::detail::range_basis): on random 6 x 6 and 9 x 6
+// matrices a = (random orthonormal R x r) diag(sigma) (random orthonormal r x 6), rank r = 0..6
+// (<= R), sigma in [0.1, 3] on the kept directions, the rank found is r and the kept columns of
+// u are orthonormal and span the range of a (|u u^T a - a| and |u^T u - I| at rounding level),
+// the dropped ones zero; in every build.
+template <typename S, int R>
+void range_basis_trials(double tol_unit) {
+  using SvdT = control::Svd<S>;
+  using UnitS = linalg::UnitOf<SvdT>;
+  auto to_d = [](auto x) {
+    if constexpr (std::is_floating_point_v<decltype(x)>) return static_cast<double>(x);
+    else return fx::to_double(x);
+  };
+  auto from_d = [](double v) {
+    if constexpr (std::is_floating_point_v<SvdT>) return static_cast<SvdT>(v);
+    else return fx::from_double<SvdT::kFracBits>(v);
+  };
+  constexpr int N = 6;
+  std::srand(7);
+  auto uni = [] { return static_cast<double>(std::rand()) / RAND_MAX; };
+  auto orthonormal = [&](int rows, int cols, double* q) {  // Gram-Schmidt of random columns
+    for (int j = 0; j < cols; ++j) {
+      for (int i = 0; i < rows; ++i) q[i * cols + j] = uni() - 0.5;
+      for (int pass = 0; pass < 2; ++pass)
+        for (int k = 0; k < j; ++k) {
+          double d = 0.0;
+          for (int i = 0; i < rows; ++i) d += q[i * cols + k] * q[i * cols + j];
+          for (int i = 0; i < rows; ++i) q[i * cols + j] -= d * q[i * cols + k];
+        }
+      double n = 0.0;
+      for (int i = 0; i < rows; ++i) n += q[i * cols + j] * q[i * cols + j];
+      for (int i = 0; i < rows; ++i) q[i * cols + j] /= std::sqrt(n);
+    }
+  };
+  for (int trial = 0; trial < 60; ++trial) {
+    const int r = trial % (N + 1) <= R ? trial % (N + 1) : R;
+    constexpr std::size_t kRN = static_cast<std::size_t>(R * N);
+    constexpr std::size_t kNN = static_cast<std::size_t>(N * N);
+    double left[kRN] = {}, right[kNN] = {}, a[kRN] = {};
+    orthonormal(R, N, left);
+    orthonormal(N, N, right);
+    double sigma[N] = {};
+    for (int k = 0; k < r; ++k) sigma[k] = 0.1 + 2.9 * uni();
+    for (int i = 0; i < R; ++i)
+      for (int j = 0; j < N; ++j)
+        for (int k = 0; k < r; ++k) a[i * N + j] += left[i * N + k] * sigma[k] * right[k * N + j];
+    linalg::Mat<SvdT, R, N> am{};
+    for (int i = 0; i < R; ++i)
+      for (int j = 0; j < N; ++j) am(i, j) = from_d(a[i * N + j]);
+    linalg::Mat<UnitS, R, N> u{};
+    bool keep[N] = {};
+    const int rank = control::detail::range_basis<S>(am, from_d(tol_unit), u, keep);
+    ASSERT_EQ(rank, r) << "trial " << trial;
+    double worst_ortho = 0.0, worst_span = 0.0;
+    for (int j = 0; j < N; ++j) {
+      for (int k = 0; k < N; ++k) {
+        double d = 0.0;
+        for (int i = 0; i < R; ++i) d += to_d(u(i, j)) * to_d(u(i, k));
+        const double want = (j == k && keep[j]) ? 1.0 : 0.0;
+        worst_ortho = std::fmax(worst_ortho, std::fabs(d - want));
+      }
+      // a's column j minus its projection on the kept columns of u.
+      for (int i = 0; i < R; ++i) {
+        double proj = 0.0;
+        for (int k = 0; k < N; ++k) {
+          double c = 0.0;
+          for (int m = 0; m < R; ++m) c += to_d(u(m, k)) * a[m * N + j];
+          proj += to_d(u(i, k)) * c;
+        }
+        worst_span = std::fmax(worst_span, std::fabs(proj - a[i * N + j]));
+      }
+    }
+    const double eps = std::is_same_v<S, double> ? 1e-12 : 1e-5;
+    EXPECT_LT(worst_ortho, eps) << "trial " << trial;
+    EXPECT_LT(worst_span, eps) << "trial " << trial;
+  }
+}
+
+TEST(FirstApproach, RangeBasisIsOrthonormalSpansTheRangeAndFindsTheRank) {
+  constexpr double kTol = 0.01;  // below every kept singular value (>= 0.1)
+  range_basis_trials<double, 6>(kTol);
+  range_basis_trials<double, 9>(kTol);
+  range_basis_trials<float, 6>(kTol);
+  range_basis_trials<float, 9>(kTol);
+  range_basis_trials<fx::Fixed<25>, 6>(kTol);
+  range_basis_trials<fx::Fixed<25>, 9>(kTol);
 }
 
 }  // namespace

@@ -119,6 +119,82 @@ void weighted_qr(const Mat<Unit<Svd<S>>, R, N>& u, const Vec<Weight<S>, R>& w,
   }
 }
 
+/// An orthonormal basis of the range of a (R x N) by Gram-Schmidt with column pivoting: step k
+/// takes the column of largest residual norm among those not taken (branch-free selects), keeps
+/// it iff that norm is above tol (the rank decision, in the units of a, as on the singular
+/// values of an SVD: pivoted residual norms do not increase and reveal the rank), orthogonalises
+/// it once more against the columns kept so far (Gram-Schmidt twice: orthogonal to rounding
+/// whatever the condition of a), normalises it into u(:, k), and removes its direction from
+/// every column. A dropped step leaves u(:, k) zero. Returns the rank; keep[k] per column of u.
+/// The same instructions for every input and every rank.
+template <typename S, int R, int N>
+int range_basis(Mat<Svd<S>, R, N> a, Svd<S> tol, Mat<Unit<Svd<S>>, R, N>& u,
+                bool (&keep)[linalg::detail::extent(N)]) {
+  using SvdT = Svd<S>;
+  using UnitS = Unit<SvdT>;
+  using SOps = linalg::ScalarOps<SvdT>;
+  using UOps = linalg::ScalarOps<UnitS>;
+  u = Mat<UnitS, R, N>::zero();
+  bool taken[linalg::detail::extent(N)] = {};
+  int rank = 0;
+  for (int k = 0; k < N; ++k) {
+    // The pivot: the largest residual norm among the columns not taken (the first of equal).
+    SvdT best = SOps::zero();
+    bool found = false;
+    int p = 0;
+    for (int j = 0; j < N; ++j) {
+      linalg::Dot<SvdT, SvdT> n2{};
+      MPIC_UNROLL for (int m = 0; m < R; ++m) n2.mac(a(m, j), a(m, j));
+      const SvdT norm = n2.template sqrt_result<SvdT>();
+      const bool open = !taken[j];
+      const bool first = !found;
+      const bool better = open & (first | (best < norm));
+      best = SOps::select(better, norm, best);
+      p = linalg::detail::select_index(better, j, p);
+      found |= better;
+    }
+    keep[k] = tol < best;
+    rank += static_cast<int>(keep[k]);
+    Vec<SvdT, R> col;
+    for (int m = 0; m < R; ++m) {
+      SvdT c = a(m, 0);
+      for (int j = 1; j < N; ++j) c = SOps::select(p == j, a(m, j), c);
+      col(m) = c;
+    }
+    for (int j = 0; j < N; ++j) taken[j] |= p == j;
+    // Once more against the basis so far (the columns already removed leave rounding only).
+    for (int i = 0; i < k; ++i) {
+      linalg::Dot<UnitS, SvdT> r{};
+      MPIC_UNROLL for (int m = 0; m < R; ++m) r.mac(u(m, i), col(m));
+      const SvdT rik = r.template result<SvdT>();
+      MPIC_UNROLL for (int m = 0; m < R; ++m) {
+        linalg::Dot<UnitS, SvdT> acc{};
+        acc.add(col(m));
+        acc.msub(u(m, i), rik);
+        col(m) = acc.template result<SvdT>();
+      }
+    }
+    linalg::Dot<SvdT, SvdT> n2{};
+    MPIC_UNROLL for (int m = 0; m < R; ++m) n2.mac(col(m), col(m));
+    const SvdT norm = SOps::select(keep[k], n2.template sqrt_result<SvdT>(), SOps::one());
+    for (int m = 0; m < R; ++m)
+      u(m, k) = UOps::select(keep[k], linalg::divide<UnitS>(col(m), norm), UOps::zero());
+    // Remove u(:, k)'s direction from every column (a taken one is left with rounding).
+    for (int j = 0; j < N; ++j) {
+      linalg::Dot<UnitS, SvdT> r{};
+      MPIC_UNROLL for (int m = 0; m < R; ++m) r.mac(u(m, k), a(m, j));
+      const SvdT rkj = r.template result<SvdT>();
+      MPIC_UNROLL for (int m = 0; m < R; ++m) {
+        linalg::Dot<UnitS, SvdT> acc{};
+        acc.add(a(m, j));
+        acc.msub(u(m, k), rkj);
+        a(m, j) = acc.template result<SvdT>();
+      }
+    }
+  }
+  return rank;
+}
+
 }  // namespace detail
 
 /// d.f_task of the first approach (reads d.jc, d.jdq, d.s, d.dx, d.dxd, d.add, d.f_c, d.nu).
@@ -126,29 +202,16 @@ template <typename S, int N, int NV>
 LevelRanks first_approach(const Params<S, N, NV>& p, StepData<S, N, NV>& d) {
   constexpr int kRows = kTaskRows<NV>;
   using SvdT = Svd<S>;
-  using SOps = linalg::ScalarOps<SvdT>;
   using UnitS = linalg::UnitOf<SvdT>;
-  // SVD of J_c: b = J_c V = U Sigma; U_p = the columns with sigma_j above the threshold.
+  // U_p: an orthonormal basis of the range of J_c (everything below is invariant under the
+  // choice of that basis: U_p -> U_p O changes every matrix by O^T (.) O and f not at all).
   Mat<SvdT, kRows, N> jc{};
   for (int i = 0; i < kRows; ++i)
     for (int k = 0; k < N; ++k) jc(i, k) = linalg::multiply<SvdT>(d.jc(i, k), one_unit<S>());
-  Mat<SvdT, kRows, N> b{};
-  Mat<UnitS, N, N> vmat{};
-  Vec<SvdT, N> sigma{};
-  linalg::jacobi_svd(jc, b, vmat, sigma);
   const SvdT tol = threshold<S>(Tol::kSigma, frobenius(jc));
   Mat<UnitS, kRows, N> u{};
-  int rank = 0;
   bool keep[linalg::detail::extent(N)] = {};
-  for (int j = 0; j < N; ++j) {
-    keep[j] = tol < sigma(j);
-    rank += static_cast<int>(keep[j]);
-    const SvdT sj = SOps::select(keep[j], sigma(j), SOps::one());
-    for (int i = 0; i < kRows; ++i) {
-      const UnitS uij = linalg::divide<UnitS>(b(i, j), sj);
-      u(i, j) = linalg::ScalarOps<UnitS>::select(keep[j], uij, linalg::ScalarOps<UnitS>::zero());
-    }
-  }
+  const int rank = detail::range_basis<S>(jc, tol, u, keep);
   // W U = Q R; A~ (in the basis) = G H_A^+ G = R^T (Q^T D_A Q)^+ R, D_A = W A^-1 W.
   Mat<UnitS, kRows, N> qw{};
   Mat<Weight<S>, N, N> rw{};
