@@ -1,13 +1,14 @@
 // The first approach (the paper's Sec. III): all task points in one level with the realised
 // impedance (35)-(37) of the optimal joint impedance (17)-(33).
 //
-// In the basis U_p of the range of J_c from its SVD (J_c = J_ca J_cb with J_ca = U_p, (17)):
+// In an orthonormal basis U_p of the range of J_c (J_c = J_ca J_cb with J_ca = U_p, (17);
+// range_basis: Gram-Schmidt with column pivoting, the law being invariant under the basis):
 // with G = U_p^T W^2 U_p and H_A = U_p^T W^2 A^-1 W^2 U_p, the realised A~ = U_p (G H_A^-1 G)
 // U_p^T for A = M_c, B_c, K_c (the paper's (27), (30), (32) and (35)-(37) for that J_ca),
 // evaluated as R^T (Q^T D_A Q)^-1 R from the QR factorisation W U_p = Q R and D_A = W A^-1 W
 // (the same matrix: G = R^T R, H_A = R^T Q^T D_A Q R), which inverts a matrix of condition
 // cond(W)^2 cond(A) at most instead of cond(W)^4 cond(A) and multiplies by R (cond <= cond W)
-// instead of G (cond(W)^2; docs/controller.md, "First approach: conditioning"). The
+// instead of G (cond(W)^2; docs/controller.md, Levels). The
 // level's p equations U_p^T (J_c qdd + J̇q̇) = E^-1 U_p^T g (E = U_p^T M~_eff U_p, g of (34)
 // with its term (M~ - M_c) J̇q̇) hold exactly; the remaining freedom is closest to the natural
 // motion in the metric M. Every inverse runs the same instructions for every rank (the
