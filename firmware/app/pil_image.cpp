@@ -114,8 +114,8 @@ constexpr const char* kRealtimeArgument = "realtime";
 /// The release period before the first configuration (then the configuration's) [us].
 constexpr std::uint32_t kDefaultPeriodUs = 1000;
 constexpr std::size_t kCommandLineBytes = 64;
-/// A rejecting ack's text (the envelope violation's, under 120 characters) [bytes].
-constexpr std::size_t kAckDetailBytes = 160;
+/// A rejecting ack's text (the envelope or range violation's, under 200 characters) [bytes].
+constexpr std::size_t kAckDetailBytes = 200;
 
 // Static storage: the loop (with its controller), the link's buffers, the messages.
 Loop g_loop{lockstep_options()};

@@ -21,7 +21,7 @@ class ControllerBase {
   virtual std::int32_t configure(const mpic_ctl_config& c) = 0;
   virtual std::uint32_t run(const mpic_ctl_sample& s, mpic_ctl_command& out, bool memory) = 0;
   virtual void reset() = 0;
-  /// The last configure()'s envelope violation in words ("" if none).
+  /// The last configure()'s envelope or range violation in words ("" if none).
   virtual std::string config_detail() const = 0;
 };
 

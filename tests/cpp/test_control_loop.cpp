@@ -1098,7 +1098,8 @@ TYPED_TEST(ControlLoopTyped, RejectedConfigKeepsTheRunningOneAndAnswersItsCode) 
        static_cast<std::int32_t>(control::ConfigError::kNotSymmetric)},
       {"num_joints 4", [](loop::ConfigRequest& r) { r.config.num_joints = 4; },
        static_cast<std::int32_t>(control::ConfigError::kSize)},
-      // Inside the envelope, beyond the fixed formats: M_eff^-1 K_t = 8e5 1/s^2 (Q14: +-32768).
+      // Inside the envelope, beyond the fixed formats: M_eff^-1 B_t = 800 1/s (Q20: +-512), the
+      // first named, and M_eff^-1 K_t = 8e5 1/s^2 (Q14: +-32768).
       {"stiffness beyond the Q format", [](loop::ConfigRequest& r) {
          r.config.end_effector.M[1][1] = 0.01;
          r.config.end_effector.K[1][1] = 20000.0;
@@ -1121,6 +1122,17 @@ TYPED_TEST(ControlLoopTyped, RejectedConfigKeepsTheRunningOneAndAnswersItsCode) 
     EXPECT_EQ(ack.error, bc.expected) << bc.what;
     EXPECT_EQ(ack.config_seq, r.seq) << bc.what;
     EXPECT_STREQ(ack.error_name, loop::config_ack_error_name(bc.expected)) << bc.what;
+    // Outside the envelope, or a compiled parameter beyond its format: the ack says which.
+    const bool named = bc.expected == static_cast<std::int32_t>(control::ConfigError::kEnvelope) ||
+                       bc.expected == static_cast<std::int32_t>(control::ConfigError::kRange);
+    EXPECT_EQ(ack.violation.param != control::EnvelopeParam::kNone, named) << bc.what;
+    EXPECT_EQ(ack.violation.format, bc.expected == static_cast<std::int32_t>(control::ConfigError::kRange)) << bc.what;
+    if (bc.expected == static_cast<std::int32_t>(control::ConfigError::kRange)) {
+      EXPECT_EQ(ack.violation.param, control::EnvelopeParam::kGainB) << bc.what;
+      EXPECT_NEAR(ack.violation.value, 800.0, 1.0) << bc.what;
+      EXPECT_EQ(ack.violation.point, 0) << bc.what;
+      EXPECT_EQ(ack.violation.axis, 2) << bc.what;
+    }
     s = raw<TypeParam>(wire(seq++, t += kPeriodUs));
     ASSERT_EQ(a->tick(t, &s, ca), Outcome::kCommand) << bc.what;
     ASSERT_EQ(b->tick(t, &s, cb), Outcome::kCommand) << bc.what;

@@ -310,6 +310,67 @@ TEST(ControllerConfig, ARangeRejectionDoesNotTouchAPendingConfiguration) {
   EXPECT_TRUE(differs);
 }
 
+// A configuration inside the envelope whose compiled parameters do not fit the fixed-point
+// formats is rejected with kRange naming the first such parameter, where it is, its value and
+// the format's largest magnitude; the floating-point builds take it.
+TEST(ControllerConfig, ARangeRejectionNamesTheCompiledParameterItsValueAndItsFormat) {
+  using control::EnvelopeParam;
+  struct Case {
+    const char* what;
+    void (*mutate)(Config&);
+    EnvelopeParam param;
+    int joint, point, axis, column;
+    double limit;
+  };
+  const double q14_max = (fx::kRawMax + 0.0) / (1 << 14), q16_max = (fx::kRawMax + 0.0) / (1 << 16);
+  const Case cases[] = {
+      // M_eff^-1 K_t = 20000 / (0.01 + dt/2 B + dt^2/4 20000) 1/s^2, above Q14's 32768.
+      {"light, stiff end-effector axis", [](Config& c) {
+         c.end_effector.M[1][1] = 0.01;
+         c.end_effector.K[1][1] = 20000.0;
+       }, EnvelopeParam::kGainK, 0, 0, 2, 0, q14_max},
+      // Row 1, column 2 of M_eff^-1 K_t: 900 / 0.010025 1/s^2, the first entry beyond Q14.
+      {"coupled stiffness", [](Config& c) {
+         c.end_effector.M[0][0] = 0.01;
+         c.end_effector.B[0][0] = 0.0;
+         c.end_effector.K[0][0] = 100.0;
+         c.end_effector.K[0][1] = c.end_effector.K[1][0] = 900.0;
+         c.end_effector.K[1][1] = 20000.0;
+       }, EnvelopeParam::kGainK, 0, 0, 1, 2, q14_max},
+      {"torque limit", [](Config& c) { c.tau_max_Nm[3] = 1e5; }, EnvelopeParam::kTorqueLimit, 4, -1, 0, 0, q16_max},
+  };
+  for (const auto& bc : cases) {
+    Config c = fig7_config();
+    bc.mutate(c);
+    static FixedCtl ctl;
+    EXPECT_EQ(ctl.configure(c), ConfigError::kRange) << bc.what;
+    const control::EnvelopeViolation& v = ctl.last_violation();
+    EXPECT_EQ(v.param, bc.param) << bc.what;
+    EXPECT_EQ(v.joint, bc.joint) << bc.what;
+    EXPECT_EQ(v.point, bc.point) << bc.what;
+    EXPECT_EQ(v.axis, bc.axis) << bc.what;
+    EXPECT_EQ(v.column, bc.column) << bc.what;
+    EXPECT_TRUE(v.format) << bc.what;
+    EXPECT_EQ(v.limit, bc.limit) << bc.what;
+    EXPECT_GT(v.value, bc.limit) << bc.what;
+    static control::Controller<double, kN, 1> dbl;
+    EXPECT_EQ(dbl.configure(c), ConfigError::kOk) << bc.what;
+    EXPECT_EQ(dbl.last_violation().param, EnvelopeParam::kNone) << bc.what;
+  }
+  // The value is the compiled one: 20000 / M_eff of the first case.
+  Config c = fig7_config();
+  c.end_effector.M[1][1] = 0.01;
+  c.end_effector.K[1][1] = 20000.0;
+  const double dt = 1.0 / c.rate_hz;
+  const double m_eff = 0.01 + dt / 2 * c.end_effector.B[1][1] + dt * dt / 4 * 20000.0;
+  static FixedCtl ctl;
+  ASSERT_EQ(ctl.configure(c), ConfigError::kRange);
+  EXPECT_NEAR(ctl.last_violation().value, 20000.0 / m_eff, 1e-9 * 20000.0 / m_eff);
+  // An accepted configuration clears it.
+  ASSERT_EQ(ctl.configure(fig7_config()), ConfigError::kOk);
+  EXPECT_EQ(ctl.last_violation().param, EnvelopeParam::kNone);
+}
+
 TEST(ControllerStep, NotConfiguredGivesZeroTorqueAndSaysSo) {
   static FixedCtl ctl;
   FixedCtl::Command cmd{};

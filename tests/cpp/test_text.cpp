@@ -4,6 +4,7 @@
 // control::envelope_text's wording.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -120,6 +121,48 @@ TEST(EnvelopeText, NamesThePlaceTheParameterTheValueAndTheLimit) {
   mpic::control::envelope_text(EnvelopeViolation{EnvelopeParam::kTargetMass, 0, 2, 1, 1e-5, 1e-4, false}, buf,
                                sizeof buf);
   EXPECT_STREQ(buf, "virtual end-point 2 axis 1: target inertia M [kg | kg m^2] = 1e-05 is below the envelope's 0.0001");
+  // kRange: a compiled parameter and its number format's largest magnitude; a matrix column.
+  EnvelopeViolation range{EnvelopeParam::kGainB, 0, 0, 1, 1250.0, 512.0, true};
+  range.format = true;
+  mpic::control::envelope_text(range, buf, sizeof buf);
+  EXPECT_STREQ(buf, "end-effector axis 1: target gain M_eff^-1 B_t [1/s] = 1250 is outside its number format's "
+                    "range +-512");
+  range.point = 2;
+  range.axis = 3;
+  range.column = 1;
+  range.param = EnvelopeParam::kFirstDb;
+  mpic::control::envelope_text(range, buf, sizeof buf);
+  EXPECT_STREQ(buf, "virtual end-point 2 axis 3, column 1: first approach W B_t^-1 W [m/(N s) | rad/(N m s)] = 1250 "
+                    "is outside its number format's range +-512");
+  EnvelopeViolation torque{EnvelopeParam::kTorqueLimit, 4, -1, 0, 1e5, 8192.0, true};
+  torque.format = true;
+  mpic::control::envelope_text(torque, buf, sizeof buf);
+  EXPECT_STREQ(buf, "link 4: torque limit [N m] = 100000 is outside its number format's range +-8192");
+  EnvelopeViolation valueless{EnvelopeParam::kEffInertiaFactor, 0, 1, 0, 0.0, 0.0, true};
+  valueless.format = true;
+  mpic::control::envelope_text(valueless, buf, sizeof buf);
+  EXPECT_STREQ(buf, "virtual end-point 1: target inertia factor C [kg^1/2] is outside its number format");
+}
+
+// The longest text of any parameter at any place, with the longest numbers, fits the image's
+// ack buffer (pil_image.cpp: 200 bytes) and the host's (256).
+TEST(EnvelopeText, TheLongestTextFitsTheAckBuffers) {
+  using mpic::control::EnvelopeParam;
+  using mpic::control::EnvelopeViolation;
+  std::size_t longest = 0;
+  for (int p = 1; p <= static_cast<int>(EnvelopeParam::kDeviationData); ++p) {
+    for (bool format : {false, true}) {
+      EnvelopeViolation v{static_cast<EnvelopeParam>(p), 0, 2, 3, -1.23456789e-300, -9.87654321e300, false};
+      v.column = 2;
+      v.format = format;
+      char buf[512];
+      longest = std::max(longest, mpic::control::envelope_text(v, buf, sizeof buf));
+      v.point = -1;
+      v.joint = 6;
+      longest = std::max(longest, mpic::control::envelope_text(v, buf, sizeof buf));
+    }
+  }
+  EXPECT_LT(longest, 200u);
 }
 
 }  // namespace

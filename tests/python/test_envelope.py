@@ -5,6 +5,7 @@ where both find the same ranks (gravity, friction, two virtual end-points, weigh
 turns, rates 100 Hz..10 kHz included), and the fixed build never gives a wrong torque without
 flagging it."""
 import json
+import re
 
 import numpy as np
 import pytest
@@ -138,7 +139,8 @@ def test_the_fixed_build_flags_every_wrong_torque(cases):
             with firmware.FirmwareController(c.scenario, c.rate_hz, "fixed", cfg=c.cfg) as ff:
                 tf, sf = ff.evaluate_many(*args)
         except ValueError as exc:
-            assert "out_of_range" in str(exc)  # the fixed formats' range check, nothing else
+            # the fixed formats' range check, nothing else, naming the parameter
+            assert re.search(r"out_of_range \(code 8\): .+ is outside its number format's range", str(exc)), str(exc)
             continue
         accepted += 1
         with firmware.FirmwareController(c.scenario, c.rate_hz, "double", cfg=c.cfg) as fd:
@@ -203,3 +205,35 @@ def test_a_configuration_outside_the_envelope_is_rejected_naming_the_parameter()
         assert "outside_envelope (code 13): link 3: link mass [kg] = 25 is above the envelope's 20" in str(exc.value)
     with pytest.raises(ValueError, match=r"control rate \[Hz\] = 20000 is above the envelope's 10000"):
         firmware.FirmwareController(sc, 20000.0, "double")
+
+
+def test_a_range_rejection_names_the_compiled_parameter_and_the_sweep_counts_them():
+    """Inside the envelope, beyond the fixed formats: the fixed build's rejection names the
+    compiled parameter, where it is, its value and the format's range; the floating builds take
+    the configuration; the sweep's summary counts the rejections by that parameter."""
+    import dataclasses
+    from mpic_ref import scenarios
+    sc = scenarios.get("fig7")
+    ee = sc.end_effector
+    M, K = ee.impedance.M.copy(), ee.impedance.K.copy()
+    M[1, 1], K[1, 1] = 0.01, 20000.0
+    ee = dataclasses.replace(ee, impedance=dataclasses.replace(ee.impedance, M=M, K=K))
+    light = dataclasses.replace(sc, end_effector=ee)
+    with pytest.raises(ValueError) as exc:
+        firmware.FirmwareController(light, 1000.0, "fixed")
+    m = re.search(r"out_of_range \(code 8\): end-effector axis 2: target gain M_eff\^-1 K_t \[1/s\^2\] = "
+                  r"(\S+) is outside its number format's range \+-32768$", str(exc.value))
+    assert m, str(exc.value)
+    m_eff = 0.01 + 0.5e-3 * ee.impedance.B[1, 1] + 0.25e-6 * 20000.0
+    assert float(m.group(1)) == pytest.approx(20000.0 / m_eff, rel=1e-5)
+    for scalar in ("float", "double"):
+        with firmware.FirmwareController(light, 1000.0, scalar):
+            pass
+    assert envelope.rejection_parameter(str(exc.value)) == "target gain M_eff^-1 K_t [1/s^2]"
+    results = [{"rejected": {"fixed": str(exc.value)}, "snr_db": {}, "saturated_states": {}},
+               {"rejected": {"fixed": "firmware (fixed) rejected the configuration of x: out_of_range (code 8): "
+                                      "link 2: torque limit [N m] = 1e+06 is outside its number format's range +-8192"},
+                "snr_db": {}, "saturated_states": {}},
+               {"rejected": {}, "snr_db": {}, "saturated_states": {}}]
+    assert envelope.summarise(results)["fixed_rejected_by"] == {"target gain M_eff^-1 K_t [1/s^2]": 1,
+                                                               "torque limit [N m]": 1}

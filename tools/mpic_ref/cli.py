@@ -317,6 +317,9 @@ def _envelope_accuracy(a) -> int:
     ok &= sm["fixed_saturated_configs"] == 0
     print(f"fixed: {sm['fixed_saturated_configs']} configuration(s) with a SATURATED state; "
           f"double: {sm['rejected']['double']} rejected")
+    if sm["fixed_rejected_by"]:
+        print("fixed: rejections by the parameter outside its format (the first found): " +
+              ", ".join(f"{name} {n}" for name, n in sm["fixed_rejected_by"].items()))
     worst = sorted(out["cases"], key=lambda r: min(r["snr_db"].values(), default=-math.inf))[:WORST_SHOWN]
     wrows = [[r["case"], r["joints"], r["virtual"], r["law"], " ".join(r["points"]),
               "yes" if r["turn"] else "", r["gravity_mps2"], "yes" if r["friction"] else "",

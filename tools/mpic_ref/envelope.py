@@ -39,8 +39,10 @@ Targets without a trajectory hold the pose at q0 (ctl_config.from_scenario).
 from __future__ import annotations
 
 import math
+import re
 import sys
 import time
+from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
@@ -231,7 +233,7 @@ def evaluate_case(case: Case) -> dict:
     tau_ref = np.array([ref.evaluate(t, q, qd, fe, fv) for t, q, qd, fe, fv in
                         zip(case.t, case.Q, case.QD, case.FE, case.FV)])
     args = (case.t, case.Q, case.QD, case.FE, case.FV)
-    tau, status, mass_exp, rejected = {}, {}, {}, {}
+    tau, status, rejected = {}, {}, {}
     for b in BUILDS:
         try:
             with firmware.FirmwareController(sc, case.rate_hz, b, cfg=cfg) as fc:
@@ -277,9 +279,24 @@ def sweep(arms: int = DEFAULT_ARMS, states: int = DEFAULT_STATES, seed: int = 0,
             "summary": summarise(results), "wall_time_s": time.perf_counter() - t0}
 
 
+# "... rejected the configuration of X: <error> (code N): [<place>: ]<parameter> = <value> ..."
+_REJECTION = re.compile(r"\(code \d+\): (?:[^:]*: )?(?P<param>.+?)(?: = | is outside)")
+
+
+def rejection_parameter(message: str) -> str:
+    """The parameter a rejection message names (the firmware's EnvelopeViolation text), or its
+    error name if it names none."""
+    m = _REJECTION.search(message)
+    if m:
+        return m.group("param")
+    e = re.search(r": (\w+) \(code \d+\)", message)
+    return e.group(1) if e else message
+
+
 def summarise(results: list[dict]) -> dict:
     """Per SNR kind: min, 5th percentile, median over the cases; configurations below each bar;
-    configurations with a saturated state; rejections per build."""
+    configurations with a saturated state; rejections per build, and the fixed build's by the
+    parameter they name."""
     out = {"cases": len(results)}
     for kind in ("fixed_vs_double", "fixed_vs_ref", "float_vs_double", "double_vs_ref"):
         v = np.array([r["snr_db"][kind] for r in results if kind in r["snr_db"]], float)
@@ -293,6 +310,8 @@ def summarise(results: list[dict]) -> dict:
         out[f"{b}_below_bar"] = int(sum(1 for r in results if kind in r["snr_db"] and r["snr_db"][kind] < bar))
     out["fixed_saturated_configs"] = int(sum(1 for r in results if r["saturated_states"].get("fixed", 0)))
     out["rejected"] = {b: int(sum(1 for r in results if b in r["rejected"])) for b in BUILDS}
+    out["fixed_rejected_by"] = dict(Counter(rejection_parameter(r["rejected"]["fixed"])
+                                            for r in results if "fixed" in r["rejected"]).most_common())
     return out
 
 

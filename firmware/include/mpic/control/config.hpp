@@ -55,7 +55,7 @@ enum class ConfigError : std::int32_t {
   kTask = 5,             ///< unsupported dim / coords / trajectory combination
   kNotSymmetric = 6,     ///< a target matrix is not symmetric
   kNotPositive = 7,      ///< a target matrix is not PSD, or not PD where the law needs it
-  kRange = 8,            ///< a (derived) parameter does not fit its fixed-point format
+  kRange = 8,            ///< a (derived) parameter does not fit its number format: an EnvelopeViolation says which
   kLaw = 9,              ///< unknown law
   kRate = 10,            ///< rate_hz not > 0
   kWeight = 11,          ///< W_diag has zeros among non-zero entries

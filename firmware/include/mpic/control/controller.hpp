@@ -88,7 +88,7 @@ class Controller {
     // leave half of it staged. (On the stack: configure() runs outside the control step.)
     Params staged{};
     ConfigError e = validate(cfg, &violation_);
-    if (e == ConfigError::kOk) e = compile(cfg, staged);
+    if (e == ConfigError::kOk) e = compile(cfg, staged, &violation_);
     rejected_ = e != ConfigError::kOk;
     if (!rejected_) stage(staged);
     return e;
@@ -100,7 +100,9 @@ class Controller {
   static ConfigError validate(const Config& cfg, EnvelopeViolation* why = nullptr) {
     return validate_config(cfg, N, NV, why);
   }
-  static ConfigError compile(const Config& validated, Params& out) { return compile_params(validated, out); }
+  static ConfigError compile(const Config& validated, Params& out, EnvelopeViolation* why = nullptr) {
+    return compile_params(validated, out, why);
+  }
   void stage(const Params& compiled) {
     params_.stage(compiled);
     rejected_ = false;
@@ -138,8 +140,9 @@ class Controller {
   void reset() { memory_.valid = false; }
 
   bool configured() const { return params_.active() || params_.pending(); }
-  /// Where the last configure() found its configuration outside the envelope (kNone if it
-  /// did not: accepted, or rejected for another reason).
+  /// Where the last configure() found its configuration outside the envelope (kEnvelope) or
+  /// a compiled parameter outside its number format (kRange); param kNone if neither
+  /// (accepted, or rejected for another reason).
   const EnvelopeViolation& last_violation() const { return violation_; }
   /// The configuration in force (after apply_pending(); value-initialised before any).
   const Params& params() const { return params_.value(); }

@@ -2,6 +2,8 @@
 // checked by validate_config (config.hpp) after the structural checks. A configuration
 // outside it is rejected with ConfigError::kEnvelope and an EnvelopeViolation naming the
 // parameter, where it is (joint, or point and axis), its value and the limit it crossed.
+// The same record says which compiled parameter did not fit its number format when
+// compile_params (params.hpp) rejects a configuration with ConfigError::kRange.
 // tools/mpic_ref/envelope.py draws its random configurations from the same limits
 // (tests/python/test_envelope.py checks that the two agree).
 //
@@ -52,6 +54,26 @@ enum class EnvelopeParam : std::int32_t {
   kDissipation,       ///< d of (51)/(52) [N m s/rad]
   kWeight,            ///< a diagonal entry of W
   kRate,              ///< control rate [Hz]
+  // Compiled parameters (params.hpp), named in a kRange rejection (EnvelopeViolation::format).
+  kLinkVector,        ///< link length in the dynamics' link-vector format [m]
+  kCentreOfMass,      ///< centre of mass distance from the joint [m]
+  kPeriod,            ///< control period dt or dt / 2 [s]
+  kPointDistance,     ///< a task point's distance along its link [m]
+  kPolarCentre,       ///< a polar task's centre, world frame [m]
+  kHoldTarget,        ///< a held desired task coordinate X^d [m | rad]
+  kTurn,              ///< (55): radius [m], start angle [rad], 1/tf [1/s] or 1/tf^2 [1/s^2]
+  kGainM,             ///< M_eff^-1 M_t, dimensionless
+  kGainB,             ///< M_eff^-1 B_t [1/s]
+  kGainK,             ///< M_eff^-1 K_t [1/s^2]
+  kInvEffInertia,     ///< M_eff^-1 [1/kg | 1/(kg m^2)]
+  kEffInertiaFactor,  ///< C with C^T C = M_eff [kg^1/2]
+  kEffInertia,        ///< M_eff = M_t + dt/2 B_t + dt^2/4 K_t [kg | kg m^2]
+  kFirstDm,           ///< first approach: W M_t^-1 W [1/kg]
+  kFirstDb,           ///< first approach: W B_t^-1 W [m/(N s) | rad/(N m s)]
+  kFirstDk,           ///< first approach: W K_t^-1 W [m/N | rad/(N m)]
+  kTorqueLimit,       ///< |tau_k| limit [N m]
+  kSlewLimit,         ///< slew-rate limit times dt [N m]
+  kDeviationData,     ///< the compensated deviation's constants (floating point)
 };
 
 /// Where and how a configuration leaves the envelope (param kNone: it does not).
@@ -63,6 +85,8 @@ struct EnvelopeViolation {
   double value;        ///< the configured value (a ratio for the ratio limits)
   double limit;        ///< the limit it crossed
   bool above;          ///< above a maximum (else below a minimum)
+  std::int32_t column = 0;  ///< a matrix entry off the diagonal: its column 1..3 (else 0)
+  bool format = false;      ///< kRange: limit is the largest magnitude of the parameter's number format
 };
 
 /// The parameter's name with its unit, for messages.
@@ -82,6 +106,25 @@ constexpr const char* envelope_param_name(EnvelopeParam p) {
     case EnvelopeParam::kDissipation: return "dissipation gain d [N m s/rad]";
     case EnvelopeParam::kWeight: return "weight W";
     case EnvelopeParam::kRate: return "control rate [Hz]";
+    case EnvelopeParam::kLinkVector: return "link length in the dynamics' link format [m]";
+    case EnvelopeParam::kCentreOfMass: return "centre of mass distance [m]";
+    case EnvelopeParam::kPeriod: return "control period [s]";
+    case EnvelopeParam::kPointDistance: return "task point distance along its link [m]";
+    case EnvelopeParam::kPolarCentre: return "polar centre [m]";
+    case EnvelopeParam::kHoldTarget: return "held task coordinate X^d [m | rad]";
+    case EnvelopeParam::kTurn: return "turn (55) parameter";
+    case EnvelopeParam::kGainM: return "target gain M_eff^-1 M_t";
+    case EnvelopeParam::kGainB: return "target gain M_eff^-1 B_t [1/s]";
+    case EnvelopeParam::kGainK: return "target gain M_eff^-1 K_t [1/s^2]";
+    case EnvelopeParam::kInvEffInertia: return "inverse target inertia M_eff^-1 [1/kg | 1/(kg m^2)]";
+    case EnvelopeParam::kEffInertiaFactor: return "target inertia factor C [kg^1/2]";
+    case EnvelopeParam::kEffInertia: return "period-average target inertia M_eff [kg | kg m^2]";
+    case EnvelopeParam::kFirstDm: return "first approach W M_t^-1 W [1/kg | 1/(kg m^2)]";
+    case EnvelopeParam::kFirstDb: return "first approach W B_t^-1 W [m/(N s) | rad/(N m s)]";
+    case EnvelopeParam::kFirstDk: return "first approach W K_t^-1 W [m/N | rad/(N m)]";
+    case EnvelopeParam::kTorqueLimit: return "torque limit [N m]";
+    case EnvelopeParam::kSlewLimit: return "slew-rate limit times dt [N m]";
+    case EnvelopeParam::kDeviationData: return "compensated deviation constant";
   }
   return "unknown";
 }

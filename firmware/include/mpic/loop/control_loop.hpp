@@ -87,7 +87,7 @@ class ControlLoop {
     if (e == kConfigOk && !(r.config.rate_hz >= kRateMinHz && r.config.rate_hz <= kRateMaxHz))
       e = kConfigErrorLoopSettings;
     if (e == kConfigOk) e = compile_settings(r, settings);
-    if (e == kConfigOk) e = static_cast<std::int32_t>(Ctl::compile(r.config, compiled));
+    if (e == kConfigOk) e = static_cast<std::int32_t>(Ctl::compile(r.config, compiled, &violation));
     if (e == kConfigOk) {
       settings_.stage(settings);
       ctl_.stage(compiled);

@@ -160,7 +160,7 @@ struct ConfigAck {
   bool accepted;            ///< true: in force from the next tick
   std::int32_t error;       ///< 0, ConfigError 1..13, or LoopConfigError 100+
   const char* error_name;   ///< e.g. "not_positive_definite" (static storage)
-  control::EnvelopeViolation violation;  ///< error kEnvelope: where (else param kNone)
+  control::EnvelopeViolation violation;  ///< error kEnvelope or kRange: where (else param kNone)
 };
 
 /// Name of an ack's error code.

@@ -10,7 +10,7 @@
 namespace mpic::host {
 
 inline std::string envelope_text(const control::EnvelopeViolation& v) {
-  constexpr std::size_t kMaxBytes = 256;  // the longest text is under 120 characters
+  constexpr std::size_t kMaxBytes = 256;  // the longest text is under 200 characters
   char buf[kMaxBytes];
   control::envelope_text(v, buf, sizeof buf);
   return buf;
