@@ -12,6 +12,7 @@ and prints these blocks. Standard library only.
 """
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 
 # The bar of the control step: one step of six joints with one virtual end-point under the
@@ -24,6 +25,16 @@ STEP_GOAL_RATE_HZ = 10_000
 STEP_BAR_CASE = {"law": "second", "joints": 6, "virtual_points": 1}
 STEP_BAR_INSTRUCTIONS = STEP_CLOCK_HZ // STEP_BAR_RATE_HZ    # 42,000
 STEP_GOAL_INSTRUCTIONS = STEP_CLOCK_HZ // STEP_GOAL_RATE_HZ  # 16,800
+# The step-cost bars and goals per law and controller size (law, N, NV) -> (what, bar, goal)
+# [instructions of one step]: the control rate each allows at 168 MHz (first approach 2 kHz /
+# 4 kHz, second 8 kHz / 10 kHz, conventional 10 kHz / 14 kHz, the three-joint second approach
+# 10 kHz / 16.8 kHz), measured against the worst probe state of each scenario of that size.
+STEP_COST_BARS = {
+    ("first", 6, 1): ("first approach", STEP_CLOCK_HZ // 2_000, STEP_CLOCK_HZ // 4_000),
+    ("second", 6, 1): ("second approach", STEP_CLOCK_HZ // 8_000, STEP_CLOCK_HZ // 10_000),
+    ("conventional", 6, 1): ("conventional", STEP_CLOCK_HZ // 10_000, STEP_CLOCK_HZ // 14_000),
+    ("second", 3, 1): ("second approach, N = 3", STEP_CLOCK_HZ // 10_000, STEP_CLOCK_HZ // 16_800),
+}
 
 
 @dataclass(frozen=True)
@@ -211,9 +222,89 @@ def step_count_report(presets: list[str], steps: dict[str, BenchReport]) -> Coun
                 parts.append(f"{p} {n:,} = {n / bar:.2f} x bar, {n / goal:.2f} x goal "
                              f"({step_verdict(n)})")
         out.note(f"  {c.scenario}: " + "; ".join(parts))
+    cost_rows = []
+    for (law, n, nv), (what, cost_bar, cost_goal) in STEP_COST_BARS.items():
+        ks = [k for k in kernels if (c := cases.get(k)) is not None and (c.law, c.joints, c.virtual_points) == (law, n, nv)]
+        if not ks:
+            continue
+        row = [what, ", ".join(cases[k].scenario for k in ks)]
+        for p in presets:
+            counts = [worst[k, p] for k in ks if (k, p) in worst]
+            if not counts:
+                row.append("-")
+                continue
+            m = max(counts)
+            row.append(f"{m:,} ({'goal met' if m <= cost_goal else 'bar met' if m <= cost_bar else 'NOT met'})")
+        cost_rows.append(row + [f"{cost_bar:,}", f"{cost_goal:,}"])
+    if cost_rows:
+        out.note("step cost per law (the largest count of the law's scenarios) against its bar and goal "
+                 "(set for the Cortex-M4; other presets for comparison):")
+        out.table(markdown_table(["law", "scenarios", *presets, "bar", "goal"], cost_rows, text_columns=2))
     for preset, report in steps.items():
         out.note(f"{preset} step image: stack used {report.stack_used} of {report.stack_size} bytes")
     return out
+
+
+SHAPE_LAWS = ("conventional", "first", "second")
+
+
+def shape_count_report(presets: list[str], shapes: dict[str, BenchReport]) -> CountReport:
+    """The shape image's tables: per preset, the instructions of one control step for every
+    controller size (N, NV) by law, the largest over the probe states ("a/b/c (!)" if they
+    differ), and the control rate that count allows at one instruction per cycle at
+    STEP_CLOCK_HZ (an upper bound: cycles >= instructions)."""
+    out = CountReport()
+    cases: dict[str, StepCase] = {}
+    for report in shapes.values():
+        cases.update(report.cases)
+    kernels = list(dict.fromkeys(k for r in shapes.values() for k in r.kernels()))
+    cells, worst, out.data_dependent = count_cells(shapes, kernels)
+    out.note("control step per controller size and law: instructions of ONE "
+             "Controller<Fixed<25>, N, NV>::step() under QEMU on Table I links with the six-joint "
+             "scenarios' targets (tools/gen_step_cases.py --shapes), the same for every probe "
+             "state unless marked (!); in brackets the rate [kHz] at one instruction per cycle at "
+             f"{STEP_CLOCK_HZ // 1_000_000} MHz (an upper bound)")
+    sizes = list(dict.fromkeys((c.joints, c.virtual_points) for c in cases.values()))
+    by_shape = {(c.joints, c.virtual_points, c.law): c.kernel for c in cases.values()}
+    for preset in presets:
+        rows = []
+        for n, nv in sizes:
+            row = [str(n), str(nv)]
+            for law in SHAPE_LAWS:
+                k = by_shape.get((n, nv, law))
+                if k is None or (k, preset) not in worst:
+                    row.append("-")
+                    continue
+                row.append(f"{cells[k, preset]} ({STEP_CLOCK_HZ / worst[k, preset] / 1000:.1f})")
+            rows.append(row)
+        out.note(f"{preset}:")
+        out.table(markdown_table(["N", "NV", *SHAPE_LAWS], rows, text_columns=2))
+    for preset, report in shapes.items():
+        out.note(f"{preset} shape image: stack used {report.stack_used} of {report.stack_size} bytes")
+    return out
+
+
+SHAPE_COUNTS_COMMAND = "./tools/mpic target count --shapes --json tools/mpic_ref/step_counts.json"
+
+
+def shape_counts_json(shapes: dict[str, BenchReport]) -> str:
+    """The shape image's counts as JSON text (sorted, so a rerun writes the same bytes): per
+    preset, case name n<N>v<NV>_<law> -> the largest count over its probe states."""
+    counts = {}
+    for preset, report in shapes.items():
+        per = {}
+        for kernel, case in report.cases.items():
+            n = [c for (k, _), c in report.counts.items() if k == kernel]
+            if n:
+                per[case.scenario] = max(n)
+        counts[preset] = per
+    doc = {"command": SHAPE_COUNTS_COMMAND,
+           "what": "instructions of one Controller<Fixed<25>, N, NV>::step() under QEMU (-icount "
+                   "shift=0), the largest over the probe states, for Table I links with the "
+                   "six-joint scenarios' targets (Cartesian dim-3 points; tools/gen_step_cases.py "
+                   "--shapes)",
+           "instructions": counts}
+    return json.dumps(doc, indent=2, sort_keys=True) + "\n"
 
 
 def timing_verdict(data_dependent: bool) -> str:

@@ -32,6 +32,10 @@ endif()
 #                           outputs, checks)
 #   mpic_step_bench_host    host executable printing the `out` lines (host builds only); the
 #                           target image is firmware/board/<board>/ (mpic_step_bench)
+# and the same for the shape cases (every N = 2..6, NV = 0..2 and law: gen_step_cases.py
+# --shapes, into ${CMAKE_BINARY_DIR}/generated_shapes/), built only on demand
+# (EXCLUDE_FROM_ALL: `./tools/mpic target count --shapes` builds mpic_shape_bench):
+#   mpic_shape_cases_header, mpic_shape_kernels, mpic_shape_cases, mpic_shape_bench_host
 if(NOT Python3_EXECUTABLE)
   message(FATAL_ERROR
     "Python3_EXECUTABLE is not set: the step benchmark's cases are generated with the project's "
@@ -69,4 +73,34 @@ if(NOT CMAKE_CROSSCOMPILING)
   target_link_libraries(mpic_step_bench_host PRIVATE mpic_bench_report mpic_step_cases
                         mpic_step_kernels)
   mpic_target_warnings(mpic_step_bench_host)
+endif()
+
+# The shape cases: the same sources against the other generated header.
+set(MPIC_SHAPE_INCLUDE_DIR "${CMAKE_BINARY_DIR}/generated_shapes")
+set(MPIC_SHAPE_CASES_HEADER "${MPIC_SHAPE_INCLUDE_DIR}/mpic/bench/step_cases.hpp")
+add_custom_command(
+  OUTPUT "${MPIC_SHAPE_CASES_HEADER}"
+  COMMAND ${CMAKE_COMMAND} -E env "PYTHONPATH=${PROJECT_SOURCE_DIR}/tools"
+          "${Python3_EXECUTABLE}" "${MPIC_STEP_CASES_SCRIPT}" --shapes --out "${MPIC_SHAPE_CASES_HEADER}"
+  DEPENDS "${MPIC_STEP_CASES_SCRIPT}" "${mpic_ref}/__init__.py" "${mpic_ref}/arm.py"
+          "${mpic_ref}/controller.py" "${mpic_ref}/ctl_config.py" "${mpic_ref}/firmware.py"
+          "${mpic_ref}/laws.py"
+          "${mpic_ref}/scenarios.py" "${mpic_ref}/sim.py" "${mpic_ref}/tasks.py"
+  COMMENT "Generating the shape benchmark's cases (generated_shapes/.../step_cases.hpp)"
+  VERBATIM)
+add_custom_target(mpic_shape_cases_header DEPENDS "${MPIC_SHAPE_CASES_HEADER}")
+add_library(mpic_shape_kernels OBJECT EXCLUDE_FROM_ALL step_kernels.cpp "${MPIC_SHAPE_CASES_HEADER}")
+add_library(mpic_shape_cases OBJECT EXCLUDE_FROM_ALL step_cases.cpp "${MPIC_SHAPE_CASES_HEADER}")
+foreach(lib IN ITEMS mpic_shape_kernels mpic_shape_cases)
+  target_include_directories(${lib} PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include"
+                                           "${MPIC_SHAPE_INCLUDE_DIR}")
+  target_link_libraries(${lib} PUBLIC mpic::model)
+  add_dependencies(${lib} mpic_shape_cases_header)
+  mpic_target_warnings(${lib})
+endforeach()
+if(NOT CMAKE_CROSSCOMPILING)
+  add_executable(mpic_shape_bench_host EXCLUDE_FROM_ALL step_host_main.cpp)
+  target_link_libraries(mpic_shape_bench_host PRIVATE mpic_bench_report mpic_shape_cases
+                        mpic_shape_kernels)
+  mpic_target_warnings(mpic_shape_bench_host)
 endif()

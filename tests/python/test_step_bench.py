@@ -59,3 +59,49 @@ def test_step_twin_equals_the_c_abi_fixed_build():
             fw.close()
             checked += 1
     assert checked == len(scenarios.SCENARIOS) * gen_step_cases.STATES_PER_SCENARIO
+
+
+def test_shape_cases_cover_every_size_and_law_and_meet_their_state_expectations():
+    """The shape image's cases (gen_step_cases.py --shapes, `./tools/mpic target count --shapes`,
+    built on demand, not by the tests): every N = 2..6, NV = 0..min(2, N - 1) and law once; the
+    C ABI's fixed build (bit-exact with the images: the test above and tests/target) accepts
+    each configuration and, at the generated states, raises the status bits each state is built
+    for and none it must not, as the image's check() requires."""
+    cases = gen_step_cases.shape_scenarios()
+    want = {(n, nv, law) for n in range(2, 7) for nv in range(0, min(2, n - 1) + 1)
+            for law in ("conventional", "first", "second")}
+    got = {(sc.arm.n, len(sc.virtual_points), sc.law) for sc in cases.values()}
+    assert got == want and len(cases) == len(want) == 42
+    for index, (name, sc) in enumerate(cases.items()):
+        assert name == f"n{sc.arm.n}v{len(sc.virtual_points)}_{sc.law}"
+        n = sc.arm.n
+        dims_v = [vp.point.dim for vp in sc.virtual_points]
+        states = gen_step_cases.scenario_states(index, sc, singular_flag=False)
+        with firmware.FirmwareController(sc, gen_step_cases.RATE_HZ, "fixed") as fw:
+            for st in states:
+                f_e = st["f_e"][:sc.end_effector.point.dim]
+                f_v = np.concatenate([st["f_v"][j][:d] for j, d in enumerate(dims_v)]) if dims_v else []
+                fw.evaluate(st["t"], st["q"][:n], st["qd"][:n], f_e, f_v)
+                status = fw.last_status
+                assert status & st["set"] == st["set"], (name, st["name"], hex(status))
+                assert status & st["clear"] == 0, (name, st["name"], hex(status))
+
+
+def test_the_committed_shape_counts_cover_every_shape_on_both_cores():
+    """tools/mpic_ref/step_counts.json (`./tools/mpic target count --shapes --json`, read by
+    `check`): a count for every shape case on both cross presets, rising with N within a law
+    and NV (the step's work grows with the joints)."""
+    import json
+
+    from mpic_ref import cli
+
+    doc = json.loads(cli.STEP_COUNTS_FILE.read_text())
+    names = set(gen_step_cases.shape_scenarios())
+    for preset in ("cortex-m4", "cortex-m3"):
+        counts = doc["instructions"][preset]
+        assert set(counts) == names, preset
+        for law in gen_step_cases.SHAPE_LAWS:
+            for nv in range(3):
+                series = [counts[f"n{n}v{nv}_{law}"] for n in range(max(2, nv + 1), 7)]
+                assert series == sorted(series) and len(set(series)) == len(series), (preset, law, nv)
+    assert doc["command"] == bench_report.SHAPE_COUNTS_COMMAND

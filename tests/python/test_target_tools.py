@@ -119,6 +119,35 @@ def test_count_cells_mark_data_dependent_counts():
     assert bench_report.STEP_GOAL_INSTRUCTIONS == 16_800
 
 
+SHAPE_SAMPLE = """\
+image cortex-m4
+case step_n2v0_conventional n2v0_conventional conventional 2 0
+case step_n2v0_second n2v0_second second 2 0
+case step_n2v1_first n2v1_first first 2 1
+count step_n2v0_conventional 0 8400
+count step_n2v0_conventional 1 8400
+count step_n2v0_second 0 8400
+count step_n2v0_second 1 8400
+count step_n2v1_first 0 28000
+count step_n2v1_first 1 28004
+stack_used 4000 16384
+done 0
+"""
+
+
+def test_shape_count_report_tabulates_sizes_by_law_and_marks_data_dependence():
+    report = bench_report.shape_count_report(["cortex-m4"], {"cortex-m4": bench_report.parse(SHAPE_SAMPLE)})
+    tables = [text for kind, text in report.blocks if kind == bench_report.TABLE]
+    assert len(tables) == 1
+    lines = tables[0].splitlines()
+    assert [c.strip() for c in lines[0].split("|")[1:-1]] == ["N", "NV", "conventional", "first", "second"]
+    rows = [[c.strip() for c in line.split("|")[1:-1]] for line in lines[2:]]
+    # 168 MHz / 8,400 = 20.0 kHz; the (2, 0) first-approach case is absent: "-".
+    assert rows[0] == ["2", "0", "8,400 (20.0)", "-", "8,400 (20.0)"]
+    assert rows[1] == ["2", "1", "-", "28,000/28,004 (!) (6.0)", "-"]
+    assert report.data_dependent
+
+
 # Canned QEMU reports of the kernel and step images of two presets, for `target count`.
 KERNEL_M4 = """\
 image cortex-m4
@@ -222,6 +251,12 @@ mpic: control step: instructions of ONE Controller<Fixed<25>, N, NV>::step() und
 mpic: bar: <= 42,000 instructions per step (4 kHz at 168 MHz), goal <= 16,800 (10 kHz), for 6 joints, 1 virtual end-point, second approach (instructions, not cycles):
 mpic:   fig7: cortex-m4 26,845 = 0.64 x bar, 1.60 x goal (bar met, goal not); cortex-m3 27,284 = 0.65 x bar, 1.62 x goal (bar met, goal not)
 mpic:   fig9: cortex-m4 27,020 = 0.64 x bar, 1.61 x goal (bar met, goal not); cortex-m3 43,190 = 1.03 x bar, 2.57 x goal (bar NOT met)
+mpic: step cost per law (the largest count of the law's scenarios) against its bar and goal (set for the Cortex-M4; other presets for comparison):
+| law                    | scenarios  |        cortex-m4 |        cortex-m3 |    bar |   goal |
+|------------------------|------------|-----------------:|-----------------:|-------:|-------:|
+| second approach        | fig7, fig9 | 27,020 (NOT met) | 43,190 (NOT met) | 21,000 | 16,800 |
+| conventional           | fig5       | 14,210 (bar met) | 15,876 (bar met) | 16,800 | 12,000 |
+| second approach, N = 3 | fig12      | 9,120 (goal met) | 9,888 (goal met) | 16,800 | 10,000 |
 mpic: cortex-m4 step image: stack used 5184 of 16384 bytes
 mpic: cortex-m3 step image: stack used 5200 of 16384 bytes
 mpic: (!) count differs between input sets: the timing is data-dependent
@@ -244,6 +279,12 @@ mpic: control step: instructions of ONE Controller<Fixed<25>, N, NV>::step() und
 mpic: bar: <= 42,000 instructions per step (4 kHz at 168 MHz), goal <= 16,800 (10 kHz), for 6 joints, 1 virtual end-point, second approach (instructions, not cycles):
 mpic:   fig7: cortex-m4 26,845 = 0.64 x bar, 1.60 x goal (bar met, goal not)
 mpic:   fig9: cortex-m4 27,020 = 0.64 x bar, 1.61 x goal (bar met, goal not)
+mpic: step cost per law (the largest count of the law's scenarios) against its bar and goal (set for the Cortex-M4; other presets for comparison):
+| law                    | scenarios  |        cortex-m4 |    bar |   goal |
+|------------------------|------------|-----------------:|-------:|-------:|
+| second approach        | fig7, fig9 | 27,020 (NOT met) | 21,000 | 16,800 |
+| conventional           | fig5       | 14,210 (bar met) | 16,800 | 12,000 |
+| second approach, N = 3 | fig12      | 9,120 (goal met) | 16,800 | 10,000 |
 mpic: cortex-m4 step image: stack used 5184 of 16384 bytes
 mpic: every count is the same for every input set (data-independent timing)
 """),
@@ -267,6 +308,12 @@ mpic: control step: instructions of ONE Controller<Fixed<25>, N, NV>::step() und
 mpic: bar: <= 42,000 instructions per step (4 kHz at 168 MHz), goal <= 16,800 (10 kHz), for 6 joints, 1 virtual end-point, second approach (instructions, not cycles):
 mpic:   fig7: cortex-m4 26,845 = 0.64 x bar, 1.60 x goal (bar met, goal not); cortex-m3 27,284 = 0.65 x bar, 1.62 x goal (bar met, goal not)
 mpic:   fig9: cortex-m4 16,500 = 0.39 x bar, 0.98 x goal (goal met); cortex-m3 43,190 = 1.03 x bar, 2.57 x goal (bar NOT met)
+mpic: step cost per law (the largest count of the law's scenarios) against its bar and goal (set for the Cortex-M4; other presets for comparison):
+| law                    | scenarios  |        cortex-m4 |        cortex-m3 |    bar |   goal |
+|------------------------|------------|-----------------:|-----------------:|-------:|-------:|
+| second approach        | fig7, fig9 | 26,845 (NOT met) | 43,190 (NOT met) | 21,000 | 16,800 |
+| conventional           | fig5       | 14,210 (bar met) | 15,876 (bar met) | 16,800 | 12,000 |
+| second approach, N = 3 | fig12      | 9,120 (goal met) | 9,888 (goal met) | 16,800 | 10,000 |
 mpic: cortex-m4 step image: stack used 5184 of 16384 bytes
 mpic: cortex-m3 step image: stack used 5200 of 16384 bytes
 mpic: (!) count differs between input sets: the timing is data-dependent
@@ -285,7 +332,7 @@ def test_target_count_prints_the_report_codes_tables(variant, presets, monkeypat
         texts["cortex-m4", "step"] = STEP_M4_B
         texts["cortex-m3", "kernel"] = KERNEL_M3_B
     built = []
-    monkeypatch.setattr(mpic, "build_cross", built.extend)
+    monkeypatch.setattr(mpic, "build_cross", lambda presets, target=None: built.extend(presets))
     monkeypatch.setattr(mpic, "run_reports", lambda ps, timeout_s, image: {
         p: bench_report.parse(texts[p, image]) for p in ps})
     rc = mpic.do_target_count(presets.split(","), 30.0)

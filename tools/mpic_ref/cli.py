@@ -670,11 +670,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 # ---------------------------------------------------------------------------------- check
 CHECK_STATES = 100
-# Cortex-M4 instructions of one fixed-point step, measured (`./tools/mpic target count`,
-# docs/target_step.md) for the paper's shapes: (N, NV, law) -> count.
-MEASURED_STEP_COUNTS_M4 = {(6, 1, "conventional"): 17_869, (6, 1, "first"): 145_147,
-                           (6, 1, "second"): 26_844, (3, 1, "conventional"): 14_092,
-                           (3, 1, "second"): 22_603}
+# Instructions of one fixed-point step per preset and shape case n<N>v<NV>_<law>, measured by
+# `./tools/mpic target count --shapes --json` (docs/target_step.md, "Every shape and law").
+STEP_COUNTS_FILE = Path(__file__).resolve().parent / "step_counts.json"
+
+
+def measured_step_count(n: int, nv: int, law: str, preset: str = "cortex-m4") -> int | None:
+    """The measured instructions of one step of this shape and law (None if not measured)."""
+    try:
+        doc = json.loads(STEP_COUNTS_FILE.read_text())
+    except (OSError, ValueError):
+        return None
+    return doc.get("instructions", {}).get(preset, {}).get(f"n{n}v{nv}_{law}")
 
 
 def cmd_check(a) -> int:
@@ -726,11 +733,12 @@ def cmd_check(a) -> int:
                   f"{'met' if snr >= bar else 'NOT met'}), {sat} state(s) SATURATED")
     print("  fixed-point formats: the compile-time Q formats of docs/fixed_point.md (they do not "
           "follow the configuration yet: docs/envelope.md)")
-    count = MEASURED_STEP_COUNTS_M4.get((n, nv, sc.law))
-    print("  step cost: " + (f"{count:,} Cortex-M4 instructions per step (measured for this shape "
-                             f"and law, docs/target_step.md)" if count else
-                             "not measured for this shape and law (the paper's shapes are in "
-                             "docs/target_step.md)"))
+    count = measured_step_count(n, nv, sc.law)
+    print("  step cost: " + (f"{count:,} Cortex-M4 instructions per step, measured for this shape and "
+                             f"law on Table I links with Cartesian dim-3 points (the count depends "
+                             f"on the shape, the law and the point types, not on the data: "
+                             f"docs/target_step.md)" if count else
+                             f"not measured for this shape and law ({STEP_COUNTS_FILE.name})"))
     if a.write_config:
         out = Path(a.write_config)
         msg = hil.config_message(sc, rate, timeout_periods=sc.timeout_periods or hil.TIMEOUT_PERIODS,

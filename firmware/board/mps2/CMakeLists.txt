@@ -11,6 +11,9 @@
 #   mpic_step_bench    the control-step image (step_bench.cpp): mpic_step_bench.elf
 #   mpic_step_profile  one step per scenario between markers (step_profile.cpp), for
 #                      tools/step_profile.py
+#   mpic_shape_bench   the control-step image of the shape cases (step_bench.cpp against
+#                      the shape cases: every N, NV and law), built on demand
+#                      (EXCLUDE_FROM_ALL; `./tools/mpic target count --shapes`)
 # and ${CMAKE_BINARY_DIR}/mpic_target.json, the manifest through which the host build's tests
 # (tests/target/) and `./tools/mpic target` find the image, the tools and the QEMU machine.
 
@@ -72,6 +75,12 @@ target_link_libraries(mpic_step_profile PRIVATE mpic_board_mps2 mpic_board_mps2_
 target_compile_definitions(mpic_step_profile PRIVATE "MPIC_TARGET_CPU=\"${MPIC_CPU}\"")
 mpic_target_warnings(mpic_step_profile)
 mpic_board_mps2_link_options(mpic_step_profile)
+add_executable(mpic_shape_bench EXCLUDE_FROM_ALL step_bench.cpp)
+target_link_libraries(mpic_shape_bench PRIVATE mpic_board_mps2 mpic_board_mps2_bench
+                      mpic_shape_cases mpic_shape_kernels mpic_bench_report)
+target_compile_definitions(mpic_shape_bench PRIVATE "MPIC_TARGET_CPU=\"${MPIC_CPU}\"")
+mpic_target_warnings(mpic_shape_bench)
+mpic_board_mps2_link_options(mpic_shape_bench)
 
 # The manifest (generated at generate time, in the build tree).
 file(GENERATE OUTPUT "${CMAKE_BINARY_DIR}/mpic_target.json" CONTENT "{
@@ -84,6 +93,7 @@ file(GENERATE OUTPUT "${CMAKE_BINARY_DIR}/mpic_target.json" CONTENT "{
   \"step_elf\": \"$<TARGET_FILE:mpic_step_bench>\",
   \"step_objects\": [\"$<JOIN:$<TARGET_OBJECTS:mpic_step_kernels>,\", \">\"],
   \"step_profile_elf\": \"$<TARGET_FILE:mpic_step_profile>\",
+  \"shape_elf\": \"$<TARGET_FILE:mpic_shape_bench>\",
   \"nm\": \"${CMAKE_NM}\",
   \"objdump\": \"${CMAKE_OBJDUMP}\",
   \"addr2line\": \"${CMAKE_ADDR2LINE}\",
