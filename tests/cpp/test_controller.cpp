@@ -371,6 +371,47 @@ TEST(ControllerConfig, ARangeRejectionNamesTheCompiledParameterItsValueAndItsFor
   EXPECT_EQ(ctl.last_violation().param, EnvelopeParam::kNone);
 }
 
+// The conventional law (41) regulates the end-effector alone: the virtual end-point's target
+// and desired pose do not change its torque (the step does not form them), while the force
+// measured at the virtual end-point still does (S_ev F_v in the end-effector's natural
+// acceleration). In every build.
+template <typename S>
+void conventional_ignores_the_virtual_target() {
+  using Ctl = control::Controller<S, kN, 1>;
+  Config a = fig7_config();
+  a.law = control::Law::kConventional;
+  Config b = a;
+  b.virtual_points[0].K[0][0] = 5000.0;
+  b.virtual_points[0].B[1][1] = 100.0;
+  b.virtual_points[0].M[2][2] = 0.01;
+  b.virtual_points[0].hold_X[0] += 0.05;
+  static Ctl ca, cb;
+  ASSERT_EQ(ca.configure(a), ConfigError::kOk);
+  ASSERT_EQ(cb.configure(b), ConfigError::kOk);
+  auto s = rest_sample<Ctl>();
+  control::convert(0.7, s.qd_radps(2));
+  control::convert(-1.5, s.f_e(1));
+  control::convert(2.0, s.f_v[0](0));
+  typename Ctl::Command ta{}, tb{};
+  ca.evaluate(s, ta);
+  cb.evaluate(s, tb);
+  EXPECT_EQ(ta.status, tb.status);
+  for (int k = 0; k < kN; ++k) EXPECT_EQ(ta.tau_Nm(k), tb.tau_Nm(k)) << "joint " << k + 1;
+  auto s2 = s;
+  control::convert(-2.0, s2.f_v[0](0));
+  typename Ctl::Command tc{};
+  ca.evaluate(s2, tc);
+  bool differs = false;
+  for (int k = 0; k < kN; ++k) differs |= tc.tau_Nm(k) != ta.tau_Nm(k);
+  EXPECT_TRUE(differs);
+}
+
+TEST(ControllerStep, TheConventionalLawIgnoresTheVirtualTargetNotItsForce) {
+  conventional_ignores_the_virtual_target<Fx>();
+  conventional_ignores_the_virtual_target<float>();
+  conventional_ignores_the_virtual_target<double>();
+}
+
 TEST(ControllerStep, NotConfiguredGivesZeroTorqueAndSaysSo) {
   static FixedCtl ctl;
   FixedCtl::Command cmd{};

@@ -15,6 +15,8 @@
 //   4. natural_acceleration            nu = J_c M^-1 (J_c^T F_c + tau_d)       task_space.hpp
 //   5. task_deviation, target_accel    the period-average targets' deviations and wanted task
 //                                      accelerations a = M_eff^-1 g - J̇q̇ (55)    targets.hpp
+//                                      (4 and 5: the conventional law forms the end-effector's
+//                                      rows only, the law reading no other)
 //   6. hierarchical | first_approach   the levels' task forces: conventional (41) or the
 //                                      second approach (41)-(48) (levels.hpp); the first
 //                                      approach (17)-(38) (first_approach.hpp)
@@ -166,14 +168,24 @@ class Controller {
     task_mobility(p, motion, s.qd_radps, d);
     end_effector_inertia(p, d);
     dissipation(p, s.qd_radps, d);
-    natural_acceleration(s, d);
-    task_deviation(p, s, d);
     LevelRanks ranks{};
-    if (p.law == Law::kFirst) {
-      ranks = first_approach(p, d);
-    } else {
-      target_accel(p, d);
+    if (p.law == Law::kConventional) {
+      // (41) regulates the end-effector alone: the virtual end-points' natural and target
+      // accelerations and deviations are not formed (their rows stay zero).
+      constexpr int kFirst = kEndEffector<NV>;
+      natural_acceleration<kFirst>(s, d);
+      task_deviation<kFirst>(p, s, d);
+      target_accel<kFirst>(p, d);
       ranks = hierarchical(p, d);
+    } else {
+      natural_acceleration<0>(s, d);
+      task_deviation<0>(p, s, d);
+      if (p.law == Law::kFirst) {
+        ranks = first_approach(p, d);
+      } else {
+        target_accel<0>(p, d);
+        ranks = hierarchical(p, d);
+      }
     }
     out.level_rank[0] = ranks.level[0];
     out.level_rank[1] = ranks.level[1];

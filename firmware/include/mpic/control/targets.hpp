@@ -10,9 +10,12 @@
 // (wrap on angular rows). X^d is the hold pose or (55) (trajectory.hpp). The floating-point
 // builds take X - X^d_avg from the compensated deviation (precise_deviation.hpp).
 //
-//   task_deviation  dX_avg, dXd_avg, Xdd^d_avg of every task row
+//   task_deviation  dX_avg, dXd_avg, Xdd^d_avg of every task row the law reads
 //   target_accel    a = M_eff^-1 g - J̇q̇, the task acceleration each target wants (the
 //                   hierarchical laws; the first approach forms its own g, first_approach.hpp)
+// Both take the first point (in [v1, v2, e] order) the law reads, FirstPoint: the conventional
+// law (41) regulates the end-effector alone (FirstPoint = kEndEffector<NV>), the other laws
+// read every point (0); the rows of the points before it are zero.
 #pragma once
 
 #include "mpic/control/params.hpp"
@@ -42,13 +45,20 @@ void desired(const PointParams<S>& pp, Time<S> t_s, Vec<S, 3>& x, Vec<TaskVel<S>
   quintic_rates<S>(ph, pp.inv_tf, pp.inv_tf_sq, v(model::kPolarPhi), a(model::kPolarPhi));
 }
 
-/// dX_avg, dXd_avg and Xdd^d_avg of every task row at the sample's time (reads d.x, d.v).
-template <typename S, int N, int NV>
+/// dX_avg, dXd_avg and Xdd^d_avg of the task rows of points FirstPoint.. at the sample's time
+/// (reads d.x, d.v); the rows before them zero.
+template <int FirstPoint, typename S, int N, int NV>
 MPIC_STAGE void task_deviation(const Params<S, N, NV>& p, const Sample<S, N, NV>& in, StepData<S, N, NV>& d) {
   using Ops = linalg::ScalarOps<S>;
   using Precise = PreciseDeviation<S, N, kPoints<NV>>;
   constexpr bool kFormatPose = !Precise::kEnabled;  // X^d in the step's formats (fixed point)
-  for (int j = 0; j < kPoints<NV>; ++j) {
+  static_assert(FirstPoint >= 0 && FirstPoint <= kEndEffector<NV>, "a task point");
+  for (int i = 0; i < 3 * FirstPoint; ++i) {
+    d.dx(i) = Ops::zero();
+    d.dxd(i) = linalg::ScalarOps<TaskVel<S>>::zero();
+    d.add(i) = linalg::ScalarOps<TaskAccel<S>>::zero();
+  }
+  for (int j = FirstPoint; j < kPoints<NV>; ++j) {
     const PointParams<S>& pp = p.pts[j];
     Vec<S, 3> x0, x1;  // desired() writes them in full (fixed point)
     Vec<TaskVel<S>, 3> v0, v1;
@@ -89,10 +99,13 @@ MPIC_STAGE void task_deviation(const Params<S, N, NV>& p, const Sample<S, N, NV>
   }
 }
 
-/// a = M_eff^-1 g - J̇q̇ of every point (reads d.dx, d.dxd, d.add, d.f_c, d.jdq).
-template <typename S, int N, int NV>
+/// a = M_eff^-1 g - J̇q̇ of points FirstPoint.. (reads d.dx, d.dxd, d.add, d.f_c, d.jdq); the
+/// rows before them zero.
+template <int FirstPoint, typename S, int N, int NV>
 MPIC_STAGE void target_accel(const Params<S, N, NV>& p, StepData<S, N, NV>& d) {
-  for (int j = 0; j < kPoints<NV>; ++j) {
+  static_assert(FirstPoint >= 0 && FirstPoint <= kEndEffector<NV>, "a task point");
+  for (int i = 0; i < 3 * FirstPoint; ++i) d.a(i) = linalg::ScalarOps<TaskAccel<S>>::zero();
+  for (int j = FirstPoint; j < kPoints<NV>; ++j) {
     const PointParams<S>& pp = p.pts[j];
     for (int r = 0; r < 3; ++r) {
       // One sum in the coarsest of the four product formats (M_eff^-1 K_t dX's), rounded

@@ -64,7 +64,8 @@ MPIC_STAGE void task_kinematics(const Params<S, N, NV>& p, const model::ArmMotio
 
 /// M(q), h(q, qd), and the mobilities X = M^-1 J_c^T and S = J_c M^-1 J_c^T of the task rows
 /// (reads d.jc): Y = L^-1 J_c^T with M = L L^T, S = Y^T Y (exactly symmetric; the factor's
-/// error enters once, cond(L) = sqrt(cond M)), X = L^-T Y.
+/// error enters once, cond(L) = sqrt(cond M)), X = L^-T Y. The conventional law reads X's
+/// end-effector columns only (targets.hpp, FirstPoint): the virtual end-points' are zero.
 template <typename S, int N, int NV>
 MPIC_STAGE void task_mobility(const Params<S, N, NV>& p, const model::ArmMotion<S, N>& motion,
                    const Vec<Rate<S>, N>& qd_radps, StepData<S, N, NV>& d) {
@@ -76,12 +77,25 @@ MPIC_STAGE void task_mobility(const Params<S, N, NV>& p, const model::ArmMotion<
   linalg::transpose(d.jc, jt);
   Mat<HalfMobility<S>, N, kRows> y_half;
   linalg::forward_substitute(chol, jt, y_half);
-  linalg::back_substitute(chol, y_half, d.xm);
+  if (NV > 0 && p.law == Law::kConventional) {
+    constexpr int kE = kVirtualRows<NV>;
+    const Mat<HalfMobility<S>, N, 3> y_e = block<0, kE, N, 3>(y_half);
+    Mat<Mobility<S>, N, 3> x_e;
+    linalg::back_substitute(chol, y_e, x_e);
+    for (int k = 0; k < N; ++k) {
+      for (int c = 0; c < kE; ++c) d.xm(k, c) = linalg::ScalarOps<Mobility<S>>::zero();
+      for (int r = 0; r < 3; ++r) d.xm(k, kE + r) = x_e(k, r);
+    }
+  } else {
+    linalg::back_substitute(chol, y_half, d.xm);
+  }
   linalg::gram(y_half, d.s);
 }
 
-/// F_c = [F_v; F_e] from the sample, and nu = S F_c + X^T tau_d (reads d.s, d.xm, d.tau_d).
-template <typename S, int N, int NV>
+/// F_c = [F_v; F_e] from the sample, and nu = S F_c + X^T tau_d (reads d.s, d.xm, d.tau_d)
+/// on the rows of points FirstPoint.. (targets.hpp: the points the law reads; the rows before
+/// them zero).
+template <int FirstPoint, typename S, int N, int NV>
 MPIC_STAGE void natural_acceleration(const Sample<S, N, NV>& in, StepData<S, N, NV>& d) {
   constexpr int kRows = kTaskRows<NV>;
   constexpr int kE = kVirtualRows<NV>;
@@ -89,7 +103,10 @@ MPIC_STAGE void natural_acceleration(const Sample<S, N, NV>& in, StepData<S, N, 
     d.f_c(kE + r) = in.f_e(r);
     for (int j = 0; j < NV; ++j) d.f_c(3 * j + r) = in.f_v[j](r);
   }
-  for (int i = 0; i < kRows; ++i) {
+  static_assert(FirstPoint >= 0 && FirstPoint <= kEndEffector<NV>, "a task point");
+  constexpr int kFirstRow = 3 * FirstPoint;  // rows [v1; v2; e], three per point
+  for (int i = 0; i < kFirstRow; ++i) d.nu(i) = linalg::ScalarOps<TaskAccel<S>>::zero();
+  for (int i = kFirstRow; i < kRows; ++i) {
     // One sum in the coarser product format, rounded once (S F_c's finer products join it
     // rounded to that format).
     linalg::Dot<Mobility<S>, Torque<S>> acc{};
