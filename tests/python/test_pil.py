@@ -189,7 +189,10 @@ def test_the_standalone_board_image_runs_in_real_time_from_reset(tmp_path):
     rate_hz = 500.0
     with pytest.raises(hil.HilError, match="real time from reset"):
         hil.run_hil(sc, rate_hz, 0.1, 2, tmp_path / "ls", target="cortex-m4", standalone=True)
-    _, info = hil.run_hil(sc, rate_hz, 0.5, 2, tmp_path, target="cortex-m4", mode="realtime", standalone=True)
+    # 1 s of wall clock: the image boots in real time from reset, so a shorter run can end
+    # before its second telemetry window after the configuration (0.5 s left one window in
+    # 1 of 12 runs on a 2-core VM).
+    _, info = hil.run_hil(sc, rate_hz, 1.0, 2, tmp_path, target="cortex-m4", mode="realtime", standalone=True)
     assert info["target"] == "cortex-m4 (standalone)"
     assert info["target_timing"] is None
     assert (tmp_path / "hil" / "semihost.log").read_text() == ""
