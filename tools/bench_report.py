@@ -188,14 +188,22 @@ def step_verdict(n: int) -> str:
             "bar met, goal not" if n <= STEP_BAR_INSTRUCTIONS else "bar NOT met")
 
 
+def step_cases_and_cells(reports: dict[str, BenchReport], out: CountReport) -> tuple[
+        dict[str, StepCase], list[str], dict[tuple[str, str], str], dict[tuple[str, str], int]]:
+    """A step image's cases (kernel -> StepCase) and kernels over all presets, with
+    count_cells' cells and largest counts; sets out.data_dependent."""
+    cases: dict[str, StepCase] = {}
+    for report in reports.values():
+        cases.update(report.cases)
+    kernels = list(dict.fromkeys(k for r in reports.values() for k in r.kernels()))
+    cells, worst, out.data_dependent = count_cells(reports, kernels)
+    return cases, kernels, cells, worst
+
+
 def step_count_report(presets: list[str], steps: dict[str, BenchReport]) -> CountReport:
     """The step image's table (one control step per scenario) and the bar case's verdicts."""
     out = CountReport()
-    cases: dict[str, StepCase] = {}
-    for report in steps.values():
-        cases.update(report.cases)
-    kernels = list(dict.fromkeys(k for r in steps.values() for k in r.kernels()))
-    cells, worst, out.data_dependent = count_cells(steps, kernels)
+    cases, kernels, cells, worst = step_cases_and_cells(steps, out)
     out.note("control step: instructions of ONE Controller<Fixed<25>, N, NV>::step() under QEMU "
              "(the same counting), for each probe state of the scenario; stack bytes of one step")
     rows = []
@@ -254,11 +262,7 @@ def shape_count_report(presets: list[str], shapes: dict[str, BenchReport]) -> Co
     differ), and the control rate that count allows at one instruction per cycle at
     STEP_CLOCK_HZ (an upper bound: cycles >= instructions)."""
     out = CountReport()
-    cases: dict[str, StepCase] = {}
-    for report in shapes.values():
-        cases.update(report.cases)
-    kernels = list(dict.fromkeys(k for r in shapes.values() for k in r.kernels()))
-    cells, worst, out.data_dependent = count_cells(shapes, kernels)
+    cases, _, cells, worst = step_cases_and_cells(shapes, out)
     out.note("control step per controller size and law: instructions of ONE "
              "Controller<Fixed<25>, N, NV>::step() under QEMU on Table I links with the six-joint "
              "scenarios' targets (tools/gen_step_cases.py --shapes), the same for every probe "

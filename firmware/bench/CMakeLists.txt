@@ -42,65 +42,52 @@ if(NOT Python3_EXECUTABLE)
     "venv.\nConfigure with ./tools/mpic build (it runs setup and passes it), or add\n"
     "  -DPython3_EXECUTABLE=${PROJECT_SOURCE_DIR}/.venv/bin/python")
 endif()
-set(MPIC_GENERATED_INCLUDE_DIR "${CMAKE_BINARY_DIR}/generated")
-set(MPIC_STEP_CASES_HEADER "${MPIC_GENERATED_INCLUDE_DIR}/mpic/bench/step_cases.hpp")
 set(MPIC_STEP_CASES_SCRIPT "${PROJECT_SOURCE_DIR}/tools/gen_step_cases.py")
 set(mpic_ref "${PROJECT_SOURCE_DIR}/tools/mpic_ref")
-add_custom_command(
-  OUTPUT "${MPIC_STEP_CASES_HEADER}"
-  COMMAND ${CMAKE_COMMAND} -E env "PYTHONPATH=${PROJECT_SOURCE_DIR}/tools"
-          "${Python3_EXECUTABLE}" "${MPIC_STEP_CASES_SCRIPT}" --out "${MPIC_STEP_CASES_HEADER}"
-  DEPENDS "${MPIC_STEP_CASES_SCRIPT}" "${mpic_ref}/__init__.py" "${mpic_ref}/arm.py"
-          "${mpic_ref}/controller.py" "${mpic_ref}/ctl_config.py" "${mpic_ref}/firmware.py"
-          "${mpic_ref}/laws.py"
-          "${mpic_ref}/scenarios.py" "${mpic_ref}/sim.py" "${mpic_ref}/tasks.py"
-  COMMENT "Generating the step benchmark's cases (step_cases.hpp) from the float64 reference"
-  VERBATIM)
-add_custom_target(mpic_step_cases_header DEPENDS "${MPIC_STEP_CASES_HEADER}")
+set(MPIC_STEP_CASES_DEPENDS
+    "${MPIC_STEP_CASES_SCRIPT}" "${mpic_ref}/__init__.py" "${mpic_ref}/arm.py"
+    "${mpic_ref}/controller.py" "${mpic_ref}/ctl_config.py" "${mpic_ref}/firmware.py"
+    "${mpic_ref}/laws.py" "${mpic_ref}/scenarios.py" "${mpic_ref}/sim.py" "${mpic_ref}/tasks.py")
 
-add_library(mpic_step_kernels OBJECT step_kernels.cpp "${MPIC_STEP_CASES_HEADER}")
-add_library(mpic_step_cases OBJECT step_cases.cpp "${MPIC_STEP_CASES_HEADER}")
-foreach(lib IN ITEMS mpic_step_kernels mpic_step_cases)
-  target_include_directories(${lib} PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include"
-                                           "${MPIC_GENERATED_INCLUDE_DIR}")
-  target_link_libraries(${lib} PUBLIC mpic::model)
-  add_dependencies(${lib} mpic_step_cases_header)
-  mpic_target_warnings(${lib})
-endforeach()
+# One set of step cases: the generated header ${include_dir}/mpic/bench/step_cases.hpp
+# (gen_step_cases.py with the ARGS), the targets mpic_<name>_cases_header, the OBJECT
+# libraries mpic_<name>_kernels and mpic_<name>_cases (step_kernels.cpp, step_cases.cpp
+# against that header) and, on the host, mpic_<name>_bench_host. ON_DEMAND: not in the
+# default build (EXCLUDE_FROM_ALL).
+function(mpic_step_case_set name include_dir comment)
+  cmake_parse_arguments(PARSE_ARGV 3 arg "ON_DEMAND" "" "ARGS")
+  set(header "${include_dir}/mpic/bench/step_cases.hpp")
+  add_custom_command(
+    OUTPUT "${header}"
+    COMMAND ${CMAKE_COMMAND} -E env "PYTHONPATH=${PROJECT_SOURCE_DIR}/tools"
+            "${Python3_EXECUTABLE}" "${MPIC_STEP_CASES_SCRIPT}" ${arg_ARGS} --out "${header}"
+    DEPENDS ${MPIC_STEP_CASES_DEPENDS}
+    COMMENT "${comment}"
+    VERBATIM)
+  add_custom_target(mpic_${name}_cases_header DEPENDS "${header}")
+  set(exclude "")
+  if(arg_ON_DEMAND)
+    set(exclude EXCLUDE_FROM_ALL)
+  endif()
+  add_library(mpic_${name}_kernels OBJECT ${exclude} step_kernels.cpp "${header}")
+  add_library(mpic_${name}_cases OBJECT ${exclude} step_cases.cpp "${header}")
+  foreach(lib IN ITEMS mpic_${name}_kernels mpic_${name}_cases)
+    target_include_directories(${lib} PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include" "${include_dir}")
+    target_link_libraries(${lib} PUBLIC mpic::model)
+    add_dependencies(${lib} mpic_${name}_cases_header)
+    mpic_target_warnings(${lib})
+  endforeach()
+  if(NOT CMAKE_CROSSCOMPILING)
+    add_executable(mpic_${name}_bench_host ${exclude} step_host_main.cpp)
+    target_link_libraries(mpic_${name}_bench_host PRIVATE mpic_bench_report mpic_${name}_cases
+                          mpic_${name}_kernels)
+    mpic_target_warnings(mpic_${name}_bench_host)
+  endif()
+endfunction()
 
-if(NOT CMAKE_CROSSCOMPILING)
-  add_executable(mpic_step_bench_host step_host_main.cpp)
-  target_link_libraries(mpic_step_bench_host PRIVATE mpic_bench_report mpic_step_cases
-                        mpic_step_kernels)
-  mpic_target_warnings(mpic_step_bench_host)
-endif()
-
+mpic_step_case_set(step "${CMAKE_BINARY_DIR}/generated"
+                   "Generating the step benchmark's cases (step_cases.hpp) from the float64 reference")
 # The shape cases: the same sources against the other generated header.
-set(MPIC_SHAPE_INCLUDE_DIR "${CMAKE_BINARY_DIR}/generated_shapes")
-set(MPIC_SHAPE_CASES_HEADER "${MPIC_SHAPE_INCLUDE_DIR}/mpic/bench/step_cases.hpp")
-add_custom_command(
-  OUTPUT "${MPIC_SHAPE_CASES_HEADER}"
-  COMMAND ${CMAKE_COMMAND} -E env "PYTHONPATH=${PROJECT_SOURCE_DIR}/tools"
-          "${Python3_EXECUTABLE}" "${MPIC_STEP_CASES_SCRIPT}" --shapes --out "${MPIC_SHAPE_CASES_HEADER}"
-  DEPENDS "${MPIC_STEP_CASES_SCRIPT}" "${mpic_ref}/__init__.py" "${mpic_ref}/arm.py"
-          "${mpic_ref}/controller.py" "${mpic_ref}/ctl_config.py" "${mpic_ref}/firmware.py"
-          "${mpic_ref}/laws.py"
-          "${mpic_ref}/scenarios.py" "${mpic_ref}/sim.py" "${mpic_ref}/tasks.py"
-  COMMENT "Generating the shape benchmark's cases (generated_shapes/.../step_cases.hpp)"
-  VERBATIM)
-add_custom_target(mpic_shape_cases_header DEPENDS "${MPIC_SHAPE_CASES_HEADER}")
-add_library(mpic_shape_kernels OBJECT EXCLUDE_FROM_ALL step_kernels.cpp "${MPIC_SHAPE_CASES_HEADER}")
-add_library(mpic_shape_cases OBJECT EXCLUDE_FROM_ALL step_cases.cpp "${MPIC_SHAPE_CASES_HEADER}")
-foreach(lib IN ITEMS mpic_shape_kernels mpic_shape_cases)
-  target_include_directories(${lib} PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include"
-                                           "${MPIC_SHAPE_INCLUDE_DIR}")
-  target_link_libraries(${lib} PUBLIC mpic::model)
-  add_dependencies(${lib} mpic_shape_cases_header)
-  mpic_target_warnings(${lib})
-endforeach()
-if(NOT CMAKE_CROSSCOMPILING)
-  add_executable(mpic_shape_bench_host EXCLUDE_FROM_ALL step_host_main.cpp)
-  target_link_libraries(mpic_shape_bench_host PRIVATE mpic_bench_report mpic_shape_cases
-                        mpic_shape_kernels)
-  mpic_target_warnings(mpic_shape_bench_host)
-endif()
+mpic_step_case_set(shape "${CMAKE_BINARY_DIR}/generated_shapes"
+                   "Generating the shape benchmark's cases (generated_shapes/.../step_cases.hpp)"
+                   ARGS --shapes ON_DEMAND)

@@ -247,9 +247,12 @@ def test_a_killed_firmware_process_is_restarted_and_configured_again(tmp_path):
     started at 0.6 s: the plant holds its last command meanwhile, the new process answers "not
     configured", the plant sends the configuration again (docs/timing.md), and the loop runs on:
     the last command is a configured one, outside safe mode, and the arm stays bounded. The
-    outcome is asserted, not its timing."""
+    outcome is asserted, not its timing: the state timeout is 50 periods, not the default 3
+    (3 ms at 1 kHz, which a scheduling delay on a loaded 2-core VM exceeds now and then: the
+    new process then latched safe mode by timeout in about 1 of 8 runs, before and after)."""
     run, info = hil.run_hil(scenarios.get("fig12"), 1000.0, 1.5, 2, tmp_path, mode="triggered",
-                            transport="netns", rt_priority=10, node_restart=(0.4, 0.6))
+                            transport="netns", rt_priority=10, node_restart=(0.4, 0.6),
+                            timeout_periods=50)
     cols = hil.read_plant_csv(tmp_path / "hil" / "plant.csv", 3)
     assert info["plant"]["exit_code"] == 0
     assert info["plant"]["config_resends"] >= 1
