@@ -5,6 +5,15 @@ add_library(mpic::model ALIAS mpic_model)
 target_include_directories(mpic_model INTERFACE "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_compile_features(mpic_model INTERFACE cxx_std_17)
 
+# The scalar of the step images (firmware/bench/, the board's images and manifest): a cross
+# build for a core with an FPU (cmake/platforms/*.cmake sets MPIC_FPU: the cortex-m4f preset)
+# measures the float step, the peer of the fixed-point step on the FPU-less core.
+if(MPIC_FPU)
+  set(MPIC_STEP_SCALAR float)
+else()
+  set(MPIC_STEP_SCALAR fixed)
+endif()
+
 # The benchmark kernels (host and target) and, in cross builds, the board port with its image.
 add_subdirectory(bench)
 if(CMAKE_CROSSCOMPILING)

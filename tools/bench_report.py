@@ -311,6 +311,72 @@ def shape_counts_json(shapes: dict[str, BenchReport]) -> str:
     return json.dumps(doc, indent=2, sort_keys=True) + "\n"
 
 
+def ratio_range(a: float, b: float) -> str:
+    """Two ratios as "a" if they round alike, else "min-max"."""
+    lo, hi = f"{min(a, b):.2f}", f"{max(a, b):.2f}"
+    return lo if lo == hi else f"{lo}-{hi}"
+
+
+def peer_report(fixed: dict[str, BenchReport], peers: dict[str, BenchReport],
+                cycles: dict[str, dict], out_lines: int) -> CountReport:
+    """The float peer against the fixed-point step: per scenario, the instructions of one step
+    of each (the float step's range over the probe states: its code branches on the data),
+    the estimated cycles of one traced step (cycle_estimate.step_estimates: preset -> kernel
+    -> Estimate, low..high) and the rate they allow at STEP_CLOCK_HZ; the fixed-point step is
+    the one on the same core (the peer's `image` cpu), and out_lines is the number of `out`
+    lines checked equal to the host float build."""
+    out = CountReport()
+    mhz = STEP_CLOCK_HZ // 1_000_000
+    for peer, report in peers.items():
+        ref = next((p for p, r in fixed.items() if r.cpu == report.cpu), None)
+        out.note(f"float peer {peer}: the float build of the same step (Controller<float, N, NV>"
+                 f"::step(), FPv4-SP FPU) under QEMU; its {out_lines} out lines equal the host "
+                 "float build's bit for bit")
+        header = ["scenario", "law", "N", "NV"]
+        if ref:
+            header += [f"{ref} fixed [instr]"]
+        header += [f"{peer} float [instr]"]
+        if ref:
+            header += ["fixed / float", f"{ref} fixed [cycles]"]
+        header += [f"{peer} float [cycles]"]
+        if ref:
+            header += ["fixed / float cycles", "fixed max rate [kHz]"]
+        header += ["float max rate [kHz]"]
+        rows = []
+        for kernel, case in report.cases.items():
+            counts = [n for (k, _), n in report.counts.items() if k == kernel]
+            if not counts:
+                continue
+            lo, hi = min(counts), max(counts)
+            row = [case.scenario, case.law, str(case.joints), str(case.virtual_points)]
+            float_cell = f"{hi:,}" if lo == hi else f"{lo:,}-{hi:,}"
+            e_float = cycles.get(peer, {}).get(kernel)
+            if ref:
+                fixed_counts = [n for (k, _), n in fixed[ref].counts.items() if k == kernel]
+                f_hi = max(fixed_counts) if fixed_counts else None
+                e_fixed = cycles.get(ref, {}).get(kernel)
+                row += [f"{f_hi:,}" if f_hi else "-", float_cell,
+                        f"{f_hi / hi:.2f}" if f_hi else "-",
+                        f"{e_fixed.low:,}-{e_fixed.high:,}" if e_fixed else "-",
+                        f"{e_float.low:,}-{e_float.high:,}" if e_float else "-",
+                        ratio_range(e_fixed.low / e_float.low, e_fixed.high / e_float.high)
+                        if e_fixed and e_float else "-",
+                        f"{STEP_CLOCK_HZ / e_fixed.high / 1e3:.1f}-{STEP_CLOCK_HZ / e_fixed.low / 1e3:.1f}"
+                        if e_fixed else "-"]
+            else:
+                row += [float_cell, f"{e_float.low:,}-{e_float.high:,}" if e_float else "-"]
+            row.append(f"{STEP_CLOCK_HZ / e_float.high / 1e3:.1f}-{STEP_CLOCK_HZ / e_float.low / 1e3:.1f}"
+                       if e_float else "-")
+            rows.append(row)
+        out.table(markdown_table(header, rows, text_columns=2))
+        out.note(f"cycles: one traced step (the first probe state) priced by the Cortex-M4 TRM's "
+                 f"timing, low-high bounds of tools/cycle_estimate.py's model (zero wait states); "
+                 f"max rate = {mhz} MHz / cycles; fixed / float cycles: low / low and high / "
+                 "high; > 1: the float step on the FPU is faster")
+        out.note(f"{peer} step image: stack used {report.stack_used} of {report.stack_size} bytes")
+    return out
+
+
 def timing_verdict(data_dependent: bool) -> str:
     """The last line of `target count`."""
     return ("(!) count differs between input sets: the timing is data-dependent" if data_dependent

@@ -261,6 +261,17 @@ def disassemble(objdump: str, elf: str) -> dict[int, Insn]:
     return parse_objdump(proc.stdout)
 
 
+def step_estimates(manifest: dict, tool: str = "cycle_estimate"):
+    """[(kernel, StepCase or None, Estimate)] of every traced step of the manifest's profile
+    image (the first probe state of each scenario)."""
+    for key in ("step_profile_elf", "nm", "objdump"):
+        if key not in manifest:
+            raise SystemExit(f"{tool}: the manifest has no {key!r}: rebuild the preset")
+    names, segments, parsed = step_profile.traced_steps(manifest, tool)
+    insns = disassemble(manifest["objdump"], manifest["step_profile_elf"])
+    return [(name, parsed.cases.get(name), price(seg, insns)) for name, seg in zip(names, segments)]
+
+
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     step_profile.add_image_arguments(parser)
@@ -270,35 +281,32 @@ def main(argv: list[str]) -> int:
     if args.clock_mhz <= 0:
         parser.error("--clock-mhz must be positive")
     manifest = qemu_run.load_manifest(args.manifest)
-    for key in ("step_profile_elf", "nm", "objdump"):
-        if key not in manifest:
-            raise SystemExit(f"cycle_estimate: {args.manifest} has no {key!r}: rebuild the preset")
     if manifest["cpu"] != "cortex-m4":
         print(f"cycle_estimate: note: the model is the Cortex-M4's; {manifest['cpu']}'s "
               "multiplies and divides are priced as the M4's", file=sys.stderr)
-    elf = manifest["step_profile_elf"]
-    names, segments, parsed = step_profile.traced_steps(manifest, "cycle_estimate")
-    insns = disassemble(manifest["objdump"], elf)
+    estimates = step_estimates(manifest)
     clock_hz = args.clock_mhz * 1e6
-    print(f"cycle_estimate: {manifest['cpu']}, {elf}; P = {REFILL_LOW}..{REFILL_HIGH}, "
+    scalar = manifest.get("step_scalar", "fixed")
+    print(f"cycle_estimate: {manifest.get('platform', manifest['cpu'])} ({scalar} step), "
+          f"{manifest['step_profile_elf']}; P = {REFILL_LOW}..{REFILL_HIGH}, "
           f"zero wait states, {args.clock_mhz:g} MHz")
     print("| scenario | law | N | NV | instructions | cycles (low-high) | cycles / instruction "
-          "| max rate [kHz] (high-low) | loads | stores | multiplies | taken branches | divides |")
-    print("|---|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|")
-    for name, seg in zip(names, segments):
-        case = parsed.cases.get(name)
+          "| max rate [kHz] (high-low) | loads | stores | multiplies | taken branches | divides "
+          "| FP | FP div/sqrt |")
+    print("|---|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|")
+    for name, case, e in estimates:
         if args.scenario and (case is None or case.scenario not in args.scenario):
             continue
-        e = price(seg, insns)
         c = e.counts
         loads = c.get("load", 0) + c.get("load_multiple", 0) + c.get("dual", 0)
         stores = c.get("store", 0) + c.get("store_multiple", 0)
+        fp = sum(c.get(k, 0) for k in ("vfp1", "vfp3", "vfp14", "vfp_load_store", "vfp_multiple"))
         print(f"| {case.scenario if case else name} | {case.law if case else '?'} | "
               f"{case.joints if case else '?'} | {case.virtual_points if case else '?'} | {e.instructions:,} | "
               f"{e.low:,}-{e.high:,} | {e.low / e.instructions:.2f}-{e.high / e.instructions:.2f} | "
               f"{clock_hz / e.high / 1e3:.2f}-{clock_hz / e.low / 1e3:.2f} | {loads:,} | "
               f"{stores:,} | {c.get('multiply', 0):,} | {c.get('taken_branch', 0):,} | "
-              f"{c.get('divide', 0):,} |")
+              f"{c.get('divide', 0):,} | {fp:,} | {c.get('vfp14', 0):,} |")
     return 0
 
 

@@ -32,6 +32,7 @@ endif()
 #                           outputs, checks)
 #   mpic_step_bench_host    host executable printing the `out` lines (host builds only); the
 #                           target image is firmware/board/<board>/ (mpic_step_bench)
+# (the float step's set, for the float peer: mpic_step_float_bench_host and its objects)
 # and the same for the shape cases (every N = 2..6, NV = 0..2 and law: gen_step_cases.py
 # --shapes, into ${CMAKE_BINARY_DIR}/generated_shapes/), built only on demand
 # (EXCLUDE_FROM_ALL: `./tools/mpic target count --shapes` builds mpic_shape_bench):
@@ -53,9 +54,16 @@ set(MPIC_STEP_CASES_DEPENDS
 # (gen_step_cases.py with the ARGS), the targets mpic_<name>_cases_header, the OBJECT
 # libraries mpic_<name>_kernels and mpic_<name>_cases (step_kernels.cpp, step_cases.cpp
 # against that header) and, on the host, mpic_<name>_bench_host. ON_DEMAND: not in the
-# default build (EXCLUDE_FROM_ALL).
+# default build (EXCLUDE_FROM_ALL). SCALAR fixed (default) or float: the controller's scalar
+# (step_slots.hpp, MPIC_STEP_FLOAT).
 function(mpic_step_case_set name include_dir comment)
-  cmake_parse_arguments(PARSE_ARGV 3 arg "ON_DEMAND" "" "ARGS")
+  cmake_parse_arguments(PARSE_ARGV 3 arg "ON_DEMAND" "SCALAR" "ARGS")
+  if(NOT arg_SCALAR)
+    set(arg_SCALAR fixed)
+  endif()
+  if(NOT arg_SCALAR MATCHES "^(fixed|float)$")
+    message(FATAL_ERROR "mpic_step_case_set(${name}): SCALAR '${arg_SCALAR}' is not fixed or float")
+  endif()
   set(header "${include_dir}/mpic/bench/step_cases.hpp")
   add_custom_command(
     OUTPUT "${header}"
@@ -75,6 +83,9 @@ function(mpic_step_case_set name include_dir comment)
     target_include_directories(${lib} PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include" "${include_dir}")
     target_link_libraries(${lib} PUBLIC mpic::model)
     add_dependencies(${lib} mpic_${name}_cases_header)
+    if(arg_SCALAR STREQUAL "float")
+      target_compile_definitions(${lib} PUBLIC MPIC_STEP_FLOAT=1)
+    endif()
     mpic_target_warnings(${lib})
   endforeach()
   if(NOT CMAKE_CROSSCOMPILING)
@@ -86,7 +97,16 @@ function(mpic_step_case_set name include_dir comment)
 endfunction()
 
 mpic_step_case_set(step "${CMAKE_BINARY_DIR}/generated"
-                   "Generating the step benchmark's cases (step_cases.hpp) from the float64 reference")
+                   "Generating the step benchmark's cases (step_cases.hpp) from the float64 reference"
+                   SCALAR ${MPIC_STEP_SCALAR})
+# The float peer's host twin (mpic_step_float_bench_host): the same cases with the float
+# scalar, whose out lines the Cortex-M4F step image must equal bit for bit
+# (tests/target/: target.cortex-m4f.step.bit_exact; `./tools/mpic target count`).
+if(NOT CMAKE_CROSSCOMPILING)
+  mpic_step_case_set(step_float "${CMAKE_BINARY_DIR}/generated_float"
+                     "Generating the float step benchmark's cases (generated_float/.../step_cases.hpp)"
+                     SCALAR float)
+endif()
 # The shape cases: the same sources against the other generated header.
 mpic_step_case_set(shape "${CMAKE_BINARY_DIR}/generated_shapes"
                    "Generating the shape benchmark's cases (generated_shapes/.../step_cases.hpp)"

@@ -7,6 +7,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 
 #include "mpic/bench/step_cases.hpp"  // generated into the build tree
 #include "mpic/control/config.hpp"
@@ -26,6 +27,23 @@ namespace {
 
 namespace sc = step_cases;
 static_assert(sc::kStates == static_cast<int>(kStepStates), "generated states per scenario");
+
+/// A value's 32 bits as printed and compared: a Fixed's raw integer, a float's IEEE bits.
+template <int F>
+std::int32_t bits(fx::Fixed<F> v) {
+  return v.raw();
+}
+[[maybe_unused]] std::int32_t bits(float v) {
+  std::int32_t out = 0;
+  static_assert(sizeof out == sizeof v, "IEEE single is 32 bits");
+  std::memcpy(&out, &v, sizeof out);
+  return out;
+}
+
+/// Status bits the generated expectations may ask for that only the fixed-point build raises:
+/// SATURATED (a value beyond its Q format); a float step has no such range.
+constexpr std::uint32_t kScalarStatusMask =
+    MPIC_STEP_FLOAT ? ~static_cast<std::uint32_t>(control::kStatusSaturated) : ~0u;
 
 /// What prepare() keeps for output() and check() (one case is prepared at a time).
 struct Prepared {
@@ -51,9 +69,9 @@ class Packer {
     return *this;
   }
   Packer& word(std::uint32_t v) { return word(static_cast<std::int32_t>(v)); }
-  template <int F>
-  Packer& word(fx::Fixed<F> v) {
-    return word(v.raw());
+  template <typename T>
+  Packer& word(T v) {
+    return word(bits(v));
   }
   Output done() const { return {output_words, count_, WordWidth::k32}; }
 
@@ -84,7 +102,7 @@ struct Case {
     Slot::sample = s;
     Slot::run();  // the first step applies the configuration (no slew memory yet)
     prepared.first_status = Slot::command.status;
-    for (int k = 0; k < N; ++k) prepared.first_tau[k] = Slot::command.tau_Nm(k).raw();
+    for (int k = 0; k < N; ++k) prepared.first_tau[k] = bits(Slot::command.tau_Nm(k));
     Slot::run();  // the steady state that every further run() repeats
   }
 
@@ -109,11 +127,12 @@ struct Case {
     if (prepared.config_error != 0) return "configure() rejected the scenario's configuration";
     if (!prepared.inputs_ok) return "the probe state does not fit the Sample formats";
     const auto& cmd = Slot::command;
-    if ((cmd.status & in.expect_set) != in.expect_set)
+    const std::uint32_t expect_set = in.expect_set & kScalarStatusMask;
+    if ((cmd.status & expect_set) != expect_set)
       return "the step did not raise the status bits the state is built for";
     if ((cmd.status & in.expect_clear) != 0) return "the step raised a status bit the state must not";
     bool same = prepared.first_status == cmd.status;
-    for (int k = 0; k < N; ++k) same &= prepared.first_tau[k] == cmd.tau_Nm(k).raw();
+    for (int k = 0; k < N; ++k) same &= prepared.first_tau[k] == bits(cmd.tau_Nm(k));
     return same ? nullptr : "the first step and the steady step differ (no limit is configured)";
   }
 };

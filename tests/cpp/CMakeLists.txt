@@ -147,3 +147,5 @@ endif()
 # Compensated arithmetic and the floating-point builds' task deviation
 # (mpic/model/compensated.hpp, mpic/control/precise_deviation.hpp) against long double.
 mpic_host_test(test_compensated PREFIX "compensated." SOURCES test_compensated.cpp)
+# The float build's own trigonometry (mpic/model/float_trig.hpp) against long double.
+mpic_host_test(test_float_trig PREFIX "float_trig." SOURCES test_float_trig.cpp)

@@ -85,3 +85,29 @@ def test_the_tool_prices_the_profile_images_steps():
     assert 20_000 < instructions < 42_000  # the six-joint second-approach step
     assert instructions <= low <= high <= 2 * instructions
     assert cells[12] == "0"  # no divide instruction in the step
+
+
+@pytest.mark.skipif(shutil.which("qemu-system-arm") is None, reason="needs qemu-system-arm")
+def test_the_float_peers_step_is_priced_with_the_fpu_instructions():
+    """The cortex-m4f profile image (the float step): FP instructions priced, no integer
+    multiply-accumulate left of the fixed-point arithmetic, cheaper than the fixed step."""
+    fixed, peer = (REPO / "build" / p / "mpic_target.json" for p in ("cortex-m4", "cortex-m4f"))
+    if not (fixed.exists() and peer.exists()):
+        pytest.skip("the cortex-m4 and cortex-m4f presets are not built")
+
+    def fig7_row(manifest):
+        out = subprocess.run([sys.executable, str(REPO / "tools" / "cycle_estimate.py"),
+                              "--manifest", str(manifest), "--scenario", "fig7"],
+                             capture_output=True, text=True, check=True, timeout=300).stdout
+        rows = [r for r in out.splitlines() if r.startswith("| fig7 ")]
+        assert len(rows) == 1, out
+        return [c.strip() for c in rows[0].strip("|").split("|")]
+
+    f, p = fig7_row(fixed), fig7_row(peer)
+    number = lambda cell: int(cell.replace(",", ""))  # noqa: E731
+    assert number(f[13]) == 0 and number(p[13]) > number(p[4]) // 2  # FP: none / most of them
+    assert number(p[14]) > 0  # VDIV / VSQRT (14 cycles each) are there and priced
+    assert number(p[10]) == 0  # no integer multiply in the float step
+    fixed_low = number(f[5].split("-")[0])
+    float_low, float_high = (number(x) for x in p[5].split("-"))
+    assert number(p[4]) <= float_low <= float_high < fixed_low

@@ -79,9 +79,9 @@ def test_missing_manifest_names_the_build_command(tmp_path):
 
 def test_host_presets_build_the_cross_presets_first():
     mpic = load_mpic()
-    assert mpic.cross_presets() == ["cortex-m4", "cortex-m3"]
+    assert mpic.cross_presets() == ["cortex-m4", "cortex-m3", "cortex-m4f"]
     assert not mpic.is_cross_preset("host")
-    assert mpic.presets_to_build("host") == ["cortex-m4", "cortex-m3", "host"]
+    assert mpic.presets_to_build("host") == ["cortex-m4", "cortex-m3", "cortex-m4f", "host"]
     assert mpic.presets_to_build("cortex-m3") == ["cortex-m3"]
 
 
@@ -332,6 +332,7 @@ def test_target_count_prints_the_report_codes_tables(variant, presets, monkeypat
         texts["cortex-m4", "step"] = STEP_M4_B
         texts["cortex-m3", "kernel"] = KERNEL_M3_B
     built = []
+    monkeypatch.setattr(mpic, "step_scalar", lambda preset: "fixed")
     monkeypatch.setattr(mpic, "build_cross", lambda presets, target=None: built.extend(presets))
     monkeypatch.setattr(mpic, "run_reports", lambda ps, timeout_s, image: {
         p: bench_report.parse(texts[p, image]) for p in ps})
@@ -339,6 +340,77 @@ def test_target_count_prints_the_report_codes_tables(variant, presets, monkeypat
     want_rc, want_out = TARGET_COUNT_OUT[variant, presets]
     assert capsys.readouterr().out == want_out
     assert rc == want_rc and built == presets.split(",")
+
+
+# The float peer's step image (cortex-m4f): counts that vary with the state, its out lines.
+STEP_M4F = """\
+image cortex-m4
+case step_fig5 fig5 conventional 6 1
+case step_fig7 fig7 second 6 1
+out step_fig5 0 0 00000000 3f800000
+out step_fig7 0 0 00000000 bf000000
+count step_fig5 0 8129
+count step_fig5 1 8091
+count step_fig7 0 12995
+count step_fig7 1 12995
+stack step_fig5 1404
+stack step_fig7 1764
+stack_used 4304 16384
+done 0
+"""
+PEER_OUT = """\
+mpic: float peer cortex-m4f: the float build of the same step (Controller<float, N, NV>::step(), FPv4-SP FPU) under QEMU; its 2 out lines equal the host float build's bit for bit
+| scenario | law          | N | NV | cortex-m4 fixed [instr] | cortex-m4f float [instr] | fixed / float | cortex-m4 fixed [cycles] | cortex-m4f float [cycles] | fixed / float cycles | fixed max rate [kHz] | float max rate [kHz] |
+|----------|--------------|--:|---:|------------------------:|-------------------------:|--------------:|-------------------------:|--------------------------:|---------------------:|---------------------:|---------------------:|
+| fig5     | conventional | 6 |  1 |                  14,210 |              8,091-8,129 |          1.75 |            16,800-21,000 |             11,200-12,000 |            1.50-1.75 |             8.0-10.0 |            14.0-15.0 |
+| fig7     | second       | 6 |  1 |                  26,845 |                   12,995 |          2.07 |            33,600-33,600 |             16,800-16,800 |                 2.00 |              5.0-5.0 |            10.0-10.0 |
+mpic: cycles: one traced step (the first probe state) priced by the Cortex-M4 TRM's timing, low-high bounds of tools/cycle_estimate.py's model (zero wait states); max rate = 168 MHz / cycles; fixed / float cycles: low / low and high / high; > 1: the float step on the FPU is faster
+mpic: cortex-m4f step image: stack used 4304 of 16384 bytes
+"""
+
+
+def peer_setup(monkeypatch, host_lines):
+    """tools/mpic with canned reports of cortex-m4 (fixed) and cortex-m4f (float), canned
+    cycle estimates and the host float twin's out lines host_lines."""
+    import cycle_estimate
+    mpic = load_mpic()
+    texts = {("cortex-m4", "kernel"): KERNEL_M4, ("cortex-m4", "step"): STEP_M4,
+             ("cortex-m4f", "step"): STEP_M4F}
+    monkeypatch.setattr(mpic, "step_scalar", lambda p: "float" if p == "cortex-m4f" else "fixed")
+    monkeypatch.setattr(mpic, "build_cross", lambda presets, target=None: None)
+    monkeypatch.setattr(mpic, "run_reports", lambda ps, timeout_s, image: {
+        p: bench_report.parse(texts[p, image]) for p in ps})
+    monkeypatch.setattr(mpic, "host_float_twin_out_lines", lambda timeout_s: host_lines)
+    cycles = {"cortex-m4": {"step_fig5": (16_800, 21_000), "step_fig7": (33_600, 33_600)},
+              "cortex-m4f": {"step_fig5": (11_200, 12_000), "step_fig7": (16_800, 16_800)}}
+    monkeypatch.setattr(qemu_run, "load_manifest", lambda path: {"preset": path.parent.name})
+    monkeypatch.setattr(cycle_estimate, "step_estimates", lambda manifest, tool: [
+        (k, None, cycle_estimate.Estimate(0, lo, hi))
+        for k, (lo, hi) in cycles[manifest["preset"]].items()])
+    return mpic
+
+
+def test_target_count_compares_the_float_peer_with_the_fixed_step(monkeypatch, capsys):
+    mpic = peer_setup(monkeypatch, bench_report.parse(STEP_M4F).out_lines)
+    rc = mpic.do_target_count(["cortex-m4", "cortex-m4f"], 30.0)
+    out = capsys.readouterr().out
+    assert rc == 0  # the float step's data-dependent counts do not fail the fixed step's verdict
+    assert PEER_OUT in out
+    assert out.endswith("mpic: every count is the same for every input set (data-independent timing)\n")
+
+
+def test_target_count_fails_when_the_float_peer_differs_from_the_host_float_build(monkeypatch):
+    lines = bench_report.parse(STEP_M4F).out_lines
+    mpic = peer_setup(monkeypatch, [lines[0], lines[1].replace("bf000000", "bf000001")])
+    with pytest.raises(mpic.MpicError, match=r"differs from the host float build .* in 1 of 2 out lines"):
+        mpic.do_target_count(["cortex-m4", "cortex-m4f"], 30.0)
+
+
+def test_the_shape_table_refuses_a_float_peer_preset_alone(monkeypatch):
+    mpic = load_mpic()
+    monkeypatch.setattr(mpic, "step_scalar", lambda p: "float")
+    with pytest.raises(mpic.MpicError, match="--shapes counts the fixed-point step"):
+        mpic.do_target_count(["cortex-m4f"], 30.0, shapes=True)
 
 
 def test_step_cases_write_the_host_tools_configuration_exactly():

@@ -21,6 +21,14 @@
 #                                       bar of 42,000 instructions per step (4 kHz at 168 MHz)
 set(MPIC_TARGET_PRESETS cortex-m4 cortex-m3 CACHE STRING
     "Cross presets whose images the host tests run under QEMU")
+# The float peer (docs/target_step.md, "The float peer"): presets whose step image is the float
+# step on a core with an FPU; only that image is built (CMakePresets.json's build preset), and
+# its counts depend on the data (branches of the float code), so it has no deterministic or
+# budget test:
+#   target.<preset>.step.bit_exact  == the host's float twin, mpic_step_float_bench_host
+#   target.<preset>.step.symbols    no soft-float helper or double-precision instruction
+set(MPIC_TARGET_FLOAT_PRESETS cortex-m4f CACHE STRING
+    "Cross presets of the float step (FPU) whose step image the host tests run under QEMU")
 set(MPIC_TARGET_BUILD_ROOT "${PROJECT_SOURCE_DIR}/build" CACHE PATH
     "Where the cross presets' build trees are (CMakePresets.json: build/<preset>)")
 # Seconds one QEMU run may take (it takes well under one).
@@ -46,6 +54,19 @@ foreach(preset IN LISTS MPIC_TARGET_PRESETS)
              COMMAND "${Python3_EXECUTABLE}" "${MPIC_TARGET_CHECKS}" ${check}
                      --manifest "${manifest}" --preset ${preset} --image step
                      --host-bench "$<TARGET_FILE:mpic_step_bench_host>"
+                     --timeout ${MPIC_QEMU_TIMEOUT_S})
+    set_tests_properties(${name} PROPERTIES TIMEOUT ${MPIC_TARGET_TEST_TIMEOUT_S}
+                                            LABELS "target;step")
+  endforeach()
+endforeach()
+foreach(preset IN LISTS MPIC_TARGET_FLOAT_PRESETS)
+  set(manifest "${MPIC_TARGET_BUILD_ROOT}/${preset}/mpic_target.json")
+  foreach(check IN ITEMS bit_exact symbols)
+    set(name "target.${preset}.step.${check}")
+    add_test(NAME ${name}
+             COMMAND "${Python3_EXECUTABLE}" "${MPIC_TARGET_CHECKS}" ${check}
+                     --manifest "${manifest}" --preset ${preset} --image step
+                     --host-bench "$<TARGET_FILE:mpic_step_float_bench_host>"
                      --timeout ${MPIC_QEMU_TIMEOUT_S})
     set_tests_properties(${name} PROPERTIES TIMEOUT ${MPIC_TARGET_TEST_TIMEOUT_S}
                                             LABELS "target;step")

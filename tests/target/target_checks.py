@@ -17,7 +17,9 @@ CHECK:
   symbols        the ELF has no heap, operator new/delete, __cxa_*, unwinder or RTTI symbol;
                  no soft-float helper, FP instruction or indirect call is reachable from the
                  functions of the image's measured objects (step: from the controllers' step();
-                 their configure() may use double and is not a root)
+                 their configure() may use double and is not a root). A float step image (the
+                 manifest's step_scalar, the cortex-m4f preset) may use single-precision FP
+                 instructions; a double-precision one or a soft-float helper is still a failure
   calibration    5 instructions x 1000 iterations read 125 SysTick ticks; count_instructions
                  of M nops reads M (also across a forced counter wrap); kernel image only
   budget         every scenario of the bar's case (second approach, six joints, one virtual
@@ -161,7 +163,8 @@ def check_bit_exact(manifest: dict, args: argparse.Namespace) -> None:
     if not host_out:
         raise CheckFailed("the host bench printed no `out` line")
     if target_out != host_out:
-        diff = difflib.unified_diff(host_out, target_out, "host", manifest["cpu"], lineterm="")
+        diff = difflib.unified_diff(host_out, target_out, "host",
+                                    manifest.get("platform", manifest["cpu"]), lineterm="")
         raise CheckFailed("outputs differ between host and target:\n"
                           + "\n".join(list(diff)[:60]))
     kernels = sorted({line.split()[1] for line in host_out})
@@ -277,15 +280,18 @@ def reachable_functions(code: dict[str, list[tuple[str, str]]], roots) -> set[st
     return reachable
 
 
-def integer_only_problems(code: dict[str, list[tuple[str, str]]], reachable: set[str], what: str) -> list[str]:
+def integer_only_problems(code: dict[str, list[tuple[str, str]]], reachable: set[str], what: str,
+                          single_fpu: bool = False) -> list[str]:
     """What breaks integer-only, verifiable code among the reachable functions: a soft-float
-    helper, an FP/SIMD instruction, an indirect branch."""
+    helper, an FP/SIMD instruction, an indirect branch. single_fpu (the float step on a
+    Cortex-M4F): single-precision FP instructions are the point, a double-precision one (none
+    exists on FPv4-SP) or a soft-float helper (a double computed in software) is not."""
     problems = []
     for fn in sorted(reachable):
         if SOFT_FLOAT.search(fn):
             problems.append(f"soft-float helper {fn} is reachable from the {what}")
         for mnemonic, operands in code.get(fn, []):
-            if mnemonic.startswith("v"):
+            if mnemonic.startswith("v") and (not single_fpu or ".f64" in mnemonic):
                 problems.append(f"{fn}: FP/SIMD instruction `{mnemonic} {operands}`")
             if INDIRECT_CALL.match(mnemonic) and operands.strip() != "lr":
                 problems.append(f"{fn}: indirect branch `{mnemonic} {operands}` (unverifiable)")
@@ -321,7 +327,8 @@ def check_symbols(manifest: dict, args: argparse.Namespace) -> None:
     if not roots:
         raise CheckFailed(f"none of the functions of the {what} objects is in the image")
     reachable = reachable_functions(code, roots)
-    problems = integer_only_problems(code, reachable, what)
+    single_fpu = manifest["image"] == "step" and manifest.get("step_scalar") == "float"
+    problems = integer_only_problems(code, reachable, what, single_fpu)
     steps = sorted(fn for fn in reachable if CONTROLLER_STEP.search(fn))
     if manifest["image"] == "step" and not steps:
         problems.append("no Controller<...>::step/compute function is reachable from the roots")
@@ -329,7 +336,8 @@ def check_symbols(manifest: dict, args: argparse.Namespace) -> None:
         raise CheckFailed(f"{what}:\n  " + "\n  ".join(sorted(set(problems))))
     outside = sorted(reachable - roots)
     say(f"{what}: {len(roots)} functions of its objects, {len(reachable)} reachable; "
-        f"no soft-float helper, FP instruction or indirect call "
+        f"no soft-float helper, {'double-precision ' if single_fpu else ''}FP instruction or "
+        f"indirect call "
         f"(outside callees: {', '.join(outside) or 'none'})")
     if steps:
         say(f"{what}: the controllers' step functions among them: {', '.join(steps)}")

@@ -1,5 +1,6 @@
-# Board port: ARM MPS2 with the AN385 (Cortex-M3) or AN386 (Cortex-M4) FPGA image, as QEMU
-# models it (qemu-system-arm -M mps2-an385 / mps2-an386). Cross builds only (cortex-m* presets).
+# Board port: ARM MPS2 with the AN385 (Cortex-M3) or AN386 (Cortex-M4, with its FPU for the
+# cortex-m4f platform) FPGA image, as QEMU models it (qemu-system-arm -M mps2-an385 /
+# mps2-an386: QEMU's Cortex-M4 carries the FPv4-SP unit). Cross builds only (cortex-m* presets).
 #   mpic_board_mps2    OBJECT library: vector table and start-up, semihosting, SysTick, TIMER0,
 #                      UART0 and instruction counting; link it with mpic_board_mps2_link_options()
 #   mpic_board_mps2_standalone  the same without semihosting (MPIC_BOARD_SEMIHOSTING=0), for
@@ -8,7 +9,8 @@
 #   mpic_board_mps2_bench  OBJECT library: what the benchmark images share (bench_image.cpp:
 #                      calibration, the count/stack loop, the closing lines)
 #   mpic_kernel_bench  the benchmark image (kernel_bench.cpp): mpic_kernel_bench.elf
-#   mpic_step_bench    the control-step image (step_bench.cpp): mpic_step_bench.elf
+#   mpic_step_bench    the control-step image (step_bench.cpp): mpic_step_bench.elf; its
+#                      controller's scalar is MPIC_STEP_SCALAR (firmware/CMakeLists.txt)
 #   mpic_step_profile  one step per scenario between markers (step_profile.cpp), for
 #                      tools/step_profile.py
 #   mpic_shape_bench   the control-step image of the shape cases (step_bench.cpp against
@@ -88,6 +90,9 @@ file(GENERATE OUTPUT "${CMAKE_BINARY_DIR}/mpic_target.json" CONTENT "{
   \"board\": \"mps2\",
   \"qemu_machine\": \"${MPIC_QEMU_MACHINE}\",
   \"qemu_cpu\": \"${MPIC_CPU}\",
+  \"platform\": \"${MPIC_PLATFORM}\",
+  \"fpu\": \"${MPIC_FPU}\",
+  \"step_scalar\": \"${MPIC_STEP_SCALAR}\",
   \"elf\": \"$<TARGET_FILE:mpic_kernel_bench>\",
   \"kernel_objects\": [\"$<JOIN:$<TARGET_OBJECTS:mpic_bench_kernels>,\", \">\"],
   \"step_elf\": \"$<TARGET_FILE:mpic_step_bench>\",

@@ -1,5 +1,5 @@
-// Vector table and start-up of the MPS2 AN385 (Cortex-M3) / AN386 (Cortex-M4) images
-// (mpic/board/startup.hpp; memory map in mps2.ld). Linked with -nostartfiles: no crt0, no
+// Vector table and start-up of the MPS2 AN385 (Cortex-M3) / AN386 (Cortex-M4, with or without
+// its FPU) images (mpic/board/startup.hpp; memory map in mps2.ld). Linked with -nostartfiles: no crt0, no
 // newlib start-up, no heap.
 #include "mpic/board/startup.hpp"
 
@@ -115,7 +115,27 @@ __attribute__((section(".vectors"), used)) const VectorTable kVectorTable = {
     },
 };
 
+namespace {
+
+/// Coprocessor Access Control Register (ARMv7-M ARM B3.2.20): CP10 and CP11, the FPU, are
+/// denied at reset; an FP instruction before full access is granted faults (NOCP UsageFault).
+constexpr std::uintptr_t kCpacrAddress = 0xE000ED88u;
+constexpr std::uint32_t kCpacrCp10Cp11Full = 0xFu << 20;  ///< CP10, CP11: full access
+
+/// Grants the FPU when the image is built for one (-mfloat-abi=hard: __ARM_FP defined), before
+/// any code that may use it (the C++ constructors, main). FP context on exceptions stays at its
+/// reset setting (FPCCR.ASPEN = LSPEN = 1: lazy stacking).
+void enable_fpu() {
+#if defined(__ARM_FP)
+  *reinterpret_cast<volatile std::uint32_t*>(kCpacrAddress) |= kCpacrCp10Cp11Full;
+  asm volatile("dsb\n\tisb" ::: "memory");  // the new access takes effect before the next FP use
+#endif
+}
+
+}  // namespace
+
 extern "C" void Reset_Handler() {
+  enable_fpu();
   paint_stack();
   const std::uint32_t* load = __data_load;
   for (std::uint32_t* p = __data_start; p < __data_end; ++p) *p = *load++;

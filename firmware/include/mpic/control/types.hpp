@@ -13,6 +13,7 @@
 #include "mpic/fixed/binary64.hpp"
 #include "mpic/fixed/fixed.hpp"
 #include "mpic/fixed/intmath.hpp"
+#include "mpic/model/float_trig.hpp"
 #include "mpic/model/planar_kinematics.hpp"
 
 namespace mpic::control {
@@ -138,7 +139,7 @@ struct AngleOps {
     constexpr double kTwoPi = 6.283185307179586476925286766559;
     constexpr Scalar kHi = static_cast<Scalar>(kTwoPi);
     constexpr Scalar kLo = static_cast<Scalar>(kTwoPi - static_cast<double>(kHi));
-    const Scalar k = std::nearbyint(a_rad / kHi);
+    const Scalar k = model::float_trig::nearest_integer(a_rad / kHi);
     return (a_rad - k * kHi) - k * kLo;
   }
 };

@@ -22,6 +22,7 @@
 #include <cmath>
 #include <type_traits>
 
+#include "mpic/model/float_trig.hpp"
 #include "mpic/model/planar_kinematics.hpp"
 
 namespace mpic::model::compensated {
@@ -128,7 +129,7 @@ Split<T> wrap_angle(Split<T> a) {
   constexpr double kTwoPi = 6.283185307179586476925286766559;
   constexpr T kHi = static_cast<T>(kTwoPi);
   constexpr T kLo = static_cast<T>(kTwoPi - static_cast<double>(kHi));
-  const T k = std::nearbyint(a.hi / kHi);
+  const T k = float_trig::nearest_integer(a.hi / kHi);
   return sub(a, mul(Split<T>{kHi, kLo}, k));
 }
 
@@ -155,7 +156,7 @@ struct SplitPose {
 /// The pose of `point` at the joint angles q_rad [rad] (planar_kinematics.hpp's point_pose
 /// in compensated arithmetic): the link angles summed exactly, their cos and sin corrected by
 /// the sums' trailing parts to first order, every product lever * cos exact and the sums
-/// compensated. What is left is the rounding of std::cos / std::sin (~ulp/2 of each).
+/// compensated. What is left is the rounding of Math<T>::sin_cos (~1 ulp of each).
 template <typename T, int N>
 SplitPose<T> point_pose(const SplitArm<T, N>& arm, const Vec<T, N>& q_rad,
                         const SplitPoint<T>& point) {
@@ -163,8 +164,8 @@ SplitPose<T> point_pose(const SplitArm<T, N>& arm, const Vec<T, N>& q_rad,
   Split<T> phi{T(0), T(0)};
   for (int j = 0; j < point.link; ++j) {
     phi = add(phi, q_rad(j));
-    const T c = std::cos(phi.hi);
-    const T s = std::sin(phi.hi);
+    T c, s;
+    Math<T>::sin_cos(phi.hi, s, c);
     const Split<T> cos_phi{c, -phi.lo * s};  // cos(hi + lo) = cos hi - lo sin hi + O(lo^2)
     const Split<T> sin_phi{s, phi.lo * c};
     const Split<T> lever = (j == point.link - 1) ? point.s_m : arm.length_m[j];
@@ -181,9 +182,9 @@ SplitPose<T> point_pose(const SplitArm<T, N>& arm, const Vec<T, N>& q_rad,
 template <typename T>
 void polar(Split<T> dx_m, Split<T> dy_m, Split<T>& phi_rad, Split<T>& r_m) {
   r_m = sqrt(add(mul(dx_m, dx_m), mul(dy_m, dy_m)));
-  const T phi0 = std::atan2(dy_m.hi, dx_m.hi);
-  const T c = std::cos(phi0);
-  const T s = std::sin(phi0);
+  const T phi0 = Math<T>::atan2(dy_m.hi, dx_m.hi);
+  T c, s;
+  Math<T>::sin_cos(phi0, s, c);
   // (dx, dy) turned by -phi0: (along, across) = (c dx + s dy, c dy - s dx); the residual
   // angle across / along is ~1e-7 rad, so its own rounding is negligible.
   const Split<T> across = sub(mul(dy_m, c), mul(dx_m, s));

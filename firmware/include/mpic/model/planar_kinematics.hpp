@@ -11,7 +11,8 @@
 // double and the Q-format fx::Fixed<F> come from the same code. The Scalar is the type of
 // angles [rad], lengths [m] and Jacobian entries; the other quantities take the types of
 // ModelTypes<Scalar> (one type for floating point, a Q format per quantity for Fixed).
-// Trigonometry goes through Math<Scalar>: std::sin / std::cos for floating point, the integer
+// Trigonometry goes through Math<Scalar>: std::sin / std::cos for double, the firmware's own
+// float_trig.hpp for float (the same bits on the host and a Cortex-M4F), the integer
 // kernels of mpic/fixed/intmath.hpp (binary angles, sin/cos in Q1.30) for Fixed. Every sum of
 // products (positions, Jacobian entries, J̇q̇) goes through linalg::Dot: for Fixed an exact
 // 64-bit sum, rounded once per output element. The Fixed instantiation is integer-only.
@@ -28,6 +29,7 @@
 #include "mpic/linalg/mat.hpp"
 #include "mpic/linalg/scalar_ops.hpp"
 #include "mpic/linalg/scalar_ops_fixed.hpp"
+#include "mpic/model/float_trig.hpp"
 
 namespace mpic::model {
 
@@ -122,6 +124,31 @@ struct Math {
   static Scalar sin(Scalar angle_rad) { return std::sin(angle_rad); }
   /// cos of angle_rad [rad], dimensionless.
   static Scalar cos(Scalar angle_rad) { return std::cos(angle_rad); }
+};
+
+/// Single-precision trigonometry of mpic/model/float_trig.hpp (libm's sinf differs between
+/// newlib and glibc; these give the same bits on the host and on a Cortex-M4F). Selected for
+/// IEEE single (float) without naming it, so that the fixed-point build's poisoned
+/// translation units can include this header.
+template <typename Scalar>
+struct Math<Scalar, std::enable_if_t<float_trig::kIsSingle<Scalar>>> {
+  using unit_type = Scalar;
+  using angle_sum_type = Scalar;  ///< an absolute angle [rad]
+  static angle_sum_type angle_of(Scalar angle_rad) { return angle_rad; }
+  static void sin_cos(angle_sum_type angle_rad, Scalar& sin_out, Scalar& cos_out) {
+    float_trig::sin_cos(angle_rad, sin_out, cos_out);
+  }
+  static Scalar atan2(Scalar y, Scalar x) { return float_trig::atan2(y, x); }
+  static Scalar sin(Scalar angle_rad) {
+    Scalar s, c;
+    float_trig::sin_cos(angle_rad, s, c);
+    return s;
+  }
+  static Scalar cos(Scalar angle_rad) {
+    Scalar s, c;
+    float_trig::sin_cos(angle_rad, s, c);
+    return c;
+  }
 };
 
 /// Integer trigonometry for angles in Fixed<F> [rad]: intmath::rad_to_turn (one rounding to
