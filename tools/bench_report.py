@@ -256,13 +256,26 @@ def step_count_report(presets: list[str], steps: dict[str, BenchReport]) -> Coun
 SHAPE_LAWS = ("conventional", "first", "second")
 
 
-def shape_count_report(presets: list[str], shapes: dict[str, BenchReport]) -> CountReport:
+def shape_counts_data_dependent(shapes: dict[str, BenchReport]) -> bool:
+    """True if some shape case's count differs between its probe states (count_cells)."""
+    kernels = list(dict.fromkeys(k for r in shapes.values() for k in r.kernels()))
+    return count_cells(shapes, kernels)[2]
+
+
+def shape_count_report(presets: list[str], shapes: dict[str, BenchReport],
+                       float_presets: set[str] = frozenset()) -> CountReport:
     """The shape image's tables: per preset, the instructions of one control step for every
     controller size (N, NV) by law, the largest over the probe states ("a/b/c (!)" if they
-    differ), and the control rate that count allows at one instruction per cycle at
-    STEP_CLOCK_HZ (an upper bound: cycles >= instructions)."""
+    differ; for float_presets, the float peer whose count may depend on the data, "min-max"),
+    and the control rate that count allows at one instruction per cycle at STEP_CLOCK_HZ (an
+    upper bound: cycles >= instructions)."""
     out = CountReport()
     cases, _, cells, worst = step_cases_and_cells(shapes, out)
+    for preset in float_presets & set(shapes):
+        for k in {k for k, _ in shapes[preset].counts}:
+            counts = [n for (kk, _), n in shapes[preset].counts.items() if kk == k]
+            lo, hi = min(counts), max(counts)
+            cells[k, preset] = f"{hi:,}" if lo == hi else f"{lo:,}-{hi:,}"
     out.note("control step per controller size and law: instructions of ONE "
              "Controller<Fixed<25>, N, NV>::step() under QEMU on Table I links with the six-joint "
              "scenarios' targets (tools/gen_step_cases.py --shapes), the same for every probe "
@@ -281,7 +294,9 @@ def shape_count_report(presets: list[str], shapes: dict[str, BenchReport]) -> Co
                     continue
                 row.append(f"{cells[k, preset]} ({STEP_CLOCK_HZ / worst[k, preset] / 1000:.1f})")
             rows.append(row)
-        out.note(f"{preset}:")
+        out.note(f"{preset}:" if preset not in float_presets else
+                 f"{preset} (the float peer: Controller<float, N, NV>::step() on the FPv4-SP FPU; "
+                 "min-max over the probe states):")
         out.table(markdown_table(["N", "NV", *SHAPE_LAWS], rows, text_columns=2))
     for preset, report in shapes.items():
         out.note(f"{preset} shape image: stack used {report.stack_used} of {report.stack_size} bytes")
@@ -306,7 +321,8 @@ def shape_counts_json(shapes: dict[str, BenchReport]) -> str:
            "what": "instructions of one Controller<Fixed<25>, N, NV>::step() under QEMU (-icount "
                    "shift=0), the largest over the probe states, for Table I links with the "
                    "six-joint scenarios' targets (Cartesian dim-3 points; tools/gen_step_cases.py "
-                   "--shapes)",
+                   "--shapes); on cortex-m4f the float peer, Controller<float, N, NV>::step() on "
+                   "the FPU",
            "instructions": counts}
     return json.dumps(doc, indent=2, sort_keys=True) + "\n"
 

@@ -107,7 +107,8 @@ if(NOT CMAKE_CROSSCOMPILING)
                      "Generating the float step benchmark's cases (generated_float/.../step_cases.hpp)"
                      SCALAR float)
 endif()
-# The shape cases: the same sources against the other generated header.
+# The shape cases: the same sources against the other generated header (the float step's on a
+# core with an FPU, as the step image).
 mpic_step_case_set(shape "${CMAKE_BINARY_DIR}/generated_shapes"
                    "Generating the shape benchmark's cases (generated_shapes/.../step_cases.hpp)"
-                   ARGS --shapes ON_DEMAND)
+                   SCALAR ${MPIC_STEP_SCALAR} ARGS --shapes ON_DEMAND)

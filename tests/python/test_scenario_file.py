@@ -72,6 +72,8 @@ def test_check_accepts_the_example_and_writes_its_configuration(tmp_path, capsys
     # The step's cost of this shape (4 joints, 1 virtual end-point) and law, as measured.
     count = cli.measured_step_count(4, 1, "second")
     assert count and f"step cost: {count:,} Cortex-M4 instructions per step" in text
+    peer = cli.measured_step_count(4, 1, "second", cli.FLOAT_PEER_PRESET)
+    assert peer and f"float peer: {peer:,} instructions per step" in text
     t = hil.lcmtypes()
     msg = t.controller_config_t.decode(out.read_bytes())
     sc = scenario_file.load(EXAMPLE)

@@ -89,8 +89,8 @@ def test_shape_cases_cover_every_size_and_law_and_meet_their_state_expectations(
 
 def test_the_committed_shape_counts_cover_every_shape_on_both_cores():
     """tools/mpic_ref/step_counts.json (`./tools/mpic target count --shapes --json`, read by
-    `check`): a count for every shape case on both cross presets, rising with N within a law
-    and NV (the step's work grows with the joints)."""
+    `check`): a count for every shape case on both fixed-point cross presets, rising with N
+    within a law and NV (the step's work grows with the joints), and the float peer's."""
     import json
 
     from mpic_ref import cli
@@ -105,3 +105,8 @@ def test_the_committed_shape_counts_cover_every_shape_on_both_cores():
                 series = [counts[f"n{n}v{nv}_{law}"] for n in range(max(2, nv + 1), 7)]
                 assert series == sorted(series) and len(set(series)) == len(series), (preset, law, nv)
     assert doc["command"] == bench_report.SHAPE_COUNTS_COMMAND
+    # The float peer (the float step on a Cortex-M4F): every shape, each cheaper than the
+    # fixed-point step of the same shape on the M4.
+    peer, fixed = doc["instructions"][cli.FLOAT_PEER_PRESET], doc["instructions"]["cortex-m4"]
+    assert set(peer) == names
+    assert all(peer[k] < fixed[k] for k in names), {k: (peer[k], fixed[k]) for k in names}

@@ -406,11 +406,20 @@ def test_target_count_fails_when_the_float_peer_differs_from_the_host_float_buil
         mpic.do_target_count(["cortex-m4", "cortex-m4f"], 30.0)
 
 
-def test_the_shape_table_refuses_a_float_peer_preset_alone(monkeypatch):
+def test_the_shape_table_shows_the_float_peer_without_failing_on_its_data_dependence(monkeypatch, capsys):
     mpic = load_mpic()
-    monkeypatch.setattr(mpic, "step_scalar", lambda p: "float")
-    with pytest.raises(mpic.MpicError, match="--shapes counts the fixed-point step"):
-        mpic.do_target_count(["cortex-m4f"], 30.0, shapes=True)
+    peer = SHAPE_SAMPLE.replace("count step_n2v0_second 1 8400", "count step_n2v0_second 1 8390")
+    fixed = SHAPE_SAMPLE.replace("count step_n2v1_first 1 28004", "count step_n2v1_first 1 28000")
+    texts = {"cortex-m4": fixed, "cortex-m4f": peer}
+    monkeypatch.setattr(mpic, "step_scalar", lambda p: "float" if p == "cortex-m4f" else "fixed")
+    monkeypatch.setattr(mpic, "build_cross", lambda presets, target=None: None)
+    monkeypatch.setattr(mpic, "run_reports", lambda ps, timeout_s, image: {
+        p: bench_report.parse(texts[p]) for p in ps})
+    assert mpic.do_target_count(["cortex-m4", "cortex-m4f"], 30.0, shapes=True) == 0
+    out = capsys.readouterr().out
+    assert "cortex-m4f (the float peer: Controller<float, N, NV>::step()" in out
+    assert "8,390-8,400 (20.0)" in out  # the float peer's range, not a (!) failure
+    assert out.rstrip().endswith("every count is the same for every input set (data-independent timing)")
 
 
 def test_step_cases_write_the_host_tools_configuration_exactly():

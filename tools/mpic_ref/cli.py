@@ -675,6 +675,10 @@ CHECK_STATES = 100
 STEP_COUNTS_FILE = Path(__file__).resolve().parent / "step_counts.json"
 
 
+# The float peer's preset in STEP_COUNTS_FILE (the float step on a Cortex-M4F).
+FLOAT_PEER_PRESET = "cortex-m4f"
+
+
 def measured_step_count(n: int, nv: int, law: str, preset: str = "cortex-m4") -> int | None:
     """The measured instructions of one step of this shape and law (None if not measured)."""
     try:
@@ -739,6 +743,10 @@ def cmd_check(a) -> int:
                              f"on the shape, the law and the point types, not on the data: "
                              f"docs/target_step.md)" if count else
                              f"not measured for this shape and law ({STEP_COUNTS_FILE.name})"))
+    peer = measured_step_count(n, nv, sc.law, FLOAT_PEER_PRESET)
+    if peer:
+        print(f"  float peer: {peer:,} instructions per step of the float build on a Cortex-M4F "
+              f"(FPU; the largest over the probe states: its count depends a little on the data)")
     if a.write_config:
         out = Path(a.write_config)
         msg = hil.config_message(sc, rate, timeout_periods=sc.timeout_periods or hil.TIMEOUT_PERIODS,
