@@ -36,6 +36,22 @@ set(MPIC_QEMU_TIMEOUT_S 30)
 set(MPIC_TARGET_TEST_TIMEOUT_S 120)
 
 set(MPIC_TARGET_CHECKS "${CMAKE_CURRENT_SOURCE_DIR}/target_checks.py")
+
+# target.<preset>.step.<check> for each of the CHECKS, against the host twin host_bench.
+function(mpic_step_image_tests preset host_bench)
+  set(manifest "${MPIC_TARGET_BUILD_ROOT}/${preset}/mpic_target.json")
+  foreach(check IN LISTS ARGN)
+    set(name "target.${preset}.step.${check}")
+    add_test(NAME ${name}
+             COMMAND "${Python3_EXECUTABLE}" "${MPIC_TARGET_CHECKS}" ${check}
+                     --manifest "${manifest}" --preset ${preset} --image step
+                     --host-bench "$<TARGET_FILE:${host_bench}>"
+                     --timeout ${MPIC_QEMU_TIMEOUT_S})
+    set_tests_properties(${name} PROPERTIES TIMEOUT ${MPIC_TARGET_TEST_TIMEOUT_S}
+                                            LABELS "target;step")
+  endforeach()
+endfunction()
+
 foreach(preset IN LISTS MPIC_TARGET_PRESETS)
   set(manifest "${MPIC_TARGET_BUILD_ROOT}/${preset}/mpic_target.json")
   foreach(check IN ITEMS bit_exact deterministic symbols calibration)
@@ -48,27 +64,8 @@ foreach(preset IN LISTS MPIC_TARGET_PRESETS)
     set_tests_properties(${name} PROPERTIES TIMEOUT ${MPIC_TARGET_TEST_TIMEOUT_S}
                                             LABELS target)
   endforeach()
-  foreach(check IN ITEMS bit_exact deterministic symbols budget)
-    set(name "target.${preset}.step.${check}")
-    add_test(NAME ${name}
-             COMMAND "${Python3_EXECUTABLE}" "${MPIC_TARGET_CHECKS}" ${check}
-                     --manifest "${manifest}" --preset ${preset} --image step
-                     --host-bench "$<TARGET_FILE:mpic_step_bench_host>"
-                     --timeout ${MPIC_QEMU_TIMEOUT_S})
-    set_tests_properties(${name} PROPERTIES TIMEOUT ${MPIC_TARGET_TEST_TIMEOUT_S}
-                                            LABELS "target;step")
-  endforeach()
+  mpic_step_image_tests(${preset} mpic_step_bench_host bit_exact deterministic symbols budget)
 endforeach()
 foreach(preset IN LISTS MPIC_TARGET_FLOAT_PRESETS)
-  set(manifest "${MPIC_TARGET_BUILD_ROOT}/${preset}/mpic_target.json")
-  foreach(check IN ITEMS bit_exact symbols)
-    set(name "target.${preset}.step.${check}")
-    add_test(NAME ${name}
-             COMMAND "${Python3_EXECUTABLE}" "${MPIC_TARGET_CHECKS}" ${check}
-                     --manifest "${manifest}" --preset ${preset} --image step
-                     --host-bench "$<TARGET_FILE:mpic_step_float_bench_host>"
-                     --timeout ${MPIC_QEMU_TIMEOUT_S})
-    set_tests_properties(${name} PROPERTIES TIMEOUT ${MPIC_TARGET_TEST_TIMEOUT_S}
-                                            LABELS "target;step")
-  endforeach()
+  mpic_step_image_tests(${preset} mpic_step_float_bench_host bit_exact symbols)
 endforeach()
