@@ -37,6 +37,11 @@ STEP_COST_BARS = {
 }
 
 
+# The STEP_COST_BARS that the step meets, asserted by tests/target's budget test on every
+# fixed-point core (the others are reported by `target count` until they are met).
+ASSERTED_COST_BARS = (("conventional", 6, 1), ("first", 6, 1))
+
+
 @dataclass(frozen=True)
 class StepCase:
     """A `case` line of the step image: the scenario a step kernel runs."""

@@ -1545,4 +1545,90 @@ TEST(LinalgGoldenCoverage, CoversEveryFamily) {
   EXPECT_GT(rank_def, 30);
 }
 
+// ------------------------------------------------- structured congruence, Cholesky inverse
+/// Fixed-point matrices with seeded random entries in +-range (raw values).
+template <typename T, int R, int C>
+la::Mat<T, R, C> random_mat(std::mt19937& g, double range) {
+  std::uniform_real_distribution<double> u(-range, range);
+  la::Mat<T, R, C> m{};
+  for (int i = 0; i < R; ++i)
+    for (int j = 0; j < C; ++j) m(i, j) = fx::from_double<T::kFracBits>(u(g));
+  return m;
+}
+
+TEST(LinalgStructure, StructuredCongruenceEqualsTheDenseOneBitForBit) {
+  // What the first approach feeds it: Q^T D Q with D block diagonal (3 x 3 blocks) and
+  // R^T X R with R upper triangular; the structure only skips exact zeros.
+  using Q = fx::Fixed<24>;
+  using T = fx::Fixed<20>;
+  std::mt19937 g(9);
+  for (int trial = 0; trial < 50; ++trial) {
+    auto q = random_mat<Q, 6, 6>(g, 1.0);
+    auto d = random_mat<Q, 6, 6>(g, 2.0);
+    auto r = random_mat<Q, 6, 6>(g, 1.5);
+    for (int i = 0; i < 6; ++i)
+      for (int j = 0; j < 6; ++j) {
+        if (i / 3 != j / 3) d(i, j) = Q{};  // block diagonal
+        d(j, i) = d(i, j);                  // symmetric
+        if (i > j) r(i, j) = Q{};           // upper triangular
+      }
+    la::Mat<T, 6, 6> dense{}, block{}, dense_r{}, upper{};
+    la::congruence_t<T>(q, d, dense);
+    la::congruence_t<T, la::BlockDiagonal<3>>(q, d, block);
+    la::congruence_t<T>(r, d, dense_r);
+    la::congruence_t<T, la::UpperTriangular>(r, d, upper);
+    for (int i = 0; i < 6; ++i)
+      for (int j = 0; j < 6; ++j) {
+        EXPECT_EQ(block(i, j).raw(), dense(i, j).raw()) << trial << ": " << i << "," << j;
+        EXPECT_EQ(upper(i, j).raw(), dense_r(i, j).raw()) << trial << ": " << i << "," << j;
+      }
+  }
+  // And in floating point (the float build uses the same code).
+  la::Mat<float, 6, 6> qf{}, df{}, out_dense{}, out_block{};
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j) {
+      qf(i, j) = static_cast<float>(std::sin(1.0 + i * 6 + j));
+      df(i, j) = (i / 3 == j / 3) ? static_cast<float>(std::cos(1.0 + i + j)) : 0.0f;
+    }
+  la::congruence_t<float>(qf, df, out_dense);
+  la::congruence_t<float, la::BlockDiagonal<3>>(qf, df, out_block);
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j) EXPECT_EQ(out_block(i, j), out_dense(i, j)) << i << "," << j;
+}
+
+TEST(LinalgStructure, CholeskyInverseIsTheSolveOfTheIdentityMirrored) {
+  // cholesky_inverse: the lower triangle bit for bit cholesky_solve(f, I)'s, the upper one
+  // its mirror (exactly symmetric), and a a^-1 = I to the formats' rounding.
+  using W = fx::Fixed<24>;
+  using Y = fx::Fixed<24>;
+  using X = fx::Fixed<22>;
+  std::mt19937 g(4);
+  for (int trial = 0; trial < 50; ++trial) {
+    const auto b = random_mat<W, 6, 6>(g, 0.5);
+    la::Mat<W, 6, 6> a{}, id{};
+    for (int i = 0; i < 6; ++i) {
+      for (int j = 0; j < 6; ++j) {
+        double sum = i == j ? 1.0 : 0.0;  // B B^T + I: SPD, cond <= ~10
+        for (int k = 0; k < 6; ++k) sum += fx::to_double(b(i, k)) * fx::to_double(b(j, k));
+        a(i, j) = fx::from_double<24>(sum);
+      }
+      id(i, i) = W::one();
+    }
+    la::CholeskyFactor<W, 6> f{};
+    ASSERT_EQ(la::cholesky_factor(a, fx::from_double<24>(1e-6), f), la::Status::kOk);
+    la::Mat<X, 6, 6> solved{}, inv{};
+    la::cholesky_solve<Y>(f, id, solved);
+    la::cholesky_inverse<Y>(f, inv);
+    for (int i = 0; i < 6; ++i) {
+      for (int j = 0; j <= i; ++j) EXPECT_EQ(inv(i, j).raw(), solved(i, j).raw()) << i << "," << j;
+      for (int j = i + 1; j < 6; ++j) EXPECT_EQ(inv(i, j).raw(), inv(j, i).raw()) << i << "," << j;
+      for (int j = 0; j < 6; ++j) {
+        double sum = 0.0;
+        for (int k = 0; k < 6; ++k) sum += fx::to_double(a(i, k)) * fx::to_double(inv(k, j));
+        EXPECT_NEAR(sum, i == j ? 1.0 : 0.0, 1e-5) << trial << ": " << i << "," << j;
+      }
+    }
+  }
+}
+
 }  // namespace

@@ -18,7 +18,8 @@
 #   target.<preset>.step.symbols        as symbols, rooted at the controllers' step()
 #                                       (configure() may use soft double)
 #   target.<preset>.step.budget         the six-joint second-approach scenarios within the
-#                                       bar of 42,000 instructions per step (4 kHz at 168 MHz)
+#                                       bar of 42,000 instructions per step (4 kHz at 168 MHz),
+#                                       and the per-law bars that are met within theirs
 set(MPIC_TARGET_PRESETS cortex-m4 cortex-m3 CACHE STRING
     "Cross presets whose images the host tests run under QEMU")
 # The float peer (docs/target_step.md, "The float peer"): presets whose step image is the float

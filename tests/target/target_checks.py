@@ -24,7 +24,9 @@ CHECK:
                  of M nops reads M (also across a forced counter wrap); kernel image only
   budget         every scenario of the bar's case (second approach, six joints, one virtual
                  end-point) takes at most bench_report.STEP_BAR_INSTRUCTIONS (42,000) in one
-                 step, for every probe state (tools/bench_report.py); step image only. Instruction
+                 step, for every probe state (tools/bench_report.py), and the scenarios of the
+                 per-law bars that are met (bench_report.ASSERTED_COST_BARS) at most theirs;
+                 step image only. Instruction
                  counts under QEMU -icount are deterministic: this asserts no wall-clock time.
 """
 from __future__ import annotations
@@ -227,6 +229,20 @@ def check_budget(manifest: dict, args: argparse.Namespace) -> None:
         else:
             say(f"{scenario}: {worst:,} instructions per step <= the bar {bar:,} "
                 f"({len(counts)} probe states)")
+    # The per-law step-cost bars that are met (bench_report.ASSERTED_COST_BARS), on every core.
+    for law, joints, nv in bench_report.ASSERTED_COST_BARS:
+        what, cost_bar, _ = bench_report.STEP_COST_BARS[law, joints, nv]
+        kernels = [k for k, c in report.cases.items()
+                   if (c.law, c.joints, c.virtual_points) == (law, joints, nv)]
+        if not kernels:
+            bad.append(f"the image measures no scenario of the {what} bar's case")
+        for kernel in kernels:
+            worst = max(n for (k, _), n in report.counts.items() if k == kernel)
+            scenario = report.cases[kernel].scenario
+            if worst > cost_bar:
+                bad.append(f"{scenario} ({what}): {worst:,} instructions per step > its bar {cost_bar:,}")
+            else:
+                say(f"{scenario} ({what}): {worst:,} instructions per step <= its bar {cost_bar:,}")
     if bad:
         raise CheckFailed("\n".join(bad))
 

@@ -39,13 +39,12 @@ void masked_spd_inverse(const Mat<T, N, N>& a, const bool (&keep)[linalg::detail
   // In one working format for all: it must hold the entries and 1/sqrt of the pivots.
   using W = SpdWork<S>;
   using TOps = linalg::ScalarOps<W>;
+  // Its lower triangle only: cholesky_factor reads no other.
   Mat<W, N, N> m{};
-  Mat<W, N, N> id{};
   for (int i = 0; i < N; ++i) {
-    for (int j = 0; j < N; ++j) {
+    for (int j = 0; j <= i; ++j) {
       const W eye = i == j ? TOps::one() : TOps::zero();
       m(i, j) = TOps::select(keep[i] & keep[j], linalg::multiply<W>(a(i, j), one_unit<S>()), eye);
-      id(i, j) = eye;
     }
   }
   // The pivot floor, relative to the largest kept diagonal entry (the matrix's own scale):
@@ -60,10 +59,10 @@ void masked_spd_inverse(const Mat<T, N, N>& a, const bool (&keep)[linalg::detail
   } else {
     floor = TOps::select(floor.raw() < 1, W::epsilon(), floor);
   }
-  linalg::CholeskyFactor<W, N> f{};
+  linalg::CholeskyFactor<W, N> f;  // written in full
   (void)linalg::cholesky_factor(m, floor, f);
-  Mat<TI, N, N> inv{};
-  linalg::cholesky_solve<CholTmp<S>>(f, id, inv);
+  Mat<TI, N, N> inv;  // written in full
+  linalg::cholesky_inverse<CholTmp<S>>(f, inv);
   using IOps = linalg::ScalarOps<TI>;
   for (int i = 0; i < N; ++i)
     for (int j = 0; j < N; ++j) out(i, j) = IOps::select(keep[i] & keep[j], inv(i, j), IOps::zero());
@@ -73,11 +72,12 @@ void masked_spd_inverse(const Mat<T, N, N>& a, const bool (&keep)[linalg::detail
 template <typename S, typename TQ, typename TE, int R, int N>
 void realised(const Mat<Unit<Svd<S>>, R, N>& q, const Mat<TQ, R, R>& d_a, const Mat<Weight<S>, N, N>& r,
               const bool (&keep)[linalg::detail::extent(N)], Mat<TE, N, N>& out) {
-  Mat<TQ, N, N> h{};
-  linalg::congruence_t<TQ>(q, d_a, h);
-  Mat<TE, N, N> h_inv{};
+  Mat<TQ, N, N> h;  // written in full (and h_inv, below)
+  // D_A is block diagonal (a target per point), R upper triangular: their zeros are skipped.
+  linalg::congruence_t<TQ, linalg::BlockDiagonal<kPointRows>>(q, d_a, h);
+  Mat<TE, N, N> h_inv;
   masked_spd_inverse<S>(h, keep, h_inv);
-  linalg::congruence_t<TE>(r, h_inv, out);
+  linalg::congruence_t<TE, linalg::UpperTriangular>(r, h_inv, out);
 }
 
 /// W U = Q R by modified Gram-Schmidt (W = diag w, U with orthonormal kept columns and zero
@@ -121,7 +121,8 @@ void weighted_qr(const Mat<Unit<Svd<S>>, R, N>& u, const Vec<Weight<S>, R>& w,
 }
 
 /// An orthonormal basis of the range of a (R x N) by Gram-Schmidt with column pivoting: step k
-/// takes the column of largest residual norm among those not taken (branch-free selects), keeps
+/// takes the column of largest residual norm among those not taken (branch-free selects on the
+/// exact sums of squares: the square root is monotonic, so only the chosen one is taken), keeps
 /// it iff that norm is above tol (the rank decision, in the units of a, as on the singular
 /// values of an SVD: pivoted residual norms do not increase and reveal the rank), orthogonalises
 /// it once more against the columns kept so far (Gram-Schmidt twice: orthogonal to rounding
@@ -139,22 +140,22 @@ int range_basis(Mat<Svd<S>, R, N> a, Svd<S> tol, Mat<Unit<Svd<S>>, R, N>& u,
   bool taken[linalg::detail::extent(N)] = {};
   int rank = 0;
   for (int k = 0; k < N; ++k) {
-    // The pivot: the largest residual norm among the columns not taken (the first of equal).
-    SvdT best = SOps::zero();
+    // The pivot: the largest residual norm among the columns not taken (the first of equal),
+    // compared as exact sums of squares; the square root of the chosen one only.
+    linalg::Dot<SvdT, SvdT> best{};
     bool found = false;
     int p = 0;
     for (int j = 0; j < N; ++j) {
       linalg::Dot<SvdT, SvdT> n2{};
       MPIC_UNROLL for (int m = 0; m < R; ++m) n2.mac(a(m, j), a(m, j));
-      const SvdT norm = n2.template sqrt_result<SvdT>();
       const bool open = !taken[j];
       const bool first = !found;
-      const bool better = open & (first | (best < norm));
-      best = SOps::select(better, norm, best);
+      const bool better = open & (first | n2.greater(best));
+      best = linalg::Dot<SvdT, SvdT>::select(better, n2, best);
       p = linalg::detail::select_index(better, j, p);
       found |= better;
     }
-    keep[k] = tol < best;
+    keep[k] = tol < best.template sqrt_result<SvdT>();
     rank += static_cast<int>(keep[k]);
     Vec<SvdT, R> col;
     for (int m = 0; m < R; ++m) {
@@ -206,31 +207,31 @@ LevelRanks first_approach(const Params<S, N, NV>& p, StepData<S, N, NV>& d) {
   using UnitS = linalg::UnitOf<SvdT>;
   // U_p: an orthonormal basis of the range of J_c (everything below is invariant under the
   // choice of that basis: U_p -> U_p O changes every matrix by O^T (.) O and f not at all).
-  Mat<SvdT, kRows, N> jc{};
+  Mat<SvdT, kRows, N> jc;  // written in full
   for (int i = 0; i < kRows; ++i)
     for (int k = 0; k < N; ++k) jc(i, k) = linalg::multiply<SvdT>(d.jc(i, k), one_unit<S>());
   const SvdT tol = threshold<S>(Tol::kSigma, frobenius(jc));
-  Mat<UnitS, kRows, N> u{};
+  Mat<UnitS, kRows, N> u;  // range_basis writes every matrix below in full
   bool keep[linalg::detail::extent(N)] = {};
   const int rank = detail::range_basis<S>(jc, tol, u, keep);
   // W U = Q R; A~ (in the basis) = G H_A^+ G = R^T (Q^T D_A Q)^+ R, D_A = W A^-1 W.
-  Mat<UnitS, kRows, N> qw{};
-  Mat<Weight<S>, N, N> rw{};
+  Mat<UnitS, kRows, N> qw;
+  Mat<Weight<S>, N, N> rw;
   detail::weighted_qr<S>(u, p.w, keep, qw, rw);
-  Mat<ImpM<S>, N, N> e_m{};
-  Mat<ImpB<S>, N, N> e_b{};
-  Mat<ImpK<S>, N, N> e_k{};
+  Mat<ImpM<S>, N, N> e_m;
+  Mat<ImpB<S>, N, N> e_b;
+  Mat<ImpK<S>, N, N> e_k;
   detail::realised<S>(qw, p.d_m, rw, keep, e_m);
   detail::realised<S>(qw, p.d_b, rw, keep, e_b);
   detail::realised<S>(qw, p.d_k, rw, keep, e_k);
   // E = E_M + dt/2 E_B + dt^2/4 E_K = E_M + h (E_B + h E_K), h = dt/2, and its inverse.
-  Mat<ImpM<S>, N, N> e_eff{};
+  Mat<ImpM<S>, N, N> e_eff;
   for (int i = 0; i < N; ++i)
     for (int j = 0; j < N; ++j)
       e_eff(i, j) = e_m(i, j) + linalg::multiply<ImpM<S>>(
                                     p.half_dt_s, e_b(i, j) + linalg::multiply<ImpB<S>>(
                                                                  p.half_dt_s, e_k(i, j)));
-  Mat<InvMass<S>, N, N> e_inv{};
+  Mat<InvMass<S>, N, N> e_inv;
   detail::masked_spd_inverse<S>(e_eff, keep, e_inv);
   // U^T g = E_M U^T (Xdd^d + J̇q̇) - E_B U^T dXd - E_K U^T dX + U^T F - U^T M_c J̇q̇
   // (g of (34) with its term (M~ - M_c) J̇q̇).
@@ -282,9 +283,9 @@ LevelRanks first_approach(const Params<S, N, NV>& p, StepData<S, N, NV>& d) {
     for (int j = 0; j < N; ++j) acc.mac(e_inv(i, j), ug(j));
     c(i) = acc.template result<TaskAccel<S>>() - u_jdq(i) - u_nu(i);
   }
-  Mat<TaskMobility<S>, N, N> gp{};
+  Mat<TaskMobility<S>, N, N> gp;
   linalg::congruence_t<TaskMobility<S>>(u, d.s, gp);
-  Mat<TaskInertia<S>, N, N> gp_inv{};
+  Mat<TaskInertia<S>, N, N> gp_inv;
   detail::masked_spd_inverse<S>(gp, keep, gp_inv);
   Vec<TaskForce<S>, N> z{};
   linalg::matvec(gp_inv, c, z);

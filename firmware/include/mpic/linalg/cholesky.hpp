@@ -139,6 +139,34 @@ void cholesky_solve(const CholeskyFactor<T, N>& f, const Mat<TB, N, K>& b, Mat<T
   back_substitute(f, y, x);
 }
 
+/// a^-1 from the factor of a (x = l^-T l^-1, exactly symmetric), the intermediate l^-1 in TY:
+/// cholesky_solve of the identity without the work its structure makes unnecessary. l^-1 is
+/// lower triangular (forward substitution of column c of the identity is exactly zero above
+/// row c and needs only rows c.. of itself), and a^-1 is symmetric: back substitution of
+/// column c forms rows c.. (which need only rows below them) and the rows above are the
+/// mirror, x(i, c) = x(c, i). About half the multiply-accumulates of the two full solves.
+template <typename TY, typename TX, typename T, int N>
+void cholesky_inverse(const CholeskyFactor<T, N>& f, Mat<TX, N, N>& x) {
+  Mat<TY, N, N> y;  // the lower triangle is written; the upper one is never read
+  MPIC_UNROLL for (int c = 0; c < N; ++c) {
+    MPIC_UNROLL for (int i = c; i < N; ++i) {
+      Dot<T, TY> acc{};
+      if (i == c) acc.add(ScalarOps<T>::one());
+      MPIC_UNROLL for (int j = c; j < i; ++j) acc.msub(f.l(i, j), y(j, c));
+      y(i, c) = acc.template scaled_result<TY>(f.inv_diag(i));
+    }
+  }
+  MPIC_UNROLL for (int c = 0; c < N; ++c) {
+    MPIC_UNROLL for (int i = N - 1; i >= c; --i) {
+      Dot<T, TX> acc{};
+      acc.add(y(i, c));
+      MPIC_UNROLL for (int j = i + 1; j < N; ++j) acc.msub(f.l(j, i), x(j, c));
+      x(i, c) = acc.template scaled_result<TX>(f.inv_diag(i));
+    }
+    MPIC_UNROLL for (int i = 0; i < c; ++i) x(i, c) = x(c, i);
+  }
+}
+
 /// Solve the SPD system a x = b (factor in T, intermediate l^-1 b in TY); returns the status
 /// of cholesky_factor(a, min_pivot).
 template <typename TY, typename TX, typename T, typename TB, int N, int K>

@@ -10,10 +10,40 @@
 // on the values.
 #pragma once
 
+#include <type_traits>
+
 #include "mpic/linalg/mat.hpp"
 #include "mpic/linalg/scalar_ops.hpp"
 
 namespace mpic::linalg {
+
+template <int B>
+struct BlockDiagonal;
+
+struct Dense;
+struct UpperTriangular;
+
+namespace detail {
+/// B of BlockDiagonal<B>.
+template <typename Structure>
+struct BlockSize;
+template <int B>
+struct BlockSize<BlockDiagonal<B>> {
+  static constexpr int value = B;
+};
+/// False where the product s(k, m) a(m, j) of congruence_t is zero by Structure.
+template <typename Structure>
+constexpr bool structural_nonzero(int k, int m, int j) {
+  if constexpr (std::is_same_v<Structure, UpperTriangular>) {
+    return m <= j;  // a(m, j) = 0 for m > j
+  } else if constexpr (std::is_same_v<Structure, Dense>) {
+    return true;
+  } else {
+    constexpr int kB = BlockSize<Structure>::value;
+    return k / kB == m / kB;  // s(k, m) = 0 off the diagonal blocks
+  }
+}
+}  // namespace detail
 
 /// out = a b (R x K times K x C).
 template <typename TC, typename TA, typename TB, int R, int K, int C>
@@ -116,17 +146,42 @@ void congruence(const Mat<TA, R, K>& a, const Mat<TS, K, K>& s, Mat<TC, R, R>& o
   }
 }
 
+/// Zero structure of congruence_t's operands, known at compile time. The products it skips are
+/// exact zeros, so the result is the same, bit for bit, as the dense product's (a Fixed sum is
+/// exact; a floating-point sum gains nothing from a +-0 term) in fewer instructions.
+struct Dense {};
+/// a is square and upper triangular: a(k, j) = 0 for k > j (R of a QR factorisation).
+struct UpperTriangular {};
+/// s is block diagonal with B x B blocks: s(k, m) = 0 unless k / B == m / B (per-point blocks).
+template <int B>
+struct BlockDiagonal {};
+
 /// out = a^T s a for a symmetric s (a is K x C, s is K x K; out is C x C, exactly symmetric),
 /// e.g. J^T Lambda J. Stages as congruence(): t = s a into TT, then the upper triangle of
-/// a^T t, mirrored.
-template <typename TT, typename TC, typename TA, typename TS, int K, int C>
+/// a^T t, mirrored. Structure (Dense, UpperTriangular, BlockDiagonal<B>) skips the products
+/// that are zero by construction.
+template <typename TT, typename Structure = Dense, typename TC, typename TA, typename TS, int K,
+          int C>
 void congruence_t(const Mat<TA, K, C>& a, const Mat<TS, K, K>& s, Mat<TC, C, C>& out) {
+  constexpr bool kUpper = std::is_same_v<Structure, UpperTriangular>;
+  static_assert(!kUpper || K == C, "an upper triangular a is square");
+  // The loops are unrolled in full, so the structure's tests below fold at compile time.
   Mat<TT, K, C> t;  // written in full
-  matmul(s, a, t);  // t = s a
-  for (int i = 0; i < C; ++i) {
-    for (int j = i; j < C; ++j) {
+  MPIC_UNROLL for (int k = 0; k < K; ++k) {  // t = s a
+    MPIC_UNROLL for (int j = 0; j < C; ++j) {
+      Dot<TS, TA> acc{};
+      MPIC_UNROLL for (int m = 0; m < K; ++m) {
+        if (detail::structural_nonzero<Structure>(k, m, j)) acc.mac(s(k, m), a(m, j));
+      }
+      t(k, j) = acc.template result<TT>();
+    }
+  }
+  MPIC_UNROLL for (int i = 0; i < C; ++i) {
+    MPIC_UNROLL for (int j = i; j < C; ++j) {
       Dot<TA, TT> acc{};
-      MPIC_UNROLL for (int k = 0; k < K; ++k) acc.mac(a(k, i), t(k, j));
+      MPIC_UNROLL for (int k = 0; k < K; ++k) {
+        if (!kUpper || k <= i) acc.mac(a(k, i), t(k, j));  // a(k, i) = 0 for k > i
+      }
       out(i, j) = acc.template result<TC>();
       out(j, i) = out(i, j);
     }
