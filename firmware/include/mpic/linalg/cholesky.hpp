@@ -147,23 +147,33 @@ void cholesky_solve(const CholeskyFactor<T, N>& f, const Mat<TB, N, K>& b, Mat<T
 /// mirror, x(i, c) = x(c, i). About half the multiply-accumulates of the two full solves.
 template <typename TY, typename TX, typename T, int N>
 void cholesky_inverse(const CholeskyFactor<T, N>& f, Mat<TX, N, N>& x) {
+  // Every loop runs 0..N and is unrolled in full, so the bounds below fold at compile time.
   Mat<TY, N, N> y;  // the lower triangle is written; the upper one is never read
   MPIC_UNROLL for (int c = 0; c < N; ++c) {
-    MPIC_UNROLL for (int i = c; i < N; ++i) {
+    MPIC_UNROLL for (int i = 0; i < N; ++i) {
+      if (i < c) continue;
       Dot<T, TY> acc{};
       if (i == c) acc.add(ScalarOps<T>::one());
-      MPIC_UNROLL for (int j = c; j < i; ++j) acc.msub(f.l(i, j), y(j, c));
+      MPIC_UNROLL for (int j = 0; j < N; ++j) {
+        if (c <= j && j < i) acc.msub(f.l(i, j), y(j, c));
+      }
       y(i, c) = acc.template scaled_result<TY>(f.inv_diag(i));
     }
   }
   MPIC_UNROLL for (int c = 0; c < N; ++c) {
-    MPIC_UNROLL for (int i = N - 1; i >= c; --i) {
+    MPIC_UNROLL for (int n = 0; n < N; ++n) {
+      const int i = N - 1 - n;  // rows from the bottom
+      if (i < c) continue;
       Dot<T, TX> acc{};
       acc.add(y(i, c));
-      MPIC_UNROLL for (int j = i + 1; j < N; ++j) acc.msub(f.l(j, i), x(j, c));
+      MPIC_UNROLL for (int j = 0; j < N; ++j) {
+        if (j > i) acc.msub(f.l(j, i), x(j, c));
+      }
       x(i, c) = acc.template scaled_result<TX>(f.inv_diag(i));
     }
-    MPIC_UNROLL for (int i = 0; i < c; ++i) x(i, c) = x(c, i);
+    MPIC_UNROLL for (int i = 0; i < N; ++i) {
+      if (i < c) x(i, c) = x(c, i);
+    }
   }
 }
 
