@@ -359,6 +359,9 @@ TEST(Sqrt, RootAndReciprocalFromOneEstimate) {
   for (const std::uint64_t x : xs) {
     const im::RootAndInverse ri = im::sqrt_and_rsqrt_u64(x);
     ASSERT_EQ(ri.root, im::sqrt_u64(x)) << x;
+    const im::InverseRoot alone = im::rsqrt_u64(x);  // the reciprocal alone: the same bits
+    ASSERT_EQ(alone.inv_q31, ri.inv_q31) << x;
+    ASSERT_EQ(alone.half_shift, ri.half_shift) << x;
     ASSERT_GE(ri.half_shift, 0);
     ASSERT_LE(ri.half_shift, 31);
     const long double xe = x == 0 ? 1.0L : static_cast<long double>(x);  // 0 is taken as 1
@@ -367,7 +370,8 @@ TEST(Sqrt, RootAndReciprocalFromOneEstimate) {
     worst = std::max(worst, rel);
     ASSERT_LT(rel, kRelBound) << x;
   }
-  std::printf("[intmath] sqrt_and_rsqrt_u64: %zu inputs, roots exact, reciprocal rel. error <= %.3Lg\n",
+  std::printf("[intmath] sqrt_and_rsqrt_u64: %zu inputs, roots exact, reciprocal rel. error <= %.3Lg "
+              "(rsqrt_u64 the same bits)\n",
               xs.size(), worst);
 }
 

@@ -1389,6 +1389,53 @@ TYPED_TEST(LinalgProperties, PsdPseudoInverseKeepsAtMostMaxRankPivots) {
   }
 }
 
+// psd_pinv_factor where the pivots tie and the unit factor's entries reach their bound of 1
+// (the 3 x 3 path's W at its largest): a = f f^T for f = (1, 1, 1) and (1, -1, 1) (rank 1,
+// a^+ = a / 9, |W|_F^2 = 2) and a = 3 I - 1 1^T (rank 2, null space (1, 1, 1), a^+ = a / 9,
+// every pivot a tie), each also scaled by 1/4 and 4: the rank, h h^T = a^+ to >= 80 dB with
+// no overflow, exactly symmetric.
+TYPED_TEST(LinalgProperties, PsdPseudoInverseOfTiedPivotsIsMoorePenrose) {
+  using B = TypeParam;
+  using T = typename B::Mass;
+  using TY = la::UnitOf<T>;
+  const double ones[3] = {1.0, 1.0, 1.0};
+  const double alternating[3] = {1.0, -1.0, 1.0};
+  double worst = 1e9;
+  for (int c = 0; c < 3; ++c) {
+    for (double scale : {0.25, 1.0, 4.0}) {
+      DMat a(3, 3), ref(3, 3);
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) {
+          const double v = c == 0 ? ones[i] * ones[j]
+                         : c == 1 ? alternating[i] * alternating[j]
+                                  : (i == j ? 3.0 : 0.0) - 1.0;
+          a(i, j) = scale * v;
+          ref(i, j) = v / (9.0 * scale);  // (s a)^+ = a^+ / s, a^+ = a / 9
+        }
+      fx::clear_overflow();
+      la::Mat<T, 3, 3> h{};
+      EXPECT_EQ(la::psd_pinv_factor<TY>(to_mat<T, 3, 3>(a), from_d<T>(1e-5 * scale), h), c == 2 ? 2 : 1)
+          << "case " << c << " scale " << scale;
+      la::Mat<typename B::TaskInertia, 3, 3> p{};
+      la::gram_a_at<typename B::TaskInertia>(h, p);
+      EXPECT_FALSE(fx::overflowed()) << "case " << c << " scale " << scale;
+      double sum_ref = 0.0, sum_err = 0.0;
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) {
+          EXPECT_EQ(to_d(p(i, j)), to_d(p(j, i)));
+          const double e = to_d(p(i, j)) - ref(i, j);
+          sum_ref += ref(i, j) * ref(i, j);
+          sum_err += e * e;
+        }
+      const double snr = 10.0 * std::log10(sum_ref / std::max(sum_err, 1e-300));
+      worst = std::min(worst, snr);
+      EXPECT_GE(snr, kSolveSnrBar_dB) << "case " << c << " scale " << scale;
+    }
+  }
+  std::printf("[ linalg ] | property | %-6s | psd_pinv_factor of tied pivots (rank 1, 2): h h^T vs "
+              "Moore-Penrose SNR %.1f dB\n", B::kName, worst);
+}
+
 // Near-singular (sigma_min = 1e-6, below rank_tol) and damped: the damped inverse stays
 // within 1/(2 lambda) whatever the conditioning and without the rank threshold doing it.
 TYPED_TEST(LinalgProperties, DampingBoundsTheSolution) {

@@ -154,6 +154,18 @@ constexpr RootAndInverse sqrt_and_rsqrt_u64(std::uint64_t x) noexcept {
   return {root, detail::refine_rsqrt(est), k};
 }
 
+/// 1/sqrt(x) alone, for a pivot whose root is not needed: sqrt_and_rsqrt_u64's inv_q31 and
+/// half_shift bit for bit, without the root's rounding and exact test.
+struct InverseRoot {
+  std::uint32_t inv_q31;  ///< 2^63 / sqrt(x 4^half_shift)
+  int half_shift;         ///< half the even normalising shift, 0..31
+};
+constexpr InverseRoot rsqrt_u64(std::uint64_t x) noexcept {
+  const std::uint64_t xs = x | static_cast<std::uint64_t>(x == 0);  // 0 is taken as 1
+  const int shift = detail::clz64(xs) & ~1;  // 0..62
+  return {detail::rsqrt_normalized(xs << shift), shift / 2};
+}
+
 /// sqrt of x_raw in Q(frac_bits), 0 <= frac_bits <= 31, rounded to nearest (exact rounding,
 /// error <= 0.5 LSB): round(sqrt(x_raw 2^frac_bits)), < 2^31. A negative x_raw gives 0 and
 /// sets domain_error.

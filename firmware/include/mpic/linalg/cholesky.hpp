@@ -32,6 +32,30 @@
 namespace mpic::linalg {
 
 namespace detail {
+/// The magnitude of a Fixed pivot's exact sum (0 if negative), noting a nonpositive one.
+template <typename T>
+std::uint64_t pivot_magnitude(const Dot<T, T>& sum, bool& nonpositive) noexcept {
+  const std::int64_t s_raw = sum.acc.raw;
+  nonpositive = s_raw <= 0;
+  fx::note_overflow(nonpositive);
+  return static_cast<std::uint64_t>(fx::detail::select_raw64(s_raw < 0, 0, s_raw));
+}
+/// 1/sqrt(s) in Fixed T from intmath's inv_q31 2^(half_shift - 63): inv raw = 2^(2F) / sqrt(s)
+/// = inv_q31 2^(2F + half_shift - 63), a rounded right shift by r = 63 - 2F - half_shift >= 1;
+/// r <= 0 would make it >= 2^31 (inv_q31 >= 2^31), beyond the range: saturate (also for a
+/// nonpositive pivot).
+template <typename T>
+T inverse_from(std::uint32_t inv_q31, int half_shift, bool nonpositive) noexcept {
+  constexpr int kF = T::kFracBits;  // s in Q(2F)
+  const int r = 63 - 2 * kF - half_shift;
+  const bool fits = r >= 1;
+  const std::int64_t shifted = round_shift_right_ct(
+      static_cast<std::int64_t>(inv_q31), fx::detail::select_raw(fits, r, 1));
+  const std::int64_t v = fx::detail::select_raw64(fits & !nonpositive, shifted,
+                                                  std::int64_t{fx::kRawMax} + 1);
+  return T::from_raw(v);
+}
+
 /// root = sqrt(s) and inv = 1 / sqrt(s), each rounded once into T, for the exact sum s of a
 /// Cholesky pivot (a Dot<T, T>; s > 0 after the pivot floor). root is sum.sqrt_result<T>()
 /// bit for bit. For Fixed<F>, inv is round(2^(2F) / sqrt(s)) from the same square-root
@@ -42,30 +66,29 @@ namespace detail {
 template <typename T>
 void root_and_inverse(const Dot<T, T>& sum, T& root, T& inv) noexcept {
   if constexpr (fx::is_fixed_v<T>) {
-    constexpr int kF = T::kFracBits;  // s in Q(2F)
-    const std::int64_t s_raw = sum.acc.raw;
-    const bool negative = s_raw < 0;
-    const bool nonpositive = s_raw <= 0;
-    fx::note_overflow(nonpositive);
-    const auto mag = static_cast<std::uint64_t>(fx::detail::select_raw64(negative, 0, s_raw));
-    const fx::intmath::RootAndInverse ri = fx::intmath::sqrt_and_rsqrt_u64(mag);
+    bool nonpositive = false;
+    const fx::intmath::RootAndInverse ri = fx::intmath::sqrt_and_rsqrt_u64(pivot_magnitude(sum, nonpositive));
     const bool over = ri.root > static_cast<std::uint32_t>(fx::kRawMax);
     fx::note_overflow(over);
     root = T::from_raw_unchecked(
         fx::detail::select_raw(over, fx::kRawMax, static_cast<std::int32_t>(ri.root)));
-    // inv raw = 2^(2F) / sqrt(s) = inv_q31 2^(2F + half_shift - 63): a rounded right shift by
-    // r = 63 - 2F - half_shift >= 1; r <= 0 would make it >= 2^31 (inv_q31 >= 2^31), beyond
-    // the range: saturate.
-    const int r = 63 - 2 * kF - ri.half_shift;
-    const bool fits = r >= 1;
-    const std::int64_t shifted = round_shift_right_ct(
-        static_cast<std::int64_t>(ri.inv_q31), fx::detail::select_raw(fits, r, 1));
-    const std::int64_t v = fx::detail::select_raw64(fits & !nonpositive, shifted,
-                                                    std::int64_t{fx::kRawMax} + 1);
-    inv = T::from_raw(v);
+    inv = inverse_from<T>(ri.inv_q31, ri.half_shift, nonpositive);
   } else {
     root = sum.template sqrt_result<T>();
     inv = divide<T>(ScalarOps<T>::one(), root);
+  }
+}
+
+/// inv = 1/sqrt(s) alone, root_and_inverse's inv bit for bit (intmath::rsqrt_u64: no root),
+/// for a pivot that only scales (psd_pinv_factor's f_k).
+template <typename T>
+void inverse_root(const Dot<T, T>& sum, T& inv) noexcept {
+  if constexpr (fx::is_fixed_v<T>) {
+    bool nonpositive = false;
+    const fx::intmath::InverseRoot ri = fx::intmath::rsqrt_u64(pivot_magnitude(sum, nonpositive));
+    inv = inverse_from<T>(ri.inv_q31, ri.half_shift, nonpositive);
+  } else {
+    inv = divide<T>(ScalarOps<T>::one(), sum.template sqrt_result<T>());
   }
 }
 }  // namespace detail
