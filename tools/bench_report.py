@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 
 # The bar of the control step: one step of six joints with one virtual end-point under the
 # second approach within 42,000 instructions (4 kHz at 168 MHz), goal 16,800 (10 kHz). The one
@@ -167,6 +168,12 @@ def count_cells(reports: dict[str, BenchReport], kernels: list[str]) -> tuple[
     return cells, worst, data_dependent
 
 
+def range_cell(counts: list[int]) -> str:
+    """The cell of a count that may depend on the data (the float peer's): "hi", or "lo-hi"."""
+    lo, hi = min(counts), max(counts)
+    return f"{hi:,}" if lo == hi else f"{lo:,}-{hi:,}"
+
+
 def stack_cell(report: BenchReport, kernel: str) -> str:
     return f"{report.stacks[kernel]:,}" if kernel in report.stacks else "-"
 
@@ -278,9 +285,7 @@ def shape_count_report(presets: list[str], shapes: dict[str, BenchReport],
     cases, _, cells, worst = step_cases_and_cells(shapes, out)
     for preset in float_presets & set(shapes):
         for k in {k for k, _ in shapes[preset].counts}:
-            counts = [n for (kk, _), n in shapes[preset].counts.items() if kk == k]
-            lo, hi = min(counts), max(counts)
-            cells[k, preset] = f"{hi:,}" if lo == hi else f"{lo:,}-{hi:,}"
+            cells[k, preset] = range_cell([n for (kk, _), n in shapes[preset].counts.items() if kk == k])
     out.note("control step per controller size and law: instructions of ONE "
              "Controller<Fixed<25>, N, NV>::step() under QEMU on Table I links with the six-joint "
              "scenarios' targets (tools/gen_step_cases.py --shapes), the same for every probe "
@@ -353,42 +358,40 @@ def peer_report(fixed: dict[str, BenchReport], peers: dict[str, BenchReport],
         out.note(f"float peer {peer}: the float build of the same step (Controller<float, N, NV>"
                  f"::step(), FPv4-SP FPU) under QEMU; its {out_lines} out lines equal the host "
                  "float build's bit for bit")
-        header = ["scenario", "law", "N", "NV"]
-        if ref:
-            header += [f"{ref} fixed [instr]"]
-        header += [f"{peer} float [instr]"]
-        if ref:
-            header += ["fixed / float", f"{ref} fixed [cycles]"]
-        header += [f"{peer} float [cycles]"]
-        if ref:
-            header += ["fixed / float cycles", "fixed max rate [kHz]"]
-        header += ["float max rate [kHz]"]
+        def span(e) -> str:
+            return f"{e.low:,}-{e.high:,}" if e else "-"
+
+        def rate(e) -> str:
+            return f"{STEP_CLOCK_HZ / e.high / 1e3:.1f}-{STEP_CLOCK_HZ / e.low / 1e3:.1f}" if e else "-"
+
+        # (header, needs the fixed-point step, the cell from a row's values)
+        columns = [
+            (f"{ref} fixed [instr]", True, lambda v: f"{v.f_hi:,}" if v.f_hi else "-"),
+            (f"{peer} float [instr]", False, lambda v: v.float_cell),
+            ("fixed / float", True, lambda v: f"{v.f_hi / v.hi:.2f}" if v.f_hi else "-"),
+            (f"{ref} fixed [cycles]", True, lambda v: span(v.e_fixed)),
+            (f"{peer} float [cycles]", False, lambda v: span(v.e_float)),
+            ("fixed / float cycles", True,
+             lambda v: ratio_range(v.e_fixed.low / v.e_float.low, v.e_fixed.high / v.e_float.high)
+             if v.e_fixed and v.e_float else "-"),
+            ("fixed max rate [kHz]", True, lambda v: rate(v.e_fixed)),
+            ("float max rate [kHz]", False, lambda v: rate(v.e_float)),
+        ]
+        columns = [c for c in columns if ref or not c[1]]
+        header = ["scenario", "law", "N", "NV"] + [name for name, _, _ in columns]
         rows = []
         for kernel, case in report.cases.items():
             counts = [n for (k, _), n in report.counts.items() if k == kernel]
             if not counts:
                 continue
-            lo, hi = min(counts), max(counts)
-            row = [case.scenario, case.law, str(case.joints), str(case.virtual_points)]
-            float_cell = f"{hi:,}" if lo == hi else f"{lo:,}-{hi:,}"
-            e_float = cycles.get(peer, {}).get(kernel)
-            if ref:
-                fixed_counts = [n for (k, _), n in fixed[ref].counts.items() if k == kernel]
-                f_hi = max(fixed_counts) if fixed_counts else None
-                e_fixed = cycles.get(ref, {}).get(kernel)
-                row += [f"{f_hi:,}" if f_hi else "-", float_cell,
-                        f"{f_hi / hi:.2f}" if f_hi else "-",
-                        f"{e_fixed.low:,}-{e_fixed.high:,}" if e_fixed else "-",
-                        f"{e_float.low:,}-{e_float.high:,}" if e_float else "-",
-                        ratio_range(e_fixed.low / e_float.low, e_fixed.high / e_float.high)
-                        if e_fixed and e_float else "-",
-                        f"{STEP_CLOCK_HZ / e_fixed.high / 1e3:.1f}-{STEP_CLOCK_HZ / e_fixed.low / 1e3:.1f}"
-                        if e_fixed else "-"]
-            else:
-                row += [float_cell, f"{e_float.low:,}-{e_float.high:,}" if e_float else "-"]
-            row.append(f"{STEP_CLOCK_HZ / e_float.high / 1e3:.1f}-{STEP_CLOCK_HZ / e_float.low / 1e3:.1f}"
-                       if e_float else "-")
-            rows.append(row)
+            fixed_counts = [n for (k, _), n in fixed[ref].counts.items() if k == kernel] if ref else []
+            values = SimpleNamespace(
+                hi=max(counts), float_cell=range_cell(counts),
+                f_hi=max(fixed_counts) if fixed_counts else None,
+                e_fixed=cycles.get(ref, {}).get(kernel) if ref else None,
+                e_float=cycles.get(peer, {}).get(kernel))
+            rows.append([case.scenario, case.law, str(case.joints), str(case.virtual_points)] +
+                        [cell(values) for _, _, cell in columns])
         out.table(markdown_table(header, rows, text_columns=2))
         out.note(f"cycles: one traced step (the first probe state) priced by the Cortex-M4 TRM's "
                  f"timing, low-high bounds of tools/cycle_estimate.py's model (zero wait states); "

@@ -24,9 +24,11 @@ struct Dense;
 struct UpperTriangular;
 
 namespace detail {
-/// B of BlockDiagonal<B>.
+/// B of BlockDiagonal<B>; 0 for the other structures.
 template <typename Structure>
-struct BlockSize;
+struct BlockSize {
+  static constexpr int value = 0;
+};
 template <int B>
 struct BlockSize<BlockDiagonal<B>> {
   static constexpr int value = B;
@@ -165,6 +167,9 @@ template <typename TT, typename Structure = Dense, typename TC, typename TA, typ
 void congruence_t(const Mat<TA, K, C>& a, const Mat<TS, K, K>& s, Mat<TC, C, C>& out) {
   constexpr bool kUpper = std::is_same_v<Structure, UpperTriangular>;
   static_assert(!kUpper || K == C, "an upper triangular a is square");
+  constexpr int kBlock = detail::BlockSize<Structure>::value;
+  static_assert(kBlock == 0 || (kBlock > 0 && K % kBlock == 0),
+                "a block-diagonal s is made of whole B x B blocks");
   // The loops are unrolled in full, so the structure's tests below fold at compile time.
   Mat<TT, K, C> t;  // written in full
   MPIC_UNROLL for (int k = 0; k < K; ++k) {  // t = s a
