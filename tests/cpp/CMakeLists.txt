@@ -28,10 +28,11 @@ function(mpic_host_test name)
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE mpic::model GTest::gtest_main)
   mpic_target_warnings(${name})
-  # The test executables at -O1 in the Release build (after the preset's -O3, so it wins): the
-  # optimiser on the tests' own templates was most of the host build's time (test_linalg.cpp
-  # 162 s at -O3, 64 s at -O1). The firmware's -O3 code is still what the C ABI library, the
-  # nodes and the step bench's host twins run, and the sanitizer preset runs these tests at -O0.
+  # The test executables at -O1 in the Release build (after the preset's -O3, so it wins): at
+  # -O3 the optimiser on the tests' own templates is most of the host build's time
+  # (test_linalg.cpp in a fresh two-core build: 162 s at -O3, 65 s at -O1). The firmware's -O3
+  # code is what the C ABI library, the nodes and the step bench's host twins run, and the
+  # sanitizer preset runs these tests at -O0.
   target_compile_options(${name} PRIVATE $<$<CONFIG:Release>:-O1>)
   if(ARG_GOLDEN)
     set(out "${MPIC_GOLDEN_DIR}/${ARG_GOLDEN}")
