@@ -38,9 +38,9 @@ STEP_COST_BARS = {
 }
 
 
-# The STEP_COST_BARS that the step meets, asserted by tests/target's budget test on every
-# fixed-point core (the others are reported by `target count` until they are met).
-ASSERTED_COST_BARS = (("conventional", 6, 1), ("first", 6, 1))
+# The STEP_COST_BARS asserted by tests/target's budget test on every fixed-point core: all
+# of them (the step meets every bar; a bar not met would be reported by `target count` only).
+ASSERTED_COST_BARS = tuple(STEP_COST_BARS)
 
 
 @dataclass(frozen=True)

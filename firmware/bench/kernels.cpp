@@ -570,7 +570,7 @@ constexpr std::uint32_t kSinCosSeed = 0x005C0500u;
 /// and t^2 = 2^32 is clamped to 2^32 - 1 (and sin and cos swap).
 constexpr std::uint32_t kThreeEighthsTurn = 3 * im::kTurnEighth;
 /// sin_cos_rad_q25's angles [rad]: 0.7, -2.5, and the edge -16 rad (the most negative Q25
-/// value, -kRawMax LSB: wraps over two and a half turns).
+/// value, kRawMin = -2^29 LSB: wraps over two and a half turns).
 constexpr QAngle kRadAngles[kInputSets] = {
     ratio<QAngle::kFracBits>(7, 10),
     ratio<QAngle::kFracBits>(-5, 2),

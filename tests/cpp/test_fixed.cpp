@@ -41,7 +41,7 @@ std::int64_t ref_round_shift(i128 num, int shift) {
 }
 
 std::int64_t ref_sat(std::int64_t v) {
-  return v > fx::kRawMax ? fx::kRawMax : (v < -fx::kRawMax ? -fx::kRawMax : v);
+  return v > fx::kRawMax ? fx::kRawMax : (v < fx::kRawMin ? fx::kRawMin : v);
 }
 
 class FixedTest : public ::testing::Test {
@@ -79,11 +79,20 @@ TEST_F(FixedTest, AddSubSaturateAtTheEdgesAndFlagIsSticky) {
   EXPECT_EQ((Q16::one() + Q16::one()).raw(), 2 << 16);
   EXPECT_TRUE(fx::overflowed());
   fx::clear_overflow();
-  EXPECT_EQ((Q16::lowest() - Q16::one()).raw(), -fx::kRawMax);
+  EXPECT_EQ((Q16::lowest() - Q16::one()).raw(), fx::kRawMin);
   EXPECT_TRUE(fx::overflowed());
   fx::clear_overflow();
-  EXPECT_EQ((-Q16::lowest()).raw(), fx::kRawMax);  // symmetric range: negation exact
+  EXPECT_EQ(Q16::lowest().raw(), -(std::int32_t{1} << 29));  // SSAT #30's range
+  EXPECT_EQ((Q16::lowest() + Q16::epsilon() - Q16::epsilon()).raw(), fx::kRawMin);
   EXPECT_FALSE(fx::overflowed());
+  EXPECT_EQ((-Q16::max()).raw(), -fx::kRawMax);  // negation exact within the range
+  EXPECT_EQ(fx::abs(-Q16::max()).raw(), fx::kRawMax);
+  EXPECT_FALSE(fx::overflowed());
+  EXPECT_EQ((-Q16::lowest()).raw(), fx::kRawMax);  // the one negation beyond the range
+  EXPECT_TRUE(fx::overflowed());
+  fx::clear_overflow();
+  EXPECT_EQ(fx::abs(Q16::lowest()).raw(), fx::kRawMax);
+  EXPECT_TRUE(fx::overflowed());
 }
 
 TEST_F(FixedTest, MultiplyOverflowSaturatesWithTheRightSign) {
@@ -91,7 +100,7 @@ TEST_F(FixedTest, MultiplyOverflowSaturatesWithTheRightSign) {
   EXPECT_EQ((x * x).raw(), fx::kRawMax);
   EXPECT_TRUE(fx::overflowed());
   fx::clear_overflow();
-  EXPECT_EQ((x * -x).raw(), -fx::kRawMax);
+  EXPECT_EQ((x * -x).raw(), fx::kRawMin);
   EXPECT_TRUE(fx::overflowed());
 }
 
@@ -101,7 +110,7 @@ TEST_F(FixedTest, FromIntAndFromDoubleSaturate) {
   EXPECT_EQ(Q16::from_int(1 << 14).raw(), fx::kRawMax);
   EXPECT_TRUE(fx::overflowed());
   fx::clear_overflow();
-  EXPECT_EQ(fx::from_double<16>(-1e9).raw(), -fx::kRawMax);
+  EXPECT_EQ(fx::from_double<16>(-1e9).raw(), fx::kRawMin);
   EXPECT_TRUE(fx::overflowed());
   fx::clear_overflow();
   EXPECT_EQ(fx::from_double<16>(std::nan("")).raw(), 0);
@@ -190,7 +199,8 @@ namespace lad = mpic::linalg::detail;
 /// Random int64 values of every magnitude and sign, with the edges of the Q range.
 std::vector<std::int64_t> wide_values(std::uint64_t seed) {
   std::vector<std::int64_t> vs = {0, 1, -1, fx::kRawMax, -fx::kRawMax, fx::kRawMax + 1,
-                                  -fx::kRawMax - 1, std::numeric_limits<std::int64_t>::max(),
+                                  -fx::kRawMax - 1, std::int64_t{fx::kRawMin} - 1,
+                                  std::numeric_limits<std::int64_t>::max(),
                                   std::numeric_limits<std::int64_t>::min() + 1,
                                   std::int64_t{1} << 32, -(std::int64_t{1} << 32),
                                   (std::int64_t{1} << 32) + 5, -(std::int64_t{1} << 32) - 5};
@@ -217,14 +227,14 @@ TEST_F(FixedTest, ScalarLayerSaturationsAreTheScalarsBitForBit) {
     }
   }
   fx::clear_overflow();
-  EXPECT_EQ(lad::saturate_narrow(std::numeric_limits<std::int32_t>::min()), -fx::kRawMax);
+  EXPECT_EQ(lad::saturate_narrow(std::numeric_limits<std::int32_t>::min()), fx::kRawMin);
   EXPECT_TRUE(fx::overflowed());
 }
 
 TEST_F(FixedTest, ScalarLayerSsatSaturationsAreTheScalarsBitForBit) {
-  // The ARM form (two SSAT #30, __ARM_FEATURE_SAT) with the instruction's clamp emulated: the
-  // same algorithm as the target runs, against fx::saturate (the target's outputs are also
-  // compared with the host's by target.<preset>.bit_exact).
+  // The ARM form (one SSAT #30, __ARM_FEATURE_SAT) with the instruction's clamp and Q bit
+  // emulated: the same algorithm as the target runs, against fx::saturate (the target's
+  // outputs are also compared with the host's by target.<preset>.bit_exact).
   for (const std::int64_t v : wide_values(10)) {
     fx::clear_overflow();
     const std::int32_t want = fx::saturate(v);

@@ -1480,7 +1480,7 @@ TEST(LinalgEdges, OverflowingProductSaturatesAndFlags) {
   la::matmul(a, b, c);  // 3 * 512^2 >> 512: saturates, sign kept
   EXPECT_TRUE(fx::overflowed());
   EXPECT_EQ(c(0, 0).raw(), fx::kRawMax);
-  EXPECT_EQ(c(0, 1).raw(), -fx::kRawMax);
+  EXPECT_EQ(c(0, 1).raw(), fx::kRawMin);
   // The same sum into a format that holds it: exact (the accumulator's headroom: 9 full-scale
   // terms, 2^61.2 < 2^63), no flag.
   la::Mat<Q, 1, 9> wa{};

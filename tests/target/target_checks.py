@@ -24,8 +24,8 @@ CHECK:
                  of M nops reads M (also across a forced counter wrap); kernel image only
   budget         every scenario of the bar's case (second approach, six joints, one virtual
                  end-point) takes at most bench_report.STEP_BAR_INSTRUCTIONS (42,000) in one
-                 step, for every probe state (tools/bench_report.py), and the scenarios of the
-                 per-law bars that are met (bench_report.ASSERTED_COST_BARS) at most theirs;
+                 step, for every probe state (tools/bench_report.py), and the scenarios of
+                 every per-law bar (bench_report.ASSERTED_COST_BARS) at most theirs;
                  step image only. Instruction
                  counts under QEMU -icount are deterministic: this asserts no wall-clock time.
 """
@@ -229,7 +229,7 @@ def check_budget(manifest: dict, args: argparse.Namespace) -> None:
         else:
             say(f"{scenario}: {worst:,} instructions per step <= the bar {bar:,} "
                 f"({len(counts)} probe states)")
-    # The per-law step-cost bars that are met (bench_report.ASSERTED_COST_BARS), on every core.
+    # The per-law step-cost bars (bench_report.ASSERTED_COST_BARS), on every core.
     for law, joints, nv in bench_report.ASSERTED_COST_BARS:
         what, cost_bar, _ = bench_report.STEP_COST_BARS[law, joints, nv]
         kernels = [k for k, c in report.cases.items()

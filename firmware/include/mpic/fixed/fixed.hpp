@@ -5,12 +5,13 @@
 // saturates; a saturation sets the sticky overflow flag (overflowed(), clear_overflow()).
 // Nothing wraps around and no operation has signed-overflow undefined behaviour.
 //
-// Range: |raw| <= kRawMax = 2^29 - 1, i.e. two guard bits are kept free in every word.  They
-// make a dot product of up to kMaxDotTerms = 32 full-scale products fit the 64-bit
-// accumulator without any check (|sum| < 32 * 2^58 = 2^63), so the linear-algebra kernels
-// accumulate with one multiply-accumulate per term (SMLAL on Cortex-M3/M4) and round once.
-// The price is two bits of range per format; docs/fixed_point.md has the error budget. The
-// raw arithmetic (flag, saturation, rounding shifts) is saturate.hpp.
+// Range: kRawMin <= raw <= kRawMax, [-2^29, 2^29 - 1] (SSAT #30's: one instruction per
+// saturation on Cortex-M3/M4), i.e. two guard bits are kept free in every word.  They make a
+// dot product of up to kMaxDotTerms = 31 full-scale products fit the 64-bit accumulator
+// without any check (|sum| <= 31 * 2^58 < 2^63), so the linear-algebra kernels accumulate
+// with one multiply-accumulate per term (SMLAL on Cortex-M3/M4) and round once. The price is
+// two bits of range per format; docs/fixed_point.md has the error budget. The raw arithmetic
+// (flag, saturation, rounding shifts) is saturate.hpp.
 //
 // There is no implicit conversion to or from floating point.  Host-only helpers for tests
 // are in fixed_host.hpp.
@@ -26,8 +27,8 @@
 
 namespace mpic::fx {
 
-/// Q-format number with F fractional bits: value = raw / 2^F, |raw| <= kRawMax.
-/// Q<F> covers (-2^(29-F), 2^(29-F)) with a resolution of 2^-F.
+/// Q-format number with F fractional bits: value = raw / 2^F, kRawMin <= raw <= kRawMax.
+/// Q<F> covers [-2^(29-F), 2^(29-F)) with a resolution of 2^-F.
 template <int F>
 class Fixed {
   static_assert(0 <= F && F <= 29, "Fixed<F> needs 0 <= F <= 29 fractional bits");
@@ -68,23 +69,24 @@ class Fixed {
 
   /// Largest value, kRawMax / 2^F.
   static constexpr Fixed max() noexcept { return Fixed(kRawMax); }
-  /// Most negative value, -kRawMax / 2^F (the range is symmetric).
-  static constexpr Fixed lowest() noexcept { return Fixed(-kRawMax); }
+  /// Most negative value, kRawMin / 2^F = -2^(29-F) (one LSB beyond -max(): its negation
+  /// saturates to max()).
+  static constexpr Fixed lowest() noexcept { return Fixed(kRawMin); }
   /// One LSB, 2^-F: the resolution.
   static constexpr Fixed epsilon() noexcept { return Fixed(1); }
   /// 1.0 (saturated for formats that cannot hold it, F = 29).
   static constexpr Fixed one() noexcept { return Fixed(kOneRaw > kRawMax ? kRawMax : kOneRaw); }
 
   // ---- arithmetic: round to nearest, saturate, note overflow (the SSAT forms of saturate)
-  /// |a + b| <= 2 kRawMax < 2^31: the sum is exact in 32 bits, saturate_narrow clamps it.
+  /// |a + b| <= 2^30 < 2^31: the sum is exact in 32 bits, saturate_narrow clamps it.
   friend Fixed operator+(Fixed a, Fixed b) noexcept {
     return Fixed(detail::saturate_narrow(a.raw_ + b.raw_));
   }
   friend Fixed operator-(Fixed a, Fixed b) noexcept {
     return Fixed(detail::saturate_narrow(a.raw_ - b.raw_));
   }
-  /// Negation is exact: the range is symmetric.
-  friend constexpr Fixed operator-(Fixed a) noexcept { return Fixed(-a.raw_); }
+  /// Negation, exact except for lowest(), whose negation saturates to max() (noting it).
+  friend Fixed operator-(Fixed a) noexcept { return Fixed(detail::saturate_narrow(-a.raw_)); }
   friend Fixed operator*(Fixed a, Fixed b) noexcept {
     return Fixed(detail::round_saturate_shift<F>(std::int64_t{a.raw_} * b.raw_));
   }
@@ -119,10 +121,11 @@ Fixed<Fo> mul(Fixed<Fa> a, Fixed<Fb> b) noexcept {
   return Fixed<Fo>::from_raw_unchecked(detail::rescale_to<Fa + Fb, Fo>(std::int64_t{a.raw()} * b.raw()));
 }
 
-/// |x| (exact, branch-free).
+/// |x| (exact except for lowest(), which saturates to max(); branch-free).
 template <int F>
 Fixed<F> abs(Fixed<F> x) noexcept {
-  return Fixed<F>::from_raw_unchecked(detail::select_raw(x.raw() < 0, -x.raw(), x.raw()));
+  return Fixed<F>::from_raw_unchecked(
+      detail::saturate_narrow(detail::select_raw(x.raw() < 0, -x.raw(), x.raw())));
 }
 
 /// Square root, rounded; sqrt of a negative number is 0 with the overflow flag set.
@@ -147,9 +150,9 @@ struct Accumulator {
     static_assert(Fa + Fb == F, "product format must match the accumulator");
     raw += std::int64_t{a.raw()} * b.raw();
   }
-  /// acc -= a * b (exact), as acc += (-a) * b: the negation is exact (the range is
-  /// symmetric, |a| <= kRawMax), and the sum is one multiply-accumulate (ARM has SMLAL but no
-  /// 64-bit multiply-subtract: RSB + SMLAL instead of SMULL + SUBS + SBC).
+  /// acc -= a * b (exact), as acc += (-a) * b: the negation is exact in int32 (|a| <= 2^29),
+  /// and the sum is one multiply-accumulate (ARM has SMLAL but no 64-bit multiply-subtract:
+  /// RSB + SMLAL instead of SMULL + SUBS + SBC).
   template <int Fa, int Fb>
   void msub(Fixed<Fa> a, Fixed<Fb> b) noexcept {
     static_assert(Fa + Fb == F, "product format must match the accumulator");

@@ -28,9 +28,8 @@ Fixed<F> from_double(double v) {
     return Fixed<F>();
   }
   const double scaled = std::floor(std::ldexp(v, F) + 0.5);  // half towards +infinity
-  const double lim = static_cast<double>(kRawMax);
-  if (scaled > lim) return Fixed<F>::from_raw(std::int64_t{kRawMax} + 1);
-  if (scaled < -lim) return Fixed<F>::from_raw(-std::int64_t{kRawMax} - 1);
+  if (scaled > static_cast<double>(kRawMax)) return Fixed<F>::from_raw(std::int64_t{kRawMax} + 1);
+  if (scaled < static_cast<double>(kRawMin)) return Fixed<F>::from_raw(std::int64_t{kRawMin} - 1);
   return Fixed<F>::from_raw(static_cast<std::int64_t>(scaled));
 }
 

@@ -1,6 +1,14 @@
 // The raw int32 arithmetic under Fixed<F> (fixed.hpp): the range (two guard bits), the sticky
 // overflow flag, saturation to the range (the SSAT forms of Cortex-M3/M4 and a portable
 // twin, bit for bit the same), rounding shifts and rescaling between formats.
+//
+// The range is SSAT #30's, [kRawMin, kRawMax] = [-2^29, 2^29 - 1]: every saturation is one
+// SSAT instruction on ARM. The flag is "some clamp moved its value": on ARM that is the
+// sticky Q bit of the APSR, which SSAT sets when it saturates (ARMv7-M ARM, A7.7.134), read
+// and cleared by overflowed() and clear_overflow(), so a saturation costs no instruction
+// beyond its SSAT; elsewhere (the host) ssat_portable ORs its clamp into a flag word. The
+// other overflow sources (a division by zero, the square root of a negative number, a pivot
+// that is not positive) note a bool into the word on every target.
 #pragma once
 
 #include <cstdint>
@@ -11,19 +19,22 @@
 
 namespace mpic::fx {
 
-/// Largest raw magnitude of every Fixed<F>: 2^29 - 1 (two guard bits below int32's sign bit).
+/// Largest raw value of every Fixed<F>: 2^29 - 1 (two guard bits below int32's sign bit).
 inline constexpr std::int32_t kRawMax = (std::int32_t{1} << 29) - 1;
-/// Longest dot product the 64-bit accumulator takes without overflow: 32 * (2^29)^2 = 2^63.
-inline constexpr int kMaxDotTerms = 32;
+/// Most negative raw value of every Fixed<F>: -2^29 (SSAT #30's range, two's complement).
+inline constexpr std::int32_t kRawMin = -(std::int32_t{1} << 29);
+/// Longest dot product the 64-bit accumulator takes without overflow: every product is at
+/// most (2^29)^2 = 2^58 in magnitude, and 31 of them sum to at most 2^63 - 2^58 < 2^63.
+inline constexpr int kMaxDotTerms = 31;
 
 namespace detail {
-/// The sticky overflow flag (one per program; the control step is single-threaded): a word,
-/// nonzero once any operation saturated. A word rather than a bool so that a saturation can
-/// note itself by OR-ing in (result ^ input), nonzero exactly when it moved the value (two
-/// instructions, EOR and ORR, instead of a compare, an IT block and an ORR). `unsigned int`,
-/// not std::uint32_t: on arm-none-eabi std::int32_t (Fixed's raw word) is `long`, and a flag
-/// of the same type up to sign could be aliased by every store of a result, so the compiler
-/// would reload and store the flag around each one instead of holding it in a register.
+/// The sticky overflow word (one per program; the control step is single-threaded): nonzero
+/// once an operation noted an overflow into it (on ARM, the saturations note theirs in the Q
+/// bit instead). A word rather than a bool so that a portable clamp can note itself by OR-ing
+/// in (result ^ input), nonzero exactly when it moved the value. `unsigned int`, not
+/// std::uint32_t: on arm-none-eabi std::int32_t (Fixed's raw word) is `long`, and a flag of the
+/// same type up to sign could be aliased by every store of a result, so the compiler would
+/// reload and store the flag around each one instead of holding it in a register.
 using overflow_word = unsigned int;
 static_assert(sizeof(overflow_word) * 8 >= 32, "the flag word takes any 32-bit difference");
 inline overflow_word& overflow_flag() noexcept {
@@ -32,10 +43,43 @@ inline overflow_word& overflow_flag() noexcept {
 }
 }  // namespace detail
 
-/// True if any fixed-point operation saturated since the last clear_overflow().
-inline bool overflowed() noexcept { return detail::overflow_flag() != 0; }
+#if defined(__ARM_FEATURE_SAT)
+namespace detail {
+/// The APSR's Q bit (bit 27): sticky, set by an SSAT that saturated.
+inline constexpr unsigned int kApsrQ = 1u << 27;
+/// The Q bit, read after everything before it (a volatile asm with a memory clobber: every
+/// result is stored before it; the SSATs are volatile asm statements too, which the compiler
+/// keeps in program order with it, none deleted).
+inline bool saturation_occurred() noexcept {
+  unsigned int apsr;
+  __asm__ volatile("mrs %0, apsr" : "=r"(apsr) : : "memory");
+  return (apsr & kApsrQ) != 0;
+}
+/// Clear the Q bit (MSR APSR_nzcvq also writes the condition flags: the "cc" clobber).
+inline void clear_saturation() noexcept {
+  __asm__ volatile("msr apsr_nzcvq, %0" : : "r"(0u) : "memory", "cc");
+}
+}  // namespace detail
+#endif
+
+/// True if any fixed-point operation saturated since the last clear_overflow(). On ARM the
+/// Q bit is part of the xPSR an exception entry stacks and its return restores: an interrupt
+/// between clear_overflow() and overflowed() does not disturb it (an RTOS's context switch
+/// saves it the same way).
+inline bool overflowed() noexcept {
+#if defined(__ARM_FEATURE_SAT)
+  return (detail::overflow_flag() != 0) | detail::saturation_occurred();
+#else
+  return detail::overflow_flag() != 0;
+#endif
+}
 /// Clear the sticky overflow flag.
-inline void clear_overflow() noexcept { detail::overflow_flag() = 0; }
+inline void clear_overflow() noexcept {
+  detail::overflow_flag() = 0;
+#if defined(__ARM_FEATURE_SAT)
+  detail::clear_saturation();
+#endif
+}
 /// Set the sticky overflow flag if `hit` (branch-free: an OR).
 inline void note_overflow(bool hit) noexcept { detail::overflow_flag() |= static_cast<detail::overflow_word>(hit); }
 /// Set the sticky overflow flag if `bits` is nonzero (branch-free: an OR), e.g. result ^ input
@@ -48,29 +92,32 @@ namespace detail {
 
 // ---- 32-bit saturations (the SSAT forms; fx::saturate bit for bit, tested against it)
 
-/// v clamped to the N-bit signed range [-2^(N-1), 2^(N-1) - 1], without a branch (on the host
-/// and any target without SSAT; the tests run the SSAT forms of the saturations with it).
+/// v clamped to the N-bit signed range [-2^(N-1), 2^(N-1) - 1], without a branch, noting in
+/// the flag word when the clamp moved v (SSAT and its Q bit, on the host and any target
+/// without SSAT; the tests run the SSAT forms of the saturations with it).
 template <int N>
 std::int32_t ssat_portable(std::int32_t v) noexcept {
   static_assert(1 <= N && N <= 31, "SSAT saturates to 1..32 bits (32: no clamp)");
   constexpr std::int32_t kHi = static_cast<std::int32_t>((std::uint32_t{1} << (N - 1)) - 1u);
   constexpr std::int32_t kLo = -kHi - 1;
-  return select_raw(v > kHi, kHi, select_raw(v < kLo, kLo, v));
+  const std::int32_t r = select_raw(v > kHi, kHi, select_raw(v < kLo, kLo, v));
+  note_overflow_bits(static_cast<std::uint32_t>(r) ^ static_cast<std::uint32_t>(v));
+  return r;
 }
 /// The clamp of the SSAT #30 instruction: v to [-2^29, 2^29 - 1] (portable form).
 inline std::int32_t ssat30_portable(std::int32_t v) noexcept { return ssat_portable<30>(v); }
 
 #if defined(__ARM_FEATURE_SAT)
 /// SSAT #N: v clamped to [-2^(N-1), 2^(N-1) - 1] in one instruction (ARMv6 and later,
-/// Cortex-M3 and M4 alike; constant time). A plain asm statement rather than
-/// __builtin_arm_ssat: the builtin is modelled as having side effects (SSAT sets the sticky Q
-/// flag, which no compiled code reads), which kept GCC from holding the overflow flag in a
-/// register across it.
+/// Cortex-M3 and M4 alike; constant time), setting the sticky Q bit when it saturates: the
+/// overflow flag. A volatile asm statement: the compiler neither deletes one whose result is
+/// unused (its saturation is still reported, as on the host) nor moves one across the Q bit's
+/// read or clear (detail::saturation_occurred); a plain one would let it do both.
 template <int N>
 std::int32_t ssat(std::int32_t v) noexcept {
   static_assert(1 <= N && N <= 31, "SSAT saturates to 1..32 bits (32: no clamp)");
   std::int32_t r;
-  __asm__("ssat %0, %1, %2" : "=r"(r) : "I"(N), "r"(v));
+  __asm__ volatile("ssat %0, %1, %2" : "=r"(r) : "I"(N), "r"(v));
   return r;
 }
 /// SSAT #30.
@@ -83,23 +130,18 @@ std::int32_t ssat(std::int32_t v) noexcept {
 }
 #endif
 
-/// fx::saturate of an int32, bit for bit, from a 30-bit signed clamp: the clamp of v, then the
-/// clamp of its negation (which maps -2^29 to -(2^29 - 1) and leaves the rest), negated back:
-/// the symmetric [-kRawMax, kRawMax] in two SSATs and two negations; the flag when it moved v
-/// (r ^ v OR-ed into the flag word).
+/// fx::saturate of an int32, bit for bit: the 30-bit signed clamp, [kRawMin, kRawMax], which
+/// notes the overflow itself (SSAT #30 and the Q bit on ARM).
 template <typename Ssat30>
 std::int32_t saturate_narrow_by(std::int32_t v, Ssat30 ssat30_fn) noexcept {
-  static_assert(kRawMax == (std::int32_t{1} << 29) - 1, "kRawMax is the 30-bit clamp's");
-  const std::int32_t once = ssat30_fn(v);  // [-2^29, 2^29 - 1]: its negation cannot overflow
-  const std::int32_t twice = ssat30_fn(static_cast<std::int32_t>(0u - static_cast<std::uint32_t>(once)));
-  const std::int32_t r = static_cast<std::int32_t>(0u - static_cast<std::uint32_t>(twice));  // [-kRawMax, kRawMax]
-  note_overflow_bits(static_cast<std::uint32_t>(r) ^ static_cast<std::uint32_t>(v));
-  return r;
+  static_assert(kRawMax == (std::int32_t{1} << 29) - 1 && kRawMin == -kRawMax - 1,
+                "[kRawMin, kRawMax] is the 30-bit clamp's range");
+  return ssat30_fn(v);
 }
 
 /// fx::saturate of an int64, bit for bit, by saturate_narrow_by: a value that does not fit an
 /// int32 (its upper word is not the sign of the lower) is first replaced by INT32_MAX or
-/// INT32_MIN, which saturate the same way.
+/// INT32_MIN, which saturate the same way (and note it).
 template <typename Ssat30>
 std::int32_t saturate_wide_by(std::int64_t v, Ssat30 ssat30_fn) noexcept {
   const auto u = static_cast<std::uint64_t>(v);
@@ -110,37 +152,30 @@ std::int32_t saturate_wide_by(std::int64_t v, Ssat30 ssat30_fn) noexcept {
   return saturate_narrow_by(select_raw(fits, lo, limit), ssat30_fn);
 }
 
-/// v clamped to [-kRawMax, kRawMax], noting an overflow: fx::saturate for an int32 value
-/// (32-bit operations instead of 64-bit ones), bit for bit. On ARM: two SSAT instructions.
+/// v clamped to [kRawMin, kRawMax], noting an overflow: fx::saturate for an int32 value
+/// (32-bit operations instead of 64-bit ones), bit for bit. On ARM: one SSAT instruction.
 inline std::int32_t saturate_narrow(std::int32_t v) noexcept {
 #if defined(__ARM_FEATURE_SAT)
   // A lambda, not the function pointer: a call the compiler does not inline stays direct.
   return saturate_narrow_by(v, [](std::int32_t x) noexcept { return ssat30(x); });
 #else
-  // On the magnitude, in unsigned arithmetic (|INT32_MIN| = 2^31 is fine).
-  const std::uint32_t neg = opaque_mask32(v < 0);
-  const std::uint32_t mag = (static_cast<std::uint32_t>(v) ^ neg) - neg;
-  const bool over = mag > static_cast<std::uint32_t>(kRawMax);
-  note_overflow(over);
-  const std::uint32_t clamped =
-      static_cast<std::uint32_t>(select_raw(over, kRawMax, static_cast<std::int32_t>(mag)));
-  return static_cast<std::int32_t>((clamped ^ neg) - neg);
+  return ssat30_portable(v);
 #endif
 }
 
-/// v clamped to [-kRawMax, kRawMax], noting an overflow: fx::saturate, bit for bit. On ARM by
-/// saturate_wide_by (two SSATs); elsewhere with one unsigned range test (v + kRawMax <=
-/// 2 kRawMax, modulo 2^64) instead of two signed 64-bit compares.
+/// v clamped to [kRawMin, kRawMax], noting an overflow: fx::saturate, bit for bit. On ARM by
+/// saturate_wide_by (one SSAT); elsewhere with one unsigned range test (v - kRawMin <=
+/// kRawMax - kRawMin, modulo 2^64) instead of two signed 64-bit compares.
 inline std::int32_t saturate_wide(std::int64_t v) noexcept {
 #if defined(__ARM_FEATURE_SAT)
   return saturate_wide_by(v, [](std::int32_t x) noexcept { return ssat30(x); });
 #else
-  constexpr auto kMax = static_cast<std::uint64_t>(kRawMax);
+  constexpr auto kSpan = static_cast<std::uint64_t>(std::int64_t{kRawMax} - kRawMin);
   const auto u = static_cast<std::uint64_t>(v);
-  const bool in_range = u + kMax <= 2 * kMax;
+  const bool in_range = u - static_cast<std::uint64_t>(std::int64_t{kRawMin}) <= kSpan;
   note_overflow(!in_range);
   const std::uint32_t sign = opaque_mask32(v < 0);
-  const std::uint32_t limit = (static_cast<std::uint32_t>(kRawMax) ^ sign) - sign;  // +-kRawMax
+  const std::uint32_t limit = static_cast<std::uint32_t>(kRawMax) ^ sign;  // kRawMax or kRawMin
   return select_raw(in_range, static_cast<std::int32_t>(static_cast<std::uint32_t>(u)),
                     static_cast<std::int32_t>(limit));
 #endif
@@ -153,8 +188,8 @@ inline std::int32_t saturate_wide(std::int64_t v) noexcept {
 /// clamped to S - 1 bits, hs in [-2^(S-2), 2^(S-2) - 1], and z = hs 2^(32-S) + floor(l / 2^S)
 /// (one shift and one OR; |z| <= 2^30, an int32) saturates as floor(w / 2^S) does:
 ///   hs = h: z = floor(w / 2^S) exactly;
-///   h > 2^(S-2) - 1: floor(w / 2^S) >= 2^30 and z >= 2^30 - 2^(32-S) >= 2^29: both +kRawMax;
-///   h < -2^(S-2): floor(w / 2^S) < -2^30 and z < -2^30 + 2^(32-S) <= -2^29: both -kRawMax;
+///   h > 2^(S-2) - 1: floor(w / 2^S) >= 2^30 and z >= 2^30 - 2^(32-S) >= 2^29: both kRawMax;
+///   h < -2^(S-2): floor(w / 2^S) < -2^30 and z < -2^30 + 2^(32-S) <= -2^29: both kRawMin;
 /// and z moves under the clamp iff floor(w / 2^S) does (the flag). One SSAT, one shift and one
 /// OR instead of a 64-bit shift and a 64-bit fit test with a select. S >= 32: the high word
 /// shifted, an int32. S < 3: saturate_wide_by of the 64-bit shift.
@@ -216,15 +251,16 @@ std::int32_t round_saturate_shift(std::int64_t v) noexcept {
 
 }  // namespace detail
 
-/// Saturate a 64-bit value to [-kRawMax, kRawMax], noting an overflow (branch-free).
+/// Saturate a 64-bit value to [kRawMin, kRawMax], noting an overflow (branch-free): the
+/// definition every faster form above equals bit for bit.
 inline std::int32_t saturate(std::int64_t v) noexcept {
   const bool hi = v > kRawMax;
-  const bool lo = v < -std::int64_t{kRawMax};
+  const bool lo = v < kRawMin;
   note_overflow(hi | lo);
   // Select on 32-bit words (cheaper than 64-bit selects on a 32-bit core): the low word of an
   // out-of-range v (modular conversion) is discarded by the select.
   const auto low = static_cast<std::int32_t>(static_cast<std::uint32_t>(static_cast<std::uint64_t>(v)));
-  return detail::select_raw(hi, kRawMax, detail::select_raw(lo, -kRawMax, low));
+  return detail::select_raw(hi, kRawMax, detail::select_raw(lo, kRawMin, low));
 }
 
 /// round(v / 2^shift) for shift >= 0 (half towards +infinity), v an exact 64-bit value.
@@ -259,12 +295,12 @@ std::int32_t rescale_to(std::int64_t raw) noexcept {
     return saturate_wide(saturating_left_shift(raw, To - From));
   }
 }
-/// rescale(raw, From, To) of an in-range raw word (|raw| <= kRawMax), bit for bit, in 32-bit
-/// operations: to a coarser format, (raw + 2^(d-1)) >> d (< 2^29 + 2^28: no overflow; the
-/// result is at most round(kRawMax / 2) in magnitude, so it never saturates); to a finer one,
-/// raw clamped to 31 - d bits first (SSAT), then shifted: t 2^d in [-2^30, 2^30 - 2^d] fits
-/// an int32, is exact when the clamp did not move raw, and is beyond +-2^29 (saturating, with
-/// the flag, as raw 2^d does) when it did.
+/// rescale(raw, From, To) of an in-range raw word (kRawMin <= raw <= kRawMax), bit for bit, in
+/// 32-bit operations: to a coarser format, (raw + 2^(d-1)) >> d (< 2^29 + 2^28: no overflow;
+/// the result is at most 2^28 in magnitude, so it never saturates); to a finer one, raw
+/// clamped to 31 - d bits first (SSAT), then shifted: t 2^d in [-2^30, 2^30 - 2^d] fits an
+/// int32, is exact when the clamp did not move raw, and is outside [kRawMin, kRawMax]
+/// (saturating, with the flag, as raw 2^d does) when it did.
 template <int From, int To>
 std::int32_t rescale_raw32(std::int32_t raw) noexcept {
   if constexpr (From > To) {

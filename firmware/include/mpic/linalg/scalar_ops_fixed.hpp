@@ -13,7 +13,7 @@
 //   Arith (multiply / divide)   the product rounded once, intmath::div_q: one rounding each.
 //                               Every rounding and saturation here is fx::rescale /
 //                               fx::saturate bit for bit (cheaper 32-bit or one-test forms;
-//                               on ARM two SSAT instructions).
+//                               on ARM one SSAT instruction).
 //   Reciprocal                  1 / an exact sum as a normalised mantissa and exponent (CLZ,
 //                               intmath::reciprocal), to multiply by with ~30 significant bits.
 //   Rotation                    cos and sin in Q1.30 of the half angle of the exact sums,
@@ -95,7 +95,7 @@ struct ScalarOps<fx::Fixed<F>> {
 
   static constexpr T zero() { return T(); }
   static constexpr T one() { return T::one(); }
-  static T abs(T x) { return T::from_raw_unchecked(detail::select_raw(x.raw() < 0, -x.raw(), x.raw())); }
+  static T abs(T x) { return fx::abs(x); }
   /// cond ? a : b, without a branch.
   static T select(bool cond, T a, T b) {
     return T::from_raw_unchecked(detail::select_raw(cond, a.raw(), b.raw()));
@@ -140,8 +140,8 @@ struct Dot<fx::Fixed<Fa>, fx::Fixed<Fb>> {
   /// product (SMULL), h f + it one SMLAL. |l f| <= 2^31 2^29, so that high word plus the
   /// rounding constant 2^(k-33) (<= 2^30 for k <= 63) fits an int32, and
   ///   round(s f / 2^k) = floor((floor(s f / 2^32) + 2^(k-33)) / 2^(k-32)),
-  /// one rounding of the exact product (|s f| < 2^92). h cannot overflow: |s| <= 32 (2^29 -
-  /// 1)^2 < 2^63 - 2^34 (kMaxDotTerms), so the high word is <= 2^31 - 8 before the + 1.
+  /// one rounding of the exact product (|s f| < 2^92). h cannot overflow: |s| <= 31 2^58 <
+  /// 2^63 - 2^34 (kMaxDotTerms), so the high word is <= 2^31 - 8 before the + 1.
   template <typename TC, int Ff>
   TC scaled_result(fx::Fixed<Ff> factor) const noexcept {
     constexpr int kShift = kFrac + Ff - TC::kFracBits;
@@ -253,7 +253,7 @@ inline int normalize_31(std::uint64_t& v_io) noexcept {
 }
 
 /// round((c x + n y) / 2^30) for c, n in Q1.30 with |c| <= 2^30, |n| <= 2^30 / sqrt(2) and
-/// |x|, |y| <= kRawMax (a rotation, n = -s or s): the exact sum of the two products plus the
+/// |x|, |y| <= 2^29 (a rotation, n = -s or s): the exact sum of the two products plus the
 /// rounding constant (SMULL, SMLAL) is below 1.71 2^59, so the rounded value is below 2^30 and
 /// its low word is exact.
 inline std::int32_t rotate_raw(std::int32_t c_q30, std::int32_t n_q30, std::int32_t x,
