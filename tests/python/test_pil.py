@@ -204,6 +204,27 @@ def test_the_standalone_board_image_runs_in_real_time_from_reset(tmp_path):
 
 
 @pytest.mark.parametrize("preset", hil.PIL_PRESETS)
+def test_every_image_fits_the_ram_budget_and_the_flash_budget_up_to_one_virtual_point(preset):
+    """arm-none-eabi-size of every PIL image and of the standalone board image: data + bss
+    within hil.PIL_RAM_BUDGET_BYTES for every shape, text + data within
+    hil.PIL_FLASH_BUDGET_BYTES for every shape with at most PIL_FLASH_BUDGET_MAX_VIRTUAL
+    virtual end-points (docs/link.md, "Measured")."""
+    import json
+    import subprocess
+    tools = json.loads((hil.DEFAULT_BUILD.parent / preset / "mpic_target.json").read_text())
+    images = [(n, nv, hil.pil_image(preset, n, nv)[0]) for n in range(2, 7) for nv in range(3)]
+    images.append((6, 1, hil.pil_image(preset, 6, 1, standalone=True)[0]))
+    over = []
+    for n, nv, elf in images:
+        out = subprocess.run([tools["size"], str(elf)], capture_output=True, text=True, check=True).stdout
+        text, data, bss = (int(x) for x in out.splitlines()[-1].split()[:3])
+        assert data + bss <= hil.PIL_RAM_BUDGET_BYTES, (elf.name, data + bss)
+        if nv <= hil.PIL_FLASH_BUDGET_MAX_VIRTUAL and text + data > hil.PIL_FLASH_BUDGET_BYTES:
+            over.append((elf.name, text + data))
+    assert not over, over
+
+
+@pytest.mark.parametrize("preset", hil.PIL_PRESETS)
 def test_the_state_path_of_every_image_is_integer_only(preset):
     """From a received byte to the command's frame (the image's receive_byte and on_state, which
     the image keeps out of line for this check): no soft-float helper, no FP instruction, no

@@ -164,6 +164,12 @@ def _bins(build_dir: Path) -> dict[str, Path]:
 # Processor in the loop (docs/link.md): the firmware is the Cortex-M image of a cross preset
 # under QEMU, its UART0 on a unix socket, the serial bridge between it and LCM.
 PIL_PRESETS = ("cortex-m4", "cortex-m3")
+# The PIL images' memory budgets (docs/link.md, "Measured"): flash = text + data, RAM = data +
+# bss (the 8-KiB stack included). RAM holds for every shape, flash for every shape with at most
+# PIL_FLASH_BUDGET_MAX_VIRTUAL virtual end-points (N = 5 and 6 with two are above it).
+PIL_FLASH_BUDGET_BYTES = 128 * 1024
+PIL_RAM_BUDGET_BYTES = 32 * 1024
+PIL_FLASH_BUDGET_MAX_VIRTUAL = 1
 QEMU = "qemu-system-arm"
 QEMU_ICOUNT_SHIFT = 0  # 1 ns of virtual time per instruction (docs/target.md)
 PIL_SOCKET_WAIT_S = 10.0  # QEMU's socket appears within this [s]
