@@ -93,7 +93,7 @@ namespace detail {
 // ---- 32-bit saturations (the SSAT forms; fx::saturate bit for bit, tested against it)
 
 /// v clamped to the N-bit signed range [-2^(N-1), 2^(N-1) - 1], without a branch, noting in
-/// the flag word when the clamp moved v (SSAT and its Q bit, on the host and any target
+/// the flag word when the clamp moved v, as SSAT sets its Q bit (on the host and any target
 /// without SSAT; the tests run the SSAT forms of the saturations with it).
 template <int N>
 std::int32_t ssat_portable(std::int32_t v) noexcept {
