@@ -1294,12 +1294,33 @@ TYPED_TEST(LinalgProperties, PseudoInverseFindsTheRankOfRankDeficientInputs) {
 // not axis-aligned, direction -- the fig9 case of the controller's G2): the rank found is the
 // true rank, h h^T is the Moore-Penrose a^+ (from the eigendecomposition) to >= 80 dB over
 // all trials and elements, and it is exactly symmetric. Also 6 x 6 (the kernel is generic).
+/// The sums of ref^2 and (p - ref)^2 over a K x K p against ref, for p's SNR; with
+/// Symmetry::kCheck, every p(i, j) is also expected to equal p(j, i) exactly.
+struct SquaredSums {
+  double ref = 0.0;
+  double err = 0.0;
+  double snr_db() const { return Stats::db(ref, err); }
+};
+enum class Symmetry { kCheck, kIgnore };
+template <typename TP, int K>
+void add_squared_errors(const la::Mat<TP, K, K>& p, const DMat& ref, Symmetry symmetry, SquaredSums& sums) {
+  for (int i = 0; i < K; ++i)
+    for (int j = 0; j < K; ++j) {
+      if (symmetry == Symmetry::kCheck) {
+        EXPECT_EQ(to_d(p(i, j)), to_d(p(j, i)));
+      }
+      const double e = to_d(p(i, j)) - ref(i, j);
+      sums.ref += ref(i, j) * ref(i, j);
+      sums.err += e * e;
+    }
+}
+
 template <typename B, int K>
 void psd_pinv_trials(std::mt19937_64& rng, double& worst_snr_db) {
   using T = typename B::Mass;  // Q22 in the fixed-point build: the controller's GramWork
   using TY = la::UnitOf<T>;
   std::uniform_int_distribution<int> rank_of(0, K);
-  double sum_ref = 0.0, sum_err = 0.0;
+  SquaredSums sums;
   for (int trial = 0; trial < kRandomTrials; ++trial) {
     fx::clear_overflow();
     const int r = trial < 4 ? trial % (K + 1) : rank_of(rng);
@@ -1324,15 +1345,9 @@ void psd_pinv_trials(std::mt19937_64& rng, double& worst_snr_db) {
     la::Mat<typename B::TaskInertia, K, K> p{};  // a^+ <= 1 / lambda_min = 250: Q18
     la::gram_a_at<typename B::TaskInertia>(h, p);
     EXPECT_FALSE(fx::overflowed()) << "trial " << trial;
-    for (int i = 0; i < K; ++i)
-      for (int j = 0; j < K; ++j) {
-        EXPECT_EQ(to_d(p(i, j)), to_d(p(j, i)));
-        const double e = to_d(p(i, j)) - ref(i, j);
-        sum_ref += ref(i, j) * ref(i, j);
-        sum_err += e * e;
-      }
+    add_squared_errors(p, ref, Symmetry::kCheck, sums);
   }
-  const double snr = 10.0 * std::log10(sum_ref / std::max(sum_err, 1e-300));
+  const double snr = sums.snr_db();
   worst_snr_db = std::min(worst_snr_db, snr);
   EXPECT_GE(snr, kSolveSnrBar_dB) << K << " x " << K;
 }
@@ -1378,14 +1393,9 @@ TYPED_TEST(LinalgProperties, PsdPseudoInverseKeepsAtMostMaxRankPivots) {
     ASSERT_EQ(la::psd_pinv_factor<TY>(am, tol, h, 2), 2) << "trial " << trial;
     la::Mat<typename B::TaskInertia, 3, 3> p{};
     la::gram_a_at<typename B::TaskInertia>(h, p);
-    double sum_ref = 0.0, sum_err = 0.0;
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) {
-        const double e = to_d(p(i, j)) - ref(i, j);
-        sum_ref += ref(i, j) * ref(i, j);
-        sum_err += e * e;
-      }
-    EXPECT_GE(10.0 * std::log10(sum_ref / std::max(sum_err, 1e-300)), 60.0) << "trial " << trial;
+    SquaredSums sums;
+    add_squared_errors(p, ref, Symmetry::kIgnore, sums);
+    EXPECT_GE(sums.snr_db(), 60.0) << "trial " << trial;
   }
 }
 
@@ -1419,15 +1429,9 @@ TYPED_TEST(LinalgProperties, PsdPseudoInverseOfTiedPivotsIsMoorePenrose) {
       la::Mat<typename B::TaskInertia, 3, 3> p{};
       la::gram_a_at<typename B::TaskInertia>(h, p);
       EXPECT_FALSE(fx::overflowed()) << "case " << c << " scale " << scale;
-      double sum_ref = 0.0, sum_err = 0.0;
-      for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) {
-          EXPECT_EQ(to_d(p(i, j)), to_d(p(j, i)));
-          const double e = to_d(p(i, j)) - ref(i, j);
-          sum_ref += ref(i, j) * ref(i, j);
-          sum_err += e * e;
-        }
-      const double snr = 10.0 * std::log10(sum_ref / std::max(sum_err, 1e-300));
+      SquaredSums sums;
+      add_squared_errors(p, ref, Symmetry::kCheck, sums);
+      const double snr = sums.snr_db();
       worst = std::min(worst, snr);
       EXPECT_GE(snr, kSolveSnrBar_dB) << "case " << c << " scale " << scale;
     }
