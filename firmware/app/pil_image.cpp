@@ -34,7 +34,7 @@
 // Timing and memory, on SysTick, each part's minimum and maximum over the run since reset, in
 // instructions (ticks x 40), printed on the semihosting console with each telemetry:
 //   pil decode MIN MAX validate MIN MAX step MIN MAX limits MIN MAX tick MIN MAX
-//       encode MIN MAX response MIN MAX release MIN MAX stack USED SIZE
+//       encode MIN MAX response MIN MAX release MIN MAX stack USED SIZE period US
 // decode: from reading a state frame's last byte to the loop's sample (frame CRC and COBS,
 // datagram, message, binary64 -> Q); tick: the loop's tick (gate, supervisor, step, limits),
 // and of the ticks that ran the control step: validate, from the tick's start to the step
@@ -43,7 +43,9 @@
 // step's flags; encode: the command's message, datagram and frame; response: from the state
 // frame's last byte to the command frame's first byte handed to the UART (real time: with the
 // wait for the release); release (real time): from the timer's release to the tick's start.
-// stack: the painted stack's high-water mark and its size [bytes].
+// stack: the painted stack's high-water mark and its size [bytes]. period: the release period
+// TIMER0 is programmed with, read back from its reload register [us] (0 while it is stopped:
+// lockstep).
 #include <cstdint>
 #include <cstring>
 
@@ -203,6 +205,9 @@ void report_timing() {
   span("response", g_response);
   span("release", g_release);
   w.str(" stack ").dec(board::stack_used_bytes()).str(" ").dec(board::stack_size_bytes());
+  const board::timer0::Registers& t = board::timer0::registers();
+  const bool running = (t.ctrl & board::timer0::kCtrlEnable) != 0u;
+  w.str(" period ").dec(running ? (t.reload + 1u) / board::timer0::kTicksPerMicrosecond : 0u);
   w.end_line();
 }
 

@@ -83,6 +83,7 @@ def test_the_image_closes_the_loop_as_the_host_node_does(tmp_path, preset, name,
         if part != "release":  # lockstep: no timer, no release
             assert 0 < timing[part]["min_instructions"] <= timing[part]["max_instructions"], timing
     assert timing["release"]["max_instructions"] == 0
+    assert timing["release_period_us"] == 0  # TIMER0 stopped
     assert timing["tick"]["max_instructions"] < timing["response"]["min_instructions"]
     # The tick's parts (the ticks that ran the step): validation, law and limits inside it.
     parts = sum(timing[p]["min_instructions"] for p in ("validate", "step", "limits"))
@@ -115,32 +116,29 @@ def test_every_experiment_on_the_image_meets_its_criteria_and_is_the_hil_run_byt
 
 
 @needs_netns
-def test_the_image_in_real_time_ticks_on_its_timer_at_the_configured_rate(tmp_path):
-    """--mode realtime: the image's loop ticks at the releases of its board timer (TIMER0 at the
-    configuration's rate, the clock SysTick's), with the latest state that came since the last
-    tick; the plant runs on the wall clock. What the run can show whatever the machine's load:
-    it completes, the bridge neither blocks nor loses a frame to a full queue, the image ticks
-    at the configured period on its own clock (mean of the telemetry window), the timing line
-    has the release latency, and commands come back. (How many periods lack a fresh command
-    depends on how fast QEMU's UART model carries the states: docs/link.md, "Real time".)"""
+def test_the_image_in_real_time_ticks_on_its_timer_at_the_configured_period(tmp_path):
+    """--mode realtime: the image's loop ticks at the releases of its board timer (TIMER0, at the
+    configuration's period: 1 kHz before one), with the latest state that came since the last
+    tick; the plant runs on the wall clock. The test asserts only what holds whatever the
+    machine's load: the run completes, the bridge neither blocks nor loses or corrupts a frame,
+    the image takes the configuration, TIMER0's reload register (read back by the image) holds
+    the configured period, releases and their latency are reported, and commands come back.
+    The periods the loop achieves on the emulator's wall-clock-driven clock, and how many plant
+    periods lack a fresh command, are wall-clock quantities: `./tools/mpic bench --realtime`
+    measures them (docs/link.md, "Real time")."""
     sc = scenarios.get("fig12")
     rate_hz = 500.0
     _, info = hil.run_hil(sc, rate_hz, 0.5, 2, tmp_path, target="cortex-m4", mode="realtime")
     assert info["mode"] == "realtime"
     bridge = info["bridge"]
     assert bridge["write_errors"] == 0 and bridge["queue_full"] == 0, bridge
-    assert bridge["bad_crc"] == bridge["bad_cobs"] == 0
+    assert bridge["bad_crc"] == bridge["bad_cobs"] == bridge["overflows"] == 0, bridge
     tel = telemetry_messages(tmp_path / "run.lcmlog")
     assert tel, "the image sent telemetry"
-    last = tel[-1]
-    assert last["configs_accepted"] == 1
-    period_us = 1e6 / rate_hz
-    # Before the configuration the image ticks at its default 1 kHz: the windows that began
-    # with the configuration in force.
-    windows = [b["period_mean_us"] for a, b in zip(tel, tel[1:]) if a["config_seq"] > 0 and b["period_mean_us"] > 0]
-    assert windows and all(abs(p - period_us) < 0.1 * period_us for p in windows), \
-        [t["period_mean_us"] for t in tel]
+    assert tel[-1]["configs_accepted"] == 1 and tel[-1]["configs_rejected"] == 0
+    assert tel[-1]["config_seq"] > 0
     timing = info["target_timing"]
+    assert timing["release_period_us"] == round(1e6 / rate_hz), timing
     assert timing["release"]["max_instructions"] > 0
     assert info["plant"]["commands"] > 0
 
@@ -183,23 +181,25 @@ def test_the_standalone_board_image_has_no_semihosting_call(preset):
 @needs_netns
 def test_the_standalone_board_image_runs_in_real_time_from_reset(tmp_path):
     """The board image under QEMU with no semihosting at all: it starts in real time, takes its
-    configuration, ticks at the configured period on its own clock and answers; it writes no
-    timing line."""
+    configuration, sends telemetry and answers; it writes no timing line. (The release period
+    it programs is the semihosting image's, from the same source, read back in
+    test_the_image_in_real_time_ticks_on_its_timer_at_the_configured_period; the periods it
+    achieves on the wall clock are the benchmark's, `./tools/mpic bench --realtime`.)"""
     sc = scenarios.get("fig7")
     rate_hz = 500.0
     with pytest.raises(hil.HilError, match="real time from reset"):
         hil.run_hil(sc, rate_hz, 0.1, 2, tmp_path / "ls", target="cortex-m4", standalone=True)
-    # 1 s of wall clock: the image boots in real time from reset, so a shorter run can end
-    # before its second telemetry window after the configuration (0.5 s left one window in
-    # 1 of 12 runs on a 2-core VM).
+    # 1 s of wall clock: the image boots in real time from reset, and the configuration comes
+    # over the emulated UART (about 45 kB/s: docs/link.md, "Real time").
     _, info = hil.run_hil(sc, rate_hz, 1.0, 2, tmp_path, target="cortex-m4", mode="realtime", standalone=True)
     assert info["target"] == "cortex-m4 (standalone)"
     assert info["target_timing"] is None
     assert (tmp_path / "hil" / "semihost.log").read_text() == ""
+    bridge = info["bridge"]
+    assert bridge["write_errors"] == 0 and bridge["queue_full"] == 0, bridge
+    assert bridge["bad_crc"] == bridge["bad_cobs"] == bridge["overflows"] == 0, bridge
     tel = telemetry_messages(tmp_path / "run.lcmlog")
-    assert tel and tel[-1]["configs_accepted"] == 1
-    windows = [b["period_mean_us"] for a, b in zip(tel, tel[1:]) if a["config_seq"] > 0 and b["period_mean_us"] > 0]
-    assert windows and all(abs(p - 1e6 / rate_hz) < 0.1e6 / rate_hz for p in windows), windows
+    assert tel and tel[-1]["configs_accepted"] == 1 and tel[-1]["config_seq"] > 0
     assert info["plant"]["commands"] > 0
 
 

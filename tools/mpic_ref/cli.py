@@ -115,6 +115,11 @@ def _pct(x, p):
     return float(np.percentile(x, p)) if len(x) else float("nan")
 
 
+def _us(x, digits: int) -> str:
+    """A telemetry period [us], or "-" when the firmware sent none."""
+    return "-" if x is None else f"{x:.{digits}f}"
+
+
 def cmd_bench(a) -> int:
     """Wall-clock benchmarks of the host: HIL lockstep throughput and command round-trip
     latency, the host controller step's compute time, and with --realtime the firmware loop's
@@ -162,31 +167,41 @@ def cmd_bench(a) -> int:
             if "netns" not in transports:
                 return _error("--realtime needs a private network namespace (root)")
             rt_rows = []
+            # The host node, and the Cortex-M4 image under QEMU (processor in the loop) when its
+            # preset is built: the same loop on its board timer.
+            firmwares = [("hil", "host node")]
+            try:
+                hil.pil_image(hil.PIL_PRESETS[0], 6, 1)
+                firmwares.append(("pil", f"{hil.PIL_PRESETS[0]} image"))
+            except hil.HilError as exc:
+                print(f"mpic: bench: the real-time image is not measured: {exc}", file=sys.stderr)
             for name in a.scenario or BENCH_SCENARIOS:
                 sc = scenarios.get(name)
-                settings = engines.Settings(rate_hz=a.rate, duration_s=a.duration, substeps=a.substeps,
-                                            mode="realtime", transport="netns",
-                                            timeout_periods=a.timeout_periods)
-                try:
-                    info = engines.run_scenario("hil", name, settings, Path(tmp) / f"{name}-rt",
-                                                judged=False).info
-                except hil.HilError as exc:
-                    return _error(str(exc))
-                tel, p = info["telemetry"] or {}, info["plant"]
-                r = {"scenario": name, "mode": "realtime", "transport": "netns", "steps": p.get("steps"),
-                     "periods_without_fresh_command": p.get("periods_without_fresh_command"),
-                     "firmware_overruns": tel.get("overruns"), "firmware_timeouts": tel.get("timeouts"),
-                     "firmware_period_us_last_window": {k: tel.get(f"period_{k}_us") for k in
-                                                        ("mean", "min", "max", "std")}}
-                results.append(r)
-                w = r["firmware_period_us_last_window"]
-                rt_rows.append([name, f"{p.get('steps')}", f"{p.get('periods_without_fresh_command')}",
-                                f"{tel.get('overruns')}", f"{tel.get('timeouts')}", f"{w['mean']:.1f}", f"{w['std']:.2f}",
-                                f"{w['min']:.1f}", f"{w['max']:.1f}"])
+                for engine, label in firmwares:
+                    settings = engines.Settings(rate_hz=a.rate, duration_s=a.duration, substeps=a.substeps,
+                                                mode="realtime", transport="netns",
+                                                timeout_periods=a.timeout_periods)
+                    try:
+                        info = engines.run_scenario(engine, name, settings, Path(tmp) / f"{name}-rt-{engine}",
+                                                    judged=False).info
+                    except hil.HilError as exc:
+                        return _error(str(exc))
+                    tel, p = info["telemetry"] or {}, info["plant"]
+                    r = {"scenario": name, "mode": "realtime", "transport": "netns", "firmware": label,
+                         "steps": p.get("steps"),
+                         "periods_without_fresh_command": p.get("periods_without_fresh_command"),
+                         "firmware_overruns": tel.get("overruns"), "firmware_timeouts": tel.get("timeouts"),
+                         "firmware_period_us_last_window": {k: tel.get(f"period_{k}_us") for k in
+                                                            ("mean", "min", "max", "std")}}
+                    results.append(r)
+                    w = r["firmware_period_us_last_window"]
+                    rt_rows.append([name, label, f"{p.get('steps')}", f"{p.get('periods_without_fresh_command')}",
+                                    f"{tel.get('overruns')}", f"{tel.get('timeouts')}", _us(w["mean"], 1),
+                                    _us(w["std"], 2), _us(w["min"], 1), _us(w["max"], 1)])
             print(f"\nReal time, {a.duration:g} s at {a.rate:g} Hz (two processes, wall clock):")
-            print(report.table(rt_rows, ["scenario", "states", "without fresh command", "fw overruns",
-                                         "timeouts", "period mean [us]", "std [us]", "min [us]",
-                                         "max [us]"]))
+            print(report.table(rt_rows, ["scenario", "firmware", "states", "without fresh command",
+                                         "fw overruns", "timeouts", "period mean [us]", "std [us]",
+                                         "min [us]", "max [us]"]))
             print("period: the firmware loop's tick-to-tick interval over its last telemetry window.")
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -634,7 +649,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="RK4 sub-steps per control period (default %(default)d)")
     b.add_argument("--duration", type=_positive(float), default=2.0, metavar="S",
                    help="simulated time per run [s] (default %(default)g)")
-    b.add_argument("--realtime", action="store_true", help="also run real time and report jitter")
+    b.add_argument("--realtime", action="store_true",
+                   help="also run real time and report jitter: the host node, and the Cortex-M4 PIL image when built")
     b.add_argument("--timeout-periods", type=_positive(int), default=hil.TIMEOUT_PERIODS, metavar="K",
                    help="real time: the firmware's state timeout [control periods] (default %(default)d)")
     b.add_argument("--out", default=None, metavar="FILE.json", help="also write the numbers here")

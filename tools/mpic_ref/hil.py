@@ -218,7 +218,8 @@ PIL_TIMING_PARTS = ("decode", "validate", "step", "limits", "tick", "encode", "r
 
 def pil_timing(semihost_log: Path) -> dict | None:
     """The image's last timing line (firmware/app/pil_image.cpp): each part's min and max
-    [instructions] and the stack's high-water mark and size [bytes]; None if there is none."""
+    [instructions], the stack's high-water mark and size [bytes] and the release period TIMER0
+    is programmed with [us] (0 in lockstep); None if there is none."""
     try:
         lines = [ln.split() for ln in semihost_log.read_text().splitlines() if ln.startswith("pil ")]
     except OSError:
@@ -233,6 +234,7 @@ def pil_timing(semihost_log: Path) -> dict | None:
             out[part] = {"min_instructions": int(w[i + 1]), "max_instructions": int(w[i + 2])}
         i = w.index("stack")
         out["stack_used_bytes"], out["stack_size_bytes"] = int(w[i + 1]), int(w[i + 2])
+        out["release_period_us"] = int(w[w.index("period") + 1])
     except (ValueError, IndexError):  # a line cut short when QEMU was stopped
         return None
     return out
