@@ -93,14 +93,26 @@ def test_the_image_closes_the_loop_as_the_host_node_does(tmp_path, preset, name,
     assert 0 < timing["stack_used_bytes"] < 0.75 * timing["stack_size_bytes"]
 
 
+# The experiments each PIL preset runs closed loop: all seven on the first (the Cortex-M4); on
+# the others one per law and shape (conventional, first approach, second approach at a singular
+# point, three joints in polar coordinates). A 2-s experiment is 14-20 s of QEMU, bound by its
+# emulated UART (docs/link.md). The control step of both cores is checked bit for bit against
+# the host build on every scenario's and shape's step cases by the target tests (ctest:
+# target.<preset>.step.bit_exact), and the images of both cores close the loop as the host node
+# does in test_the_image_closes_the_loop_as_the_host_node_does.
+PIL_EXPERIMENTS = {hil.PIL_PRESETS[0]: tuple(scenarios.SCENARIOS),
+                   **{p: ("fig5", "fig6", "fig9", "fig12") for p in hil.PIL_PRESETS[1:]}}
+
+
 @needs_netns
 @pytest.mark.parametrize("preset", hil.PIL_PRESETS)
 def test_every_experiment_on_the_image_meets_its_criteria_and_is_the_hil_run_byte_for_byte(tmp_path, preset):
-    """The paper's seven experiments over their 2-s criteria windows: controlled by the image,
-    each meets its scenario's criteria, and its trajectory.csv is the lockstep HIL run's (the
-    fixed-point host node) byte for byte: the whole loop is bit-exact between target and host."""
+    """The paper's experiments (PIL_EXPERIMENTS) over their 2-s criteria windows: controlled by
+    the image, each meets its scenario's criteria, and its trajectory.csv is the lockstep HIL
+    run's (the fixed-point host node) byte for byte: the whole loop is bit-exact between target
+    and host."""
     from mpic_ref import engines, runio
-    names = list(scenarios.SCENARIOS)
+    names = list(PIL_EXPERIMENTS[preset])
     s = engines.Settings(rate_hz=1000.0, duration_s=2.0, preset=preset, jobs=1)
     pil = engines.run_scenarios("pil", names, s, {n: tmp_path / "pil" / n for n in names}, compared=False)
     s_host = dataclasses.replace(s, transport="inproc")
