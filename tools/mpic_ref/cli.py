@@ -252,9 +252,15 @@ def cmd_accuracy(a) -> int:
         firmware.load_library()
     except firmware.FirmwareLibraryError as exc:
         return _error(str(exc))
+    if a.closed_loop and a.arms is None:
+        return _error("--closed-loop needs --arms N")
     if a.arms is not None:
         if a.scenario or a.config:
             return _error("--arms excludes --scenario and --config")
+        if a.closed_loop:
+            if a.states is not None:
+                return _error("--closed-loop runs each configuration closed loop: no --states")
+            return _envelope_closed_loop(a)
         return _envelope_accuracy(a)
     a.states = accuracy.DEFAULT_STATES if a.states is None else a.states
     for path in a.config or []:
@@ -355,6 +361,55 @@ def _envelope_accuracy(a) -> int:
     return 0 if ok else 1
 
 
+def _envelope_closed_loop(a) -> int:
+    from . import envelope_loop as el
+    print(f"accuracy --closed-loop: {a.arms} random configurations of the envelope (seed {a.seed}), "
+          f"each {a.duration:g} s from rest under step forces of up to +-{el.STEP_FORCE:g} N (N m), "
+          f"host-in-the-loop lockstep (memq://) with the firmware's {' and '.join(el.BUILDS)} builds, "
+          f"{a.jobs} processes ...", flush=True)
+    out = el.sweep(a.arms, a.seed, a.duration, a.jobs, progress=envelope.progress_line)
+    sm = out["summary"]
+    rows = [[b, sm["cases"], sm[b]["rejected"], sm[b]["stopped"], sm[b]["bounded"],
+             sm[b]["criteria_passed"], sm[b]["with_saturated_steps"]] for b in el.BUILDS]
+    print(report.table(rows, ["build", "configurations", "rejected", "stopped", "bounded",
+                              "meet the criteria", "with saturated steps"]))
+    print("stopped: the loop stopped answering (it rejects states beyond its ranges or "
+          "implausible ones: the arm diverged); the criteria: every controlled point within "
+          f"{metrics.REL_ERR_LIMIT:g} of its target impedance's peak response (metrics.generic_criteria).")
+    good = [r for r in out["cases"] if r["double"].get("criteria_passed")]
+    print(f"\nwhere the double build meets the criteria ({sm['double_meets_criteria']} configurations): "
+          f"the fixed build meets them in {sm['fixed_meets_them_too']}, within {metrics.AGREEMENT_LIMIT:g} "
+          f"of the double run's excursion in {sm['fixed_within_agreement']}")
+    if good:
+        grows = [[r["case"], r["joints"], r["virtual"], r["law"], r["rate_hz"],
+                  f"{r['double']['worst_error_over_peak']:.2e}",
+                  "rejected" if r["fixed"].get("rejected") else
+                  ("stopped" if "error" in r["fixed"] else
+                   ("meets" if r["fixed"].get("criteria_passed") else "fails")),
+                  f"{r['fixed_vs_double_over_peak']:.2e}" if math.isfinite(r["fixed_vs_double_over_peak"]) else "-",
+                  el.rejection_parameter(r["fixed"]["error"]) if r["fixed"].get("rejected") else ""]
+                 for r in good]
+        print(report.table(grows, ["case", "N", "NV", "law", "rate [Hz]", "double error/peak",
+                                   "fixed", "fixed vs double / peak", "fixed rejected by"]))
+    if sm["fixed_rejections_by_parameter"]:
+        print("fixed: rejections by the parameter outside its format (the first found): " +
+              ", ".join(f"{name} {n}" for name, n in sorted(sm["fixed_rejections_by_parameter"].items(),
+                                                               key=lambda kv: -kv[1])))
+    # The acceptance is shown only where there is something to show: a sweep in which the double
+    # build meets the criteria nowhere does not pass.
+    ok = not sm["acceptance_failures"] and sm["double_meets_criteria"] > 0
+    verdict = ("acceptance PASS" if ok else "acceptance FAIL" if sm["acceptance_failures"]
+               else "acceptance NOT SHOWN (the double build meets the criteria in none)")
+    print(f"\n{verdict} (wherever the double build meets the criteria, the fixed build meets them "
+          f"and agrees with it); {out['wall_time_s']:.0f} s")
+    if a.out:
+        path = Path(a.out)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(_json(out), indent=2) + "\n")
+        print(f"wrote {path}")
+    return 0 if ok else 1
+
+
 def _json(x):
     """JSON-ready: arrays to lists, +-inf SNR to the strings "inf" / "-inf", NaN to null."""
     if isinstance(x, dict):
@@ -440,7 +495,16 @@ per build the minimum, 5th percentile and median of the per-configuration SNR (f
 float against the double build, fixed and double against the reference), the configurations
 below each bar, those with a SATURATED state and those a build rejected, and the worst
 configurations; a progress line on stderr while it runs.
-Exit status: 0 all bars pass, 1 a bar fails, 2 bad arguments or no firmware library."""
+
+--arms N --closed-loop [--duration S]: each configuration closed loop instead, from rest at
+its hold pose under step forces on every task axis, --duration S (default 2) through the
+host-in-the-loop run (the C++ plant and the firmware node, lockstep over memq://) with the
+double and the fixed builds (tools/mpic_ref/envelope_loop.py). Printed: per build the
+configurations rejected, stopped (the arm diverged and the loop rejects its states), bounded
+and meeting the target criteria; and where the double build meets them, whether the fixed
+build meets them too and follows the double run within 0.1 % of its excursion.
+Exit status: 0 all bars pass (--closed-loop: the acceptance holds, shown on at least one
+configuration), 1 a bar fails, 2 bad arguments or no firmware library."""
 
 
 DEMO_PIL_PRESET = "cortex-m4"
@@ -621,6 +685,11 @@ def build_parser() -> argparse.ArgumentParser:
                     help="N random configurations of the envelope instead of the scenarios")
     ac.add_argument("--seed", type=int, default=accuracy.DEFAULT_SEED, metavar="S",
                     help="random seed of the perturbations (default %(default)d)")
+    ac.add_argument("--closed-loop", action="store_true",
+                    help="with --arms: run each configuration closed loop through the host-in-the-loop "
+                         "run (double and fixed builds) instead of evaluating it at states")
+    ac.add_argument("--duration", type=_positive(float), default=2.0, metavar="S",
+                    help="with --closed-loop: simulated time of each run [s] (default %(default)g)")
     ac.add_argument("--out", default=None, metavar="FILE.json", help="also write the numbers here")
     ac.add_argument("--jobs", type=_positive(int), default=os.cpu_count() or 1,
                     help="parallel processes, one scenario each (default: the number of CPUs)")
