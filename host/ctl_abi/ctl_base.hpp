@@ -1,8 +1,8 @@
 // The C ABI's controllers behind one run-time interface (mpic_ctl.h's handle holds one):
 // ControllerBase, the shapes built per scalar (every controller shape for fixed, float and
 // double), and the factory make_controller<Scalar, N, NV>(), declared here and explicitly
-// instantiated per scalar in ctl_fixed.cpp, ctl_float.cpp and ctl_double.cpp (one
-// translation unit each, compiled in parallel; ctl_impl.hpp defines it). mpic_ctl.cpp picks
+// instantiated per scalar and joint count in the build tree's ctl_SCALAR_nN.cpp (generated
+// from ctl_instances.cpp.in, compiled in parallel; ctl_impl.hpp defines it). mpic_ctl.cpp picks
 // the instantiation through mpic::host::dispatch (host/shapes/mpic/host/shapes.hpp).
 #pragma once
 

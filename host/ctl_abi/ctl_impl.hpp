@@ -1,8 +1,8 @@
 // The C ABI's controller of one (Scalar, N, NV): ControllerImpl converts mpic_ctl.h's doubles
 // to and from the controller's scalar around mpic::control::Controller, and
 // make_controller<Scalar, N, NV>() (declared in ctl_base.hpp) makes one. Included only by the
-// translation units that instantiate it (ctl_fixed.cpp, ctl_float.cpp, ctl_double.cpp:
-// MPIC_CTL_ABI_INSTANTIATE_JOINTS below).
+// translation units that instantiate it (ctl_SCALAR_nN.cpp, generated from
+// ctl_instances.cpp.in: MPIC_CTL_ABI_INSTANTIATE_JOINTS below).
 #pragma once
 
 #include <cstdint>

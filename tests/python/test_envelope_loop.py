@@ -29,9 +29,12 @@ def test_the_closed_loop_scenario_is_the_cases_configuration_with_step_forces(i)
         assert np.array_equal(cfg.W, case.cfg.W)
     forces = np.array(sc.F_e + sc.F_v)
     assert forces.size == case.cfg.end_effector.point.dim + sum(v.point.dim for v in case.cfg.virtual_points)
-    assert np.all(np.abs(forces) <= el.STEP_FORCE) and np.any(forces != 0)
+    assert np.all(np.abs(forces) <= el.STEP_FORCE)
+    polar = case.cfg.end_effector.point.coords != "cartesian"
+    assert (not any(sc.F_e)) if polar else all(sc.F_e)
     assert el.scenario(case, seed=0) == sc  # reproducible
-    assert el.scenario(case, seed=1).F_e != sc.F_e
+    if np.any(forces):  # another seed, other forces
+        assert el.scenario(case, seed=1).F_e + el.scenario(case, seed=1).F_v != sc.F_e + sc.F_v
 
 
 def test_a_random_arm_through_the_double_node_follows_the_reference_closed_loop(tmp_path):
@@ -57,7 +60,8 @@ def _result(case, double, fixed, agreement):
 def test_the_summary_counts_each_outcome_and_names_the_cases_that_fail_the_acceptance():
     met = {"rejected": False, "bounded": True, "criteria_passed": True, "saturated_steps": 0}
     missed = {"rejected": False, "bounded": True, "criteria_passed": False, "saturated_steps": 4}
-    stopped = {"rejected": False, "error": "mpic_plant: no torque_command_t answering state seq 3"}
+    stopped = {"rejected": False, "error": "mpic_plant: no torque_command_t answering state seq 3",
+               "stop_rules": {"range": 1}}
     rejected = {"rejected": True, "error": "mpic_plant: the firmware rejected configuration seq 1: error 8 "
                 "(out_of_range): end-effector axis 1: target gain M_eff^-1 B_t [1/s] = 583 is outside "
                 "its number format's range +-512"}
@@ -65,8 +69,8 @@ def test_the_summary_counts_each_outcome_and_names_the_cases_that_fail_the_accep
                _result(2, met, met, 0.2), _result(3, stopped, stopped, float("inf")),
                _result(4, missed, missed, 1e-6)]
     s = el.summarise(results)
-    assert s["double"] == {"rejected": 0, "stopped": 1, "bounded": 4, "criteria_passed": 3,
-                           "with_saturated_steps": 1}
+    assert s["double"] == {"rejected": 0, "stopped": 1, "stopped_by_rule": {"range": 1}, "bounded": 4,
+                           "criteria_passed": 3, "with_saturated_steps": 1}
     assert s["fixed"]["rejected"] == 1 and s["fixed"]["stopped"] == 1 and s["fixed"]["criteria_passed"] == 2
     assert s["double_meets_criteria"] == 3 and s["fixed_meets_them_too"] == 2
     assert s["fixed_within_agreement"] == 1

@@ -373,8 +373,13 @@ def _envelope_closed_loop(a) -> int:
              sm[b]["criteria_passed"], sm[b]["with_saturated_steps"]] for b in el.BUILDS]
     print(report.table(rows, ["build", "configurations", "rejected", "stopped", "bounded",
                               "meet the criteria", "with saturated steps"]))
-    print("stopped: the loop stopped answering (it rejects states beyond its ranges or "
-          "implausible ones: the arm diverged); the criteria: every controlled point within "
+    for b in el.BUILDS:
+        if sm[b]["stopped_by_rule"]:
+            print(f"{b}: stopped by the loop's state rule (runs): " +
+                  ", ".join(f"{k} {v}" for k, v in sorted(sm[b]["stopped_by_rule"].items())))
+    print("stopped: the loop rejected a state (range: beyond the ranges it accepts, |qd| <= 100 "
+          "rad/s among them, i.e. the arm diverged; implausible: a jump its plausibility rule "
+          "refuses) and answered none; the criteria: every controlled point within "
           f"{metrics.REL_ERR_LIMIT:g} of its target impedance's peak response (metrics.generic_criteria).")
     good = [r for r in out["cases"] if r["double"].get("criteria_passed")]
     print(f"\nwhere the double build meets the criteria ({sm['double_meets_criteria']} configurations): "

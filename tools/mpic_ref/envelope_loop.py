@@ -9,7 +9,8 @@ Per case (docs/envelope.md, "Closed loop"):
   * the scenario: envelope.random_case(default_rng([seed, i]))'s arm, task points, targets,
     weight, d and rate, started at rest at q0 (where its targets hold the pose), with a step
     force from t = 0 on every task axis, uniform in +-STEP_FORCE (N, N m; drawn by
-    default_rng([seed, i, STEP_STREAM])); substeps SUBSTEPS;
+    default_rng([seed, i, STEP_STREAM])), but none on a polar end-effector (the plants apply
+    world-axis forces); substeps SUBSTEPS;
   * per build (double, fixed): the run, or why there is none (the configuration rejected, or
     the run stopped: the loop rejects states beyond its ranges once the arm diverges);
     bounded (metrics.bounded); the target criteria of a scenario file
@@ -33,9 +34,12 @@ from pathlib import Path
 
 import numpy as np
 
-from . import envelope, hil, metrics
+from . import envelope, hil, metrics, tasks
 
 BUILDS = ("double", "fixed")
+# The loop's state-rejection counters (telemetry_t): why a run stopped (docs/hil.md).
+REJECTION_COUNTERS = ("rejected_decode", "rejected_size", "rejected_not_finite", "rejected_range",
+                      "rejected_seq", "rejected_implausible")
 STEP_FORCE = 2.0  # each task axis's step force [N | N m], uniform in +-STEP_FORCE
 STEP_STREAM = 1  # the step forces' random stream: default_rng([seed, i, STEP_STREAM])
 SUBSTEPS = 2  # plant RK4 sub-steps per control period
@@ -50,6 +54,9 @@ def scenario(case: envelope.Case, seed: int):
     rng = np.random.default_rng([seed, case.index, STEP_STREAM])
     F_e = tuple(float(x) for x in rng.uniform(-STEP_FORCE, STEP_FORCE, len(sc.F_e)))
     F_v = tuple(float(x) for x in rng.uniform(-STEP_FORCE, STEP_FORCE, len(sc.F_v)))
+    if sc.end_effector.point.coords != tasks.CARTESIAN:
+        # The plants apply forces in world axes: a polar end-effector gets none.
+        F_e = (0.0,) * len(F_e)
     return dataclasses.replace(sc, F_e=F_e, F_v=F_v, W=cfg.W)
 
 
@@ -65,14 +72,18 @@ def build_run(sc, rate_hz: float, duration_s: float, scalar: str, work: Path) ->
         text = str(exc)
         out["error"] = text.strip().splitlines()[-1] if text.strip() else "failed"
         out["rejected"] = "rejected configuration" in text or "rejected the configuration" in text
+        # Why the loop stopped answering: its state-rejection counters in the last telemetry.
+        log = work / "run.lcmlog"
+        tel = hil.last_telemetry(log) if log.is_file() else None
+        out["stop_rules"] = {k[len("rejected_"):]: int(tel[k]) for k in REJECTION_COUNTERS
+                             if tel and int(tel.get(k, 0) or 0) > 0}
         return out
     tel = info.get("telemetry") or {}
     out.update(run=run, rejected=False, bounded=bool(metrics.bounded(run).passed),
                diverged=bool(run.diverged),
                safe_mode_trips=int(tel.get("saturation_trips", 0) or 0) + int(tel.get("timeouts", 0) or 0),
                saturated_steps=int(tel.get("saturated_steps", 0) or 0),
-               rejected_states=sum(int(tel.get(k, 0) or 0) for k in
-                                   ("rejected_range", "rejected_implausible", "rejected_not_finite")))
+               rejected_states=sum(int(tel.get(k, 0) or 0) for k in REJECTION_COUNTERS))
     crits = metrics.generic_criteria(run, metrics.axis_errors(run))
     out["criteria_passed"] = bool(out["bounded"] and all(c.passed for c in crits))
     out["worst_error_over_peak"] = max((float(c.value) for c in crits if math.isfinite(c.value)),
@@ -128,6 +139,8 @@ def summarise(results: list[dict]) -> dict:
         rs = [r[b] for r in results]
         s[b] = {"rejected": sum(1 for r in rs if r.get("rejected")),
                 "stopped": sum(1 for r in rs if "error" in r and not r.get("rejected")),
+                "stopped_by_rule": dict(Counter(rule for r in rs if "error" in r and not r.get("rejected")
+                                                for rule in r.get("stop_rules", {}))),
                 "bounded": sum(1 for r in rs if r.get("bounded")),
                 "criteria_passed": sum(1 for r in rs if r.get("criteria_passed")),
                 "with_saturated_steps": sum(1 for r in rs if r.get("saturated_steps", 0) > 0)}
