@@ -76,3 +76,14 @@ def test_the_summary_counts_each_outcome_and_names_the_cases_that_fail_the_accep
     assert s["fixed_within_agreement"] == 1
     assert s["acceptance_failures"] == [1, 2]
     assert s["fixed_rejections_by_parameter"] == {"target gain M_eff^-1 B_t [1/s]": 1}
+
+
+def test_an_arm_that_diverges_stops_the_loop_by_its_range_rule(tmp_path):
+    """Case 68 of seed 0 (a conventional 100-Hz arm whose dissipation d dt is 80 times the
+    smallest eigenvalue of its M, docs/envelope.md): the double build's first command throws the
+    arm beyond the loop's joint-rate range; the loop answers no further state, and the run says
+    which rule."""
+    case = _case(68)
+    r = el.build_run(el.scenario(case, seed=0), case.rate_hz, 0.5, "double", tmp_path / "double")
+    assert not r["rejected"] and "error" in r, r
+    assert r["stop_rules"].get("range", 0) >= 1, r

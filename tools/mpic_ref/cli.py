@@ -375,11 +375,12 @@ def _envelope_closed_loop(a) -> int:
                               "meet the criteria", "with saturated steps"]))
     for b in el.BUILDS:
         if sm[b]["stopped_by_rule"]:
-            print(f"{b}: stopped by the loop's state rule (runs): " +
+            print(f"{b}: why the runs stopped (runs): " +
                   ", ".join(f"{k} {v}" for k, v in sorted(sm[b]["stopped_by_rule"].items())))
     print("stopped: the loop rejected a state (range: beyond the ranges it accepts, |qd| <= 100 "
           "rad/s among them, i.e. the arm diverged; implausible: a jump its plausibility rule "
-          "refuses) and answered none; the criteria: every controlled point within "
+          "refuses) and answered none, or the plant refused a command (bad_command: beyond its "
+          "drives' torque bound, 1e4 N m); the criteria: every controlled point within "
           f"{metrics.REL_ERR_LIMIT:g} of its target impedance's peak response (metrics.generic_criteria).")
     good = [r for r in out["cases"] if r["double"].get("criteria_passed")]
     print(f"\nwhere the double build meets the criteria ({sm['double_meets_criteria']} configurations): "

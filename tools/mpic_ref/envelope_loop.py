@@ -77,6 +77,10 @@ def build_run(sc, rate_hz: float, duration_s: float, scalar: str, work: Path) ->
         tel = hil.last_telemetry(log) if log.is_file() else None
         out["stop_rules"] = {k[len("rejected_"):]: int(tel[k]) for k in REJECTION_COUNTERS
                              if tel and int(tel.get(k, 0) or 0) > 0}
+        # The plant's own refusal: a command beyond its drives' torque bound (host_sim/plant).
+        bad = re.search(r"\((?:\w+; )?(\d+) bad commands in the meantime\)", text)
+        if bad and int(bad.group(1)) > 0:
+            out["stop_rules"]["bad_command"] = int(bad.group(1))
         return out
     tel = info.get("telemetry") or {}
     out.update(run=run, rejected=False, bounded=bool(metrics.bounded(run).passed),
