@@ -94,7 +94,7 @@ mpic_host_test(test_binary64 PREFIX "fixed." SOURCES test_binary64.cpp)
 mpic_host_test(test_text PREFIX "text." SOURCES test_text.cpp)
 
 # Linear-algebra kernels (mpic/linalg/) in the float, double and fixed-point builds.
-mpic_host_test(test_linalg PREFIX "linalg." SOURCES test_linalg.cpp
+mpic_host_test(test_linalg PREFIX "linalg." SOURCES test_linalg.cpp test_linalg_properties.cpp
   GOLDEN linalg.txt DEFINE MPIC_GOLDEN_LINALG_TXT GENERATOR gen_golden_linalg.py
   DEPENDS "${MPIC_REF}/arm.py" "${MPIC_REF}/scenarios.py")
 
