@@ -44,8 +44,10 @@ function(mpic_host_test name)
       DEPENDS "${script}" ${ARG_DEPENDS}
       COMMENT "Generating golden vectors ${ARG_GOLDEN} from the float64 reference"
       VERBATIM)
+    # The executable's link step waits for the golden file (LINK_DEPENDS), its compiles do not
+    # (add_dependencies would hold every object of the target until the file is generated).
     add_custom_target(golden_${name} DEPENDS "${out}")
-    add_dependencies(${name} golden_${name})
+    set_property(TARGET ${name} APPEND PROPERTY LINK_DEPENDS "${out}")
     target_compile_definitions(${name} PRIVATE "${ARG_DEFINE}=\"${out}\"")
   endif()
   gtest_discover_tests(${name} TEST_PREFIX "${ARG_PREFIX}" DISCOVERY_MODE PRE_TEST)

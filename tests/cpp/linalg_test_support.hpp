@@ -27,7 +27,6 @@
 
 namespace mpic_linalg_test {
 
-
 namespace la = mpic::linalg;
 namespace fx = mpic::fx;
 

@@ -94,14 +94,14 @@ def test_the_image_closes_the_loop_as_the_host_node_does(tmp_path, preset, name,
 
 
 # The experiments each PIL preset runs closed loop: all seven on the first (the Cortex-M4); on
-# the others one per law and shape (conventional, first approach, second approach at a singular
-# point, three joints in polar coordinates). A 2-s experiment is 14-20 s of QEMU, bound by its
-# emulated UART (docs/link.md). The control step of both cores is checked bit for bit against
-# the host build on every scenario's and shape's step cases by the target tests (ctest:
-# target.<preset>.step.bit_exact), and the images of both cores close the loop as the host node
-# does in test_the_image_closes_the_loop_as_the_host_node_does.
+# the others one per law (conventional, first approach, second approach at a singular point).
+# A 2-s experiment is 14-27 s of QEMU, bound by its emulated UART (docs/link.md). The control
+# step of both cores is checked bit for bit against the host build on every scenario's and
+# shape's step cases by the target tests (ctest: target.<preset>.step.bit_exact), and the images
+# of both cores close the loop as the host node does, fig12's three joints in polar coordinates
+# included, in test_the_image_closes_the_loop_as_the_host_node_does.
 PIL_EXPERIMENTS = {hil.PIL_PRESETS[0]: tuple(scenarios.SCENARIOS),
-                   **{p: ("fig5", "fig6", "fig9", "fig12") for p in hil.PIL_PRESETS[1:]}}
+                   **{p: ("fig5", "fig6", "fig9") for p in hil.PIL_PRESETS[1:]}}
 
 
 @needs_netns
