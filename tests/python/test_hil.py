@@ -269,9 +269,13 @@ def test_a_killed_plant_is_restarted_and_the_firmware_recovers_by_its_configurat
     times out into safe mode; the new plant's configuration drops the sample gate's
     baselines, its first state is answered in safe mode, it sends one re-arm, and the run goes
     on configured, outside safe mode, every state answered from the re-arm on (the real-time
-    schedule's misses aside), the arm bounded. The outcome is asserted, not its timing."""
+    schedule's misses aside), the arm bounded. The outcome is asserted, not its timing: the
+    state timeout is 50 periods (the 0.2 s without a plant still exceeds it), not the default 3,
+    which a scheduling delay on a loaded 2-core VM exceeds now and then (the firmware then
+    latched safe mode by timeout again near the run's end, once in a fresh clone's run)."""
     run, info = hil.run_hil(scenarios.get("fig12"), 1000.0, 1.0, 2, tmp_path, mode="triggered",
-                            transport="netns", rt_priority=10, plant_restart=(0.4, 0.6))
+                            transport="netns", rt_priority=10, plant_restart=(0.4, 0.6),
+                            timeout_periods=50)
     cols = hil.read_plant_csv(tmp_path / "hil" / "plant.csv", 3)
     assert info["plant"]["exit_code"] == 0
     assert info["plant"]["rearms_sent"] == 1
