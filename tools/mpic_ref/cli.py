@@ -302,12 +302,9 @@ def cmd_accuracy(a) -> int:
     print(f"\n{'all bars PASS' if ok else 'some bars FAIL'} (goal: {goals}); "
           f"{time.perf_counter() - t0:.0f} s")
     if a.out:
-        out = Path(a.out)
         doc = {"states_per_scenario": a.states, "seed": a.seed, "bars_db": accuracy.BARS_DB,
                "goals_db": accuracy.GOALS_DB, "passed": ok, "scenarios": results}
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps(_json(doc), indent=2) + "\n")
-        print(f"wrote {out}")
+        _write_json(a.out, doc)
     return 0 if ok else 1
 
 
@@ -354,10 +351,7 @@ def _envelope_accuracy(a) -> int:
     print(f"\n{'all bars PASS' if ok else 'some bars FAIL'} (goal: fixed median "
           f"{envelope.GOALS_DB['fixed']:g} dB); {out['wall_time_s']:.0f} s")
     if a.out:
-        path = Path(a.out)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(_json(out), indent=2) + "\n")
-        print(f"wrote {path}")
+        _write_json(a.out, out)
     return 0 if ok else 1
 
 
@@ -409,11 +403,16 @@ def _envelope_closed_loop(a) -> int:
     print(f"\n{verdict} (wherever the double build meets the criteria, the fixed build meets them "
           f"and agrees with it); {out['wall_time_s']:.0f} s")
     if a.out:
-        path = Path(a.out)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(_json(out), indent=2) + "\n")
-        print(f"wrote {path}")
+        _write_json(a.out, out)
     return 0 if ok else 1
+
+
+def _write_json(path, doc) -> None:
+    """--out: doc as JSON (_json) at path, its directory made if needed."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(_json(doc), indent=2) + "\n")
+    print(f"wrote {path}")
 
 
 def _json(x):
