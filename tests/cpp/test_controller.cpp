@@ -223,6 +223,10 @@ TEST(ControllerConfig, OutsideTheEnvelopeIsRejectedNamingTheParameterValueAndLim
       {"friction", [](Config& c) { c.friction_Nms[2] = 6.0; }, EnvelopeParam::kFriction, 3, -1, 0, 6.0, 5.0, true},
       {"gravity", [](Config& c) { c.gravity_mps2 = 10.0; }, EnvelopeParam::kGravity, 0, -1, 0, 10.0, 9.81, true},
       {"d", [](Config& c) { c.d_Nms = 11.0; }, EnvelopeParam::kDissipation, 0, -1, 0, 11.0, 10.0, true},
+      // d dt above 2 min_k I_k / 4: the explicit dissipation unstable (1e-4 kg m^2 at 1 kHz:
+      // d at most 0.05 N m s/rad; fig7's d is 10).
+      {"d beyond its stable limit", [](Config& c) { c.inertia_kgm2[4] = 1e-4; },
+       EnvelopeParam::kDissipationRate, 0, -1, 0, 10.0, 2.0 * 0.25 * 1e-4 * 1000.0, true},
       {"slow rate", [](Config& c) { c.rate_hz = 50.0; }, EnvelopeParam::kRate, 0, -1, 0, 50.0, 100.0, false},
       {"fast rate", [](Config& c) { c.rate_hz = 20000.0; }, EnvelopeParam::kRate, 0, -1, 0, 20000.0, 10000.0, true},
       {"light target", [](Config& c) { c.end_effector.M[1][1] = 0.005; },
@@ -260,6 +264,7 @@ TEST(ControllerConfig, OutsideTheEnvelopeIsRejectedNamingTheParameterValueAndLim
   edge.inertia_kgm2[1] = 1e-5;
   edge.gravity_mps2 = 9.81;
   edge.rate_hz = 10000.0;
+  edge.d_Nms = control::envelope::kDissipationStepMax * control::envelope::kInertiaBoundFrac * 1e-5 * 10000.0;
   edge.end_effector.K[0][0] = 20000.0;
   control::Controller<double, kN, 1> ctl;
   EXPECT_EQ(ctl.configure(edge), ConfigError::kOk);

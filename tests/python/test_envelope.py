@@ -188,6 +188,8 @@ def test_the_limits_are_the_firmwares():
     assert cxx["kTargetViscosityMax"] == envelope.TARGET_B[1]
     assert cxx["kTargetStiffnessMax"] == envelope.TARGET_K[1]
     assert cxx["kDissipationMaxNms"] == envelope.D_NMS[1]
+    assert cxx["kDissipationStepMax"] == envelope.DISSIPATION_STEP_MAX
+    assert cxx["kInertiaBoundFrac"] == envelope.INERTIA_BOUND_FRAC
     assert envelope.LENGTH_M[1] / envelope.LENGTH_M[0] == envelope.LENGTH_RATIO
 
 
@@ -205,6 +207,29 @@ def test_a_configuration_outside_the_envelope_is_rejected_naming_the_parameter()
         assert "outside_envelope (code 13): link 3: link mass [kg] = 25 is above the envelope's 20" in str(exc.value)
     with pytest.raises(ValueError, match=r"control rate \[Hz\] = 20000 is above the envelope's 10000"):
         firmware.FirmwareController(sc, 20000.0, "double")
+
+
+def test_a_dissipation_beyond_its_stable_limit_for_the_arm_and_rate_is_rejected():
+    """d of (51)/(52) at most min_k I_k / (2 dt) (envelope.dissipation_max_Nms, the firmware's
+    check): fig7's arm with one light link at 1 kHz takes d at that limit and rejects d above it
+    in every build, naming the limit; the draw keeps every case's d within it."""
+    import dataclasses
+    from mpic_ref import scenarios
+    from mpic_ref.arm import Arm, TABLE_I_LINK
+    sc = scenarios.get("fig7")
+    light = dataclasses.replace(TABLE_I_LINK, inertia_kgm2=1e-4)
+    arm = Arm(links=(TABLE_I_LINK,) * 4 + (light, TABLE_I_LINK))
+    d_max = envelope.dissipation_max_Nms(arm, 1000.0)
+    assert d_max == pytest.approx(0.05, rel=1e-12)
+    for scalar in ("float", "double"):
+        with firmware.FirmwareController(dataclasses.replace(sc, arm=arm, d_Nms=d_max), 1000.0, scalar):
+            pass
+        with pytest.raises(ValueError) as exc:
+            firmware.FirmwareController(dataclasses.replace(sc, arm=arm, d_Nms=1.0), 1000.0, scalar)
+        assert ("outside_envelope (code 13): dissipation gain d [N m s/rad] (at most min_k I_k / (2 dt) "
+                "for this arm and rate) = 1 is above the envelope's 0.05") in str(exc.value)
+    for case in envelope.cases(60, states=1):
+        assert case.cfg.d_Nms <= envelope.dissipation_max_Nms(case.scenario.arm, case.rate_hz)
 
 
 def test_a_range_rejection_names_the_compiled_parameter_and_the_sweep_counts_them():

@@ -166,10 +166,14 @@ def test_rejected_configuration_is_reported(tmp_path, transport):
     assert not (tmp_path / "trajectory.csv").exists()
 
 
+LIGHT_OUTER_LINKS_D_NMS = 0.5
+
+
 def _light_outer_links():
     """fig7's layout on an arm with lighter, shorter outer links (masses 2.5 .. 0.4 kg,
-    inertias 0.03 .. 0.002 kg m^2): inside the envelope, and the fixed-point step saturates
-    from the first state."""
+    inertias 0.03 .. 0.002 kg m^2) and d = 0.5 N m s/rad (half the stable limit of its explicit
+    dissipation at 1 kHz, min_k I_k / (2 dt) = 1: docs/envelope.md): inside the envelope, and
+    the fixed-point step saturates from the first state."""
     from mpic_ref.arm import Arm, Link
     sc = scenarios.get("fig7")
     L = np.linspace(0.4, 0.25, 6)
@@ -178,7 +182,8 @@ def _light_outer_links():
     ee = dataclasses.replace(sc.end_effector, point=dataclasses.replace(sc.end_effector.point, s_m=float(L[-1])))
     vp = sc.virtual_points[0]
     vp = dataclasses.replace(vp, point=dataclasses.replace(vp.point, s_m=float(L[2] / 2)))
-    return dataclasses.replace(sc, name="light-outer-links", arm=arm, end_effector=ee, virtual_points=(vp,))
+    return dataclasses.replace(sc, name="light-outer-links", arm=arm, end_effector=ee, virtual_points=(vp,),
+                               d_Nms=LIGHT_OUTER_LINKS_D_NMS)
 
 
 @pytest.mark.parametrize("transport", TRANSPORTS)

@@ -358,7 +358,9 @@ def _envelope_accuracy(a) -> int:
 def _envelope_closed_loop(a) -> int:
     from . import envelope_loop as el
     print(f"accuracy --closed-loop: {a.arms} random configurations of the envelope (seed {a.seed}), "
-          f"each {a.duration:g} s from rest under step forces of up to +-{el.STEP_FORCE:g} N (N m), "
+          f"each {a.duration:g} s from rest under step forces of up to +-{el.STEP_FORCE:g} N (N m) "
+          f"(a static target deflection F/K of at most {el.DEFLECTION_REACH:.0%} of the reach, "
+          f"{el.DEFLECTION_RAD:g} rad; none on an axis without stiffness), "
           f"host-in-the-loop lockstep (memq://) with the firmware's {' and '.join(el.BUILDS)} builds, "
           f"{a.jobs} processes ...", flush=True)
     out = el.sweep(a.arms, a.seed, a.duration, a.jobs, progress=envelope.progress_line)

@@ -29,7 +29,9 @@ with probability CORNER_P):
     [0.1, 2000], K 0 (ZERO_P) or in [1, 20000] (N, m, rad units); a virtual end-point axis free
     (M = B = K = 0) with FREE_P, except for the first approach (which needs M, B, K positive
     definite: B and K are then never 0); W the identity or (half) diagonal in [0.2, 5];
-    d of (51)/(52) in [0.01, 10] N m s/rad; rate in [100, 10000] Hz;
+    rate in [100, 10000] Hz; d of (51)/(52) in [0.01, d_max] N m s/rad with d_max =
+    dissipation_max_Nms(arm, rate) = min(10, min_k I_k rate / 2), the explicit dissipation's
+    stable limit ([d_max / 1000, d_max] where d_max < 0.01);
   * states: the start posture q0 uniform in [-pi, pi)^N (redrawn while a polar end-effector is
     within POLAR_MIN_R of its centre); per state q0 + U(-Q_SPREAD, Q_SPREAD) rad, qd uniform in
     +-QD_MAX_RADPS, every force axis uniform in +-F_MAX; the first CORNER_STATES states at the
@@ -66,6 +68,8 @@ TARGET_M_KGM2 = (1e-4, 2.0)
 TARGET_B = (0.1, 2000.0)
 TARGET_K = (1.0, 20000.0)
 D_NMS = (0.01, 10.0)
+DISSIPATION_STEP_MAX = 2.0  # d dt / lambda_min(M) of the explicit dissipation (51)/(52), at most
+INERTIA_BOUND_FRAC = 0.25   # lambda_min(M(q)) >= min_k I_k / 4 at every posture
 RATE_HZ = (100.0, 10000.0)
 WEIGHT = (0.2, 5.0)
 MAX_VIRTUAL = 2
@@ -88,6 +92,18 @@ DEFAULT_STATES = 100
 BUILDS = ("fixed", "float", "double")
 BARS_DB = {"fixed": 80.0, "float": 120.0}
 GOALS_DB = {"fixed": 100.0}
+
+
+D_DRAW_SPAN = 1000.0  # where d's stable limit is below D_NMS[0], d is drawn from limit / 1000
+
+
+def dissipation_max_Nms(arm: Arm, rate_hz: float) -> float:
+    """The largest d of (51)/(52) the envelope admits for the arm at the rate [N m s/rad]:
+    min(D_NMS[1], 2 lambda / dt) with lambda = min_k I_k / 4, a lower bound on the smallest
+    eigenvalue of M(q) at every posture (docs/envelope.md, "Closed loop"; the firmware's
+    envelope.hpp, in the same order of operations)."""
+    lam_rate = DISSIPATION_STEP_MAX * INERTIA_BOUND_FRAC * min(l.inertia_kgm2 for l in arm.links) * rate_hz
+    return min(D_NMS[1], lam_rate)
 
 
 def _log_uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
@@ -193,7 +209,8 @@ def random_case(rng: np.random.Generator, index: int = 0, states: int = DEFAULT_
     rows = ee_dim + sum(v.point.dim for v in vps)
     W = None if rng.uniform() < 0.5 else np.diag([_log_uniform(rng, *WEIGHT) for _ in range(rows)])
     rate = _ranged(rng, *RATE_HZ)
-    d = _ranged(rng, *D_NMS)
+    d_max = dissipation_max_Nms(arm, rate)
+    d = _ranged(rng, min(D_NMS[0], d_max / D_DRAW_SPAN), d_max)
     cfg = ctl.ControllerConfig(law=law, end_effector=ee, virtual_points=tuple(vps), d_Nms=d, W=W,
                                rate_hz=rate)
     sc = Scenario(name=f"envelope-{index}", title=f"envelope case {index}", law=law, arm=arm,

@@ -8,9 +8,15 @@ double and fixed builds (`./tools/mpic accuracy --arms N --closed-loop`).
 Per case (docs/envelope.md, "Closed loop"):
   * the scenario: envelope.random_case(default_rng([seed, i]))'s arm, task points, targets,
     weight, d and rate, started at rest at q0 (where its targets hold the pose), with a step
-    force from t = 0 on every task axis, uniform in +-STEP_FORCE (N, N m; drawn by
-    default_rng([seed, i, STEP_STREAM])), but none on a polar end-effector (the plants apply
-    world-axis forces); substeps SUBSTEPS;
+    force from t = 0 on every task axis, uniform in +-F_max (N, N m; drawn by
+    default_rng([seed, i, STEP_STREAM])), F_max = min(STEP_FORCE, DEFLECTION K) with the
+    axis's stiffness K and DEFLECTION the point's reach times DEFLECTION_REACH (linear axes)
+    or DEFLECTION_RAD (angular): the target's own static deflection F/K stays a small part of
+    the workspace, and an axis without stiffness, whose target drifts without bound under a
+    constant force, gets none; none on a polar end-effector either (the plants apply
+    world-axis forces); the plant's RK4 sub-steps (substeps()) enough for its joint friction:
+    a light link under viscous friction b is a stiff ODE, h b / lambda_min(M) at most
+    RK4_FRICTION_STEP per sub-step h (at least SUBSTEPS, at most SUBSTEPS_MAX);
   * per build (double, fixed): the run, or why there is none (the configuration rejected, or
     the run stopped: the loop rejects states beyond its ranges once the arm diverges);
     bounded (metrics.bounded); the target criteria of a scenario file
@@ -40,11 +46,34 @@ BUILDS = ("double", "fixed")
 # The loop's state-rejection counters (telemetry_t): why a run stopped (docs/hil.md).
 REJECTION_COUNTERS = ("rejected_decode", "rejected_size", "rejected_not_finite", "rejected_range",
                       "rejected_seq", "rejected_implausible")
-STEP_FORCE = 2.0  # each task axis's step force [N | N m], uniform in +-STEP_FORCE
+STEP_FORCE = 2.0  # the largest step force on a task axis [N | N m]
+DEFLECTION_REACH = 0.05  # the target's static deflection F/K on a linear axis, of the point's reach
+DEFLECTION_RAD = 0.05  # on an angular axis [rad]
 STEP_STREAM = 1  # the step forces' random stream: default_rng([seed, i, STEP_STREAM])
-SUBSTEPS = 2  # plant RK4 sub-steps per control period
+SUBSTEPS = 2  # plant RK4 sub-steps per control period, at least
+SUBSTEPS_MAX = 1000  # the plant's largest (host_sim/plant/run_spec.cpp)
+RK4_FRICTION_STEP = 1.0  # h b_k / lambda_min(M(q0)) per sub-step (RK4 is stable to 2.78 on the real axis)
 DEFAULT_DURATION_S = 2.0  # the paper's criteria window
 DEFAULT_ARMS = 20
+
+
+def step_force_max(arm, target) -> list[float]:
+    """Per task axis of a point target, the largest step force [N | N m] (module docstring):
+    min(STEP_FORCE, K * deflection), 0 where the axis has no stiffness."""
+    p = target.point
+    reach = sum(l.length_m for l in arm.links[: p.link - 1]) + p.s_m
+    K = np.diag(np.asarray(target.impedance.K, float))
+    return [min(STEP_FORCE, float(k) * (DEFLECTION_RAD if ax == "phi" else DEFLECTION_REACH * reach))
+            for ax, k in zip(p.axes, K)]
+
+
+def substeps(case: envelope.Case) -> int:
+    """The plant's RK4 sub-steps per control period for the case (module docstring)."""
+    arm = case.scenario.arm
+    b_max = max(arm.friction_Nms, default=0.0)
+    lam = float(np.linalg.eigvalsh(arm.mass_matrix(np.asarray(case.scenario.q0)))[0])
+    need = math.ceil(b_max / (case.rate_hz * lam * RK4_FRICTION_STEP)) if b_max > 0 else 0
+    return int(min(SUBSTEPS_MAX, max(SUBSTEPS, need)))
 
 
 def scenario(case: envelope.Case, seed: int):
@@ -52,21 +81,24 @@ def scenario(case: envelope.Case, seed: int):
     at rest at q0, with step forces on every task axis."""
     sc, cfg = case.scenario, case.cfg
     rng = np.random.default_rng([seed, case.index, STEP_STREAM])
-    F_e = tuple(float(x) for x in rng.uniform(-STEP_FORCE, STEP_FORCE, len(sc.F_e)))
-    F_v = tuple(float(x) for x in rng.uniform(-STEP_FORCE, STEP_FORCE, len(sc.F_v)))
+    F_e = tuple(float(u * f) for u, f in zip(rng.uniform(-1.0, 1.0, len(sc.F_e)),
+                                             step_force_max(sc.arm, cfg.end_effector)))
+    f_v = [f for vp in cfg.virtual_points for f in step_force_max(sc.arm, vp)]
+    F_v = tuple(float(u * f) for u, f in zip(rng.uniform(-1.0, 1.0, len(sc.F_v)), f_v))
     if sc.end_effector.point.coords != tasks.CARTESIAN:
         # The plants apply forces in world axes: a polar end-effector gets none.
         F_e = (0.0,) * len(F_e)
     return dataclasses.replace(sc, F_e=F_e, F_v=F_v, W=cfg.W)
 
 
-def build_run(sc, rate_hz: float, duration_s: float, scalar: str, work: Path) -> dict:
+def build_run(sc, rate_hz: float, duration_s: float, scalar: str, work: Path,
+              substeps: int = SUBSTEPS) -> dict:
     """One host-in-the-loop run of the scenario with a firmware build: what it showed (the
     module docstring's items; "error" the plant's last line if there is no run) and the
     sim.Run as "run"."""
     out: dict = {"scalar": scalar}
     try:
-        run, info = hil.run_hil(sc, rate_hz, duration_s, SUBSTEPS, work, transport="inproc",
+        run, info = hil.run_hil(sc, rate_hz, duration_s, substeps, work, transport="inproc",
                                 scalar=scalar)
     except hil.HilError as exc:
         text = str(exc)
@@ -102,10 +134,11 @@ def run_case(args) -> dict:
     sc = scenario(case, seed)
     out = case.describe()
     out["duration_s"] = duration_s
+    out["substeps"] = substeps(case)
     runs = {}
     with tempfile.TemporaryDirectory(prefix=f"mpic-envelope-loop-{i}-") as tmp:
         for b in BUILDS:
-            r = build_run(sc, case.rate_hz, duration_s, b, Path(tmp) / b)
+            r = build_run(sc, case.rate_hz, duration_s, b, Path(tmp) / b, out["substeps"])
             runs[b] = r.pop("run", None)
             out[b] = r
     d, f = runs.get("double"), runs.get("fixed")

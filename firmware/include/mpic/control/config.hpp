@@ -234,6 +234,7 @@ inline bool outside_envelope(const Config& c, int joints, int virtual_points, En
     return true;
   };
   double m_min = c.mass_kg[0], m_max = c.mass_kg[0];
+  double i_min = c.inertia_kgm2[0];
   for (int k = 0; k < joints; ++k) {
     const double l = c.length_m[k], m = c.mass_kg[k], i = c.inertia_kgm2[k];
     if (detail::outside(l, env::kLengthMinM, env::kLengthMaxM, v)) return at(EnvelopeParam::kLength, k + 1, -1, 0);
@@ -245,6 +246,7 @@ inline bool outside_envelope(const Config& c, int joints, int virtual_points, En
       return at(EnvelopeParam::kFriction, k + 1, -1, 0);
     m_min = std::fmin(m_min, m);
     m_max = std::fmax(m_max, m);
+    i_min = std::fmin(i_min, i);
   }
   // The ratio within rounding of its limit passes (m_min = m_max / 50 may divide to 50 + 1 ulp).
   const double ratio = m_max / m_min;
@@ -257,6 +259,9 @@ inline bool outside_envelope(const Config& c, int joints, int virtual_points, En
   if (detail::outside(c.gravity_mps2, 0.0, env::kGravityMaxMps2, v)) return at(EnvelopeParam::kGravity, 0, -1, 0);
   if (detail::outside(c.d_Nms, 0.0, env::kDissipationMaxNms, v)) return at(EnvelopeParam::kDissipation, 0, -1, 0);
   if (detail::outside(c.rate_hz, env::kRateMinHz, env::kRateMaxHz, v)) return at(EnvelopeParam::kRate, 0, -1, 0);
+  // The explicit dissipation's stability at this rate (envelope.hpp): d dt <= 2 min_k I_k / 4.
+  const double d_stable_Nms = env::kDissipationStepMax * env::kInertiaBoundFrac * i_min * c.rate_hz;
+  if (detail::outside(c.d_Nms, 0.0, d_stable_Nms, v)) return at(EnvelopeParam::kDissipationRate, 0, -1, 0);
   // Targets: a targeted axis has its inertia in the range of its kind (angular or linear);
   // a free axis (no M, B, K on it) has none.
   for (int j = 0; j <= virtual_points; ++j) {

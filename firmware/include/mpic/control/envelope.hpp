@@ -32,6 +32,12 @@ inline constexpr double kTargetInertiaMaxKgm2 = 2.0;
 inline constexpr double kTargetViscosityMax = 2000.0;  ///< [N s/m | N m s/rad]
 inline constexpr double kTargetStiffnessMax = 20000.0; ///< [N/m | N m/rad]
 inline constexpr double kDissipationMaxNms = 10.0;   ///< d of (51)/(52) [N m s/rad]
+/// The explicit dissipation of (51)/(52) held over a period, v <- (1 - d dt / lambda) v on an
+/// internal motion of inertia lambda, is stable for d dt / lambda <= 2; every eigenvalue of
+/// M(q) is at least min_k I_k / 4 at every posture (docs/envelope.md, "Closed loop"), so
+/// d <= kDissipationStepMax * kInertiaBoundFrac * min_k I_k / dt is required.
+inline constexpr double kDissipationStepMax = 2.0;   ///< d dt / lambda_min(M), at most
+inline constexpr double kInertiaBoundFrac = 0.25;    ///< lambda_min(M(q)) >= min_k I_k / 4
 inline constexpr double kWeightMin = 0.2;            ///< a diagonal entry of W of (22) (all 0: the identity)
 inline constexpr double kWeightMax = 5.0;
 inline constexpr double kRateMinHz = 100.0;          ///< control rate [Hz]
@@ -52,6 +58,7 @@ enum class EnvelopeParam : std::int32_t {
   kTargetViscosity,   ///< a target viscosity diagonal entry
   kTargetStiffness,   ///< a target stiffness diagonal entry
   kDissipation,       ///< d of (51)/(52) [N m s/rad]
+  kDissipationRate,   ///< d of (51)/(52) above its stable limit for the arm's inertias and the rate
   kWeight,            ///< a diagonal entry of W
   kRate,              ///< control rate [Hz]
   // Compiled parameters (params.hpp), named in a kRange rejection (EnvelopeViolation::format).
@@ -104,6 +111,7 @@ constexpr const char* envelope_param_name(EnvelopeParam p) {
     case EnvelopeParam::kTargetViscosity: return "target viscosity B [N s/m | N m s/rad]";
     case EnvelopeParam::kTargetStiffness: return "target stiffness K [N/m | N m/rad]";
     case EnvelopeParam::kDissipation: return "dissipation gain d [N m s/rad]";
+    case EnvelopeParam::kDissipationRate: return "dissipation gain d [N m s/rad] (at most min_k I_k / (2 dt) for this arm and rate)";
     case EnvelopeParam::kWeight: return "weight W";
     case EnvelopeParam::kRate: return "control rate [Hz]";
     case EnvelopeParam::kLinkVector: return "link length in the dynamics' link format [m]";
