@@ -20,6 +20,9 @@ class ControllerBase {
   virtual ~ControllerBase() = default;
   virtual std::int32_t configure(const mpic_ctl_config& c) = 0;
   virtual std::uint32_t run(const mpic_ctl_sample& s, mpic_ctl_command& out, bool memory) = 0;
+  /// run(s, out, false) that also finds the first stage after which a fixed-point value had
+  /// saturated (mpic_ctl_first_saturated_stage): its code, 0 if none, -1 for floating point.
+  virtual std::int32_t first_saturated_stage(const mpic_ctl_sample& s, mpic_ctl_command& out) = 0;
   virtual void reset() = 0;
   /// The last configure()'s envelope or range violation in words ("" if none).
   virtual std::string config_detail() const = 0;

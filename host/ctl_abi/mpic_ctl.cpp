@@ -10,6 +10,7 @@
 
 #include "ctl_base.hpp"
 #include "mpic/control/config.hpp"
+#include "mpic/control/controller.hpp"
 
 struct mpic_ctl {
   std::unique_ptr<mpic::ctl_abi::ControllerBase> impl;
@@ -62,6 +63,18 @@ uint32_t mpic_ctl_evaluate_many(mpic_ctl* ctl, const mpic_ctl_sample* samples,
 
 void mpic_ctl_reset(mpic_ctl* ctl) {
   if (ctl != nullptr) ctl->impl->reset();
+}
+
+int32_t mpic_ctl_first_saturated_stage(mpic_ctl* ctl, const mpic_ctl_sample* sample,
+                                       mpic_ctl_command* command) {
+  if (ctl == nullptr || sample == nullptr || command == nullptr) return 0;
+  return ctl->impl->first_saturated_stage(*sample, *command);
+}
+
+const char* mpic_ctl_stage_name(int32_t stage) {
+  using mpic::control::Stage;
+  if (stage < 0 || stage > static_cast<int32_t>(Stage::kLimits)) return "unknown";
+  return mpic::control::stage_name(static_cast<Stage>(stage));
 }
 
 const char* mpic_ctl_error_name(int32_t code) {

@@ -131,6 +131,15 @@ uint32_t mpic_ctl_evaluate_many(mpic_ctl* ctl, const mpic_ctl_sample* samples,
                                 mpic_ctl_command* commands, int32_t count);
 /* Forget the slew-rate memory. */
 void mpic_ctl_reset(mpic_ctl* ctl);
+/* Where a fixed-point step saturates: evaluates the sample as mpic_ctl_evaluate does (the same
+ * command) and returns the first stage of the step after which a value had saturated (the
+ * stage whose result carries the first SATURATED cause: mpic_ctl_stage_name), 0 if none did
+ * (or the sample was not evaluated), -1 for the floating-point builds (no per-value flag). */
+int32_t mpic_ctl_first_saturated_stage(mpic_ctl* ctl, const mpic_ctl_sample* sample,
+                                       mpic_ctl_command* command);
+/* Name of a stage code of mpic_ctl_first_saturated_stage ("task_mobility", "law", ...; 0
+ * "none"); never NULL. */
+const char* mpic_ctl_stage_name(int32_t stage);
 /* Name of an error code of configure ("ok", "not_symmetric", ...); never NULL. */
 const char* mpic_ctl_error_name(int32_t code);
 /* Why the last configure was rejected with MPIC_CTL_E_ENVELOPE, in words (the parameter, where,

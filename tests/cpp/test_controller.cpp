@@ -509,6 +509,69 @@ TEST(ControllerStep, HugeInputsSaturateFlaggedAndWithinTheTorqueLimit) {
   EXPECT_EQ(peak, kTauMaxNm);  // at least one joint at the limit: the limit did the bounding
 }
 
+/// Marks that record the stages a step passes and the first after which the fixed-point
+/// overflow flag was set.
+struct StageLog {
+  static inline control::Stage seen[16]{};
+  static inline int count = 0;
+  static inline control::Stage first_saturated = control::Stage::kNone;
+  static void reset() {
+    count = 0;
+    first_saturated = control::Stage::kNone;
+  }
+  static void before_limits() {}
+  static void after_stage(control::Stage s) {
+    if (count < 16) seen[count++] = s;
+    if (first_saturated == control::Stage::kNone && fx::overflowed()) first_saturated = s;
+  }
+};
+
+// Controller::evaluate_marked calls Marks::after_stage after each stage of the step, in the
+// order of compute() (the first approach forms no target acceleration), and gives the same
+// command as evaluate(); a step that saturates names the stage whose result first carried it,
+// and one that does not names none.
+TEST(ControllerStep, StageMarksFollowTheStepAndNameTheFirstSaturatedStage) {
+  using control::Stage;
+  const Stage hierarchical[] = {Stage::kKinematics, Stage::kMobility, Stage::kEndEffectorInertia,
+                                Stage::kDissipation, Stage::kNaturalAcceleration, Stage::kTaskDeviation,
+                                Stage::kTargetAcceleration, Stage::kLaw, Stage::kJointTorque, Stage::kLimits};
+  for (control::Law law : {control::Law::kConventional, control::Law::kFirst, control::Law::kSecond}) {
+    static FixedCtl ctl;
+    Config c = fig7_config();
+    c.law = law;
+    ASSERT_EQ(ctl.configure(c), ConfigError::kOk);
+    const auto s = rest_sample<FixedCtl>();
+    FixedCtl::Command plain{}, marked{};
+    ctl.evaluate(s, plain);
+    StageLog::reset();
+    ctl.evaluate_marked<StageLog>(s, marked);
+    for (int k = 0; k < kN; ++k) EXPECT_EQ(plain.tau_Nm(k).raw(), marked.tau_Nm(k).raw());
+    EXPECT_EQ(plain.status, marked.status);
+    EXPECT_EQ(marked.status & control::kStatusSaturated, 0u);
+    EXPECT_EQ(StageLog::first_saturated, Stage::kNone);
+    int want = 0;
+    for (Stage st : hierarchical) {
+      if (law == control::Law::kFirst && st == Stage::kTargetAcceleration) continue;
+      ASSERT_LT(want, StageLog::count);
+      EXPECT_EQ(StageLog::seen[want], st) << control::stage_name(st);
+      ++want;
+    }
+    EXPECT_EQ(StageLog::count, want);
+  }
+  // Joint rates at the top of their format: the task velocities J_c qd saturate in
+  // task_kinematics already, the first stage (the torque's SATURATED flag says so at the end).
+  static FixedCtl ctl;
+  ASSERT_EQ(ctl.configure(fig7_config()), ConfigError::kOk);
+  auto s = rest_sample<FixedCtl>();
+  for (int k = 0; k < kN; ++k) s.qd_radps(k) = FixedCtl::Rate::max();
+  FixedCtl::Command cmd{};
+  StageLog::reset();
+  ctl.evaluate_marked<StageLog>(s, cmd);
+  EXPECT_TRUE(cmd.status & control::kStatusSaturated);
+  EXPECT_EQ(StageLog::first_saturated, Stage::kKinematics) << control::stage_name(StageLog::first_saturated);
+  EXPECT_STREQ(control::stage_name(Stage::kMobility), "task_mobility");
+}
+
 /// Plant for the heap test: the model's own dynamics in double, semi-implicit Euler.
 struct Plant {
   model::DynamicsParams<double, kN> p{};

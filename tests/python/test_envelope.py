@@ -151,6 +151,42 @@ def test_the_fixed_build_flags_every_wrong_torque(cases):
     assert accepted > 0
 
 
+STAGES = ("task_kinematics", "task_mobility", "end_effector_inertia", "dissipation",
+          "natural_acceleration", "task_deviation", "target_accel", "law", "joint_torque",
+          "apply_limits")
+
+
+def test_each_saturated_state_names_the_stage_where_the_step_first_saturated(cases):
+    """firmware.FirmwareController.first_saturated_stage (mpic_ctl_first_saturated_stage): over
+    the accepted fixed-build cases, a state names a stage of the step exactly when its command
+    carries SATURATED, with the same command as evaluate(); the floating builds refuse."""
+    saturating = 0
+    for c in cases:
+        args = (c.t, c.Q, c.QD, c.FE, c.FV)
+        try:
+            ff = firmware.FirmwareController(c.scenario, c.rate_hz, "fixed", cfg=c.cfg)
+        except ValueError:
+            continue
+        with ff:
+            tau, status = ff.evaluate_many(*args)
+            for i in range(len(c.t)):
+                stage = ff.first_saturated_stage(c.t[i], c.Q[i], c.QD[i], c.FE[i], c.FV[i])
+                assert ff.last_status == status[i]
+                assert (stage is not None) == bool(status[i] & firmware.STATUS_SATURATED), (c.index, i, stage)
+                assert stage is None or stage in STAGES
+            counts = ff.saturation_stages(*args)
+            assert sum(counts.values()) == int(np.count_nonzero(status & firmware.STATUS_SATURATED))
+            saturating += bool(counts)
+    assert saturating > 0
+    c = cases[0]
+    with firmware.FirmwareController(c.scenario, c.rate_hz, "double", cfg=c.cfg) as fd:
+        with pytest.raises(ValueError, match="fixed-point build only"):
+            fd.first_saturated_stage(c.t[0], c.Q[0], c.QD[0], c.FE[0], c.FV[0])
+    lib = firmware.load_library()
+    assert [lib.mpic_ctl_stage_name(k).decode() for k in range(len(STAGES) + 1)] == ["none", *STAGES]
+    assert lib.mpic_ctl_stage_name(len(STAGES) + 1) == b"unknown"
+
+
 def test_the_sweep_command_reports_and_writes_json(tmp_path, capsys):
     out = tmp_path / "sweep.json"
     code = cli.main(["accuracy", "--arms", "4", "--states", "5", "--seed", "3", "--jobs", "1",
@@ -164,6 +200,12 @@ def test_the_sweep_command_reports_and_writes_json(tmp_path, capsys):
         and sm["fixed_saturated_configs"] == 0
     assert code == (0 if ok else 1)
     assert doc["summary"]["double_vs_ref"]["n"] == 4
+    # Saturating configurations by their most frequent first-saturating stage.
+    by_stage = sm["fixed_saturated_by_stage"]
+    assert sum(by_stage.values()) == sm["fixed_saturated_configs"]
+    assert all(name in STAGES for name in by_stage)
+    for r in doc["cases"]:
+        assert sum(r["fixed_saturation_stages"].values()) == r["saturated_states"].get("fixed", 0)
     assert cli.main(["accuracy", "--arms", "2", "--scenario", "fig7"]) == 2
 
 

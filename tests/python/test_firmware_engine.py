@@ -246,6 +246,11 @@ int32_t mpic_ctl_config_detail(const mpic_ctl* c, char* buf, int32_t size) {
   if (buf != 0 && size > 0) buf[0] = 0;  /* the stand-in has no envelope */
   return 0;
 }
+int32_t mpic_ctl_first_saturated_stage(mpic_ctl* c, const mpic_ctl_sample* s, mpic_ctl_command* o) {
+  eval(c, s, o, 0.0);
+  return c->scalar == 0 ? 0 : -1;  /* the stand-in never saturates */
+}
+const char* mpic_ctl_stage_name(int32_t stage) { return stage == 0 ? "none" : "unknown"; }
 """
 
 

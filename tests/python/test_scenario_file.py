@@ -2,6 +2,7 @@
 as files, the documented example of a user's own arm through the reference, firmware and HIL
 engines from the command line, and `check`."""
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -60,6 +61,22 @@ def test_the_example_arm_runs_on_every_engine(tmp_path, engine):
     assert "end-effector error / peak" in names and "virtual end-point 1 error / peak" in names
     if engine != "reference":
         assert any(n.startswith("agreement with") for n in names)
+
+
+def test_check_names_the_stage_where_the_fixed_step_saturates(tmp_path, capsys):
+    """The example with a light last link (0.1 kg, 2e-5 kg m^2; d within its stable limit):
+    the fixed build accepts it but saturates at every probe state, first in task_mobility (M^-1
+    J^T of a light link outside its format), and check says so (exit 0: every build accepts it)."""
+    d = json.loads(EXAMPLE.read_text())
+    d["arm"]["links"][3].update(mass_kg=0.1, inertia_kgm2=2e-5)
+    d["d_Nms"] = 0.01
+    light = tmp_path / "light.json"
+    light.write_text(json.dumps(d))
+    assert cli.main(["check", str(light)]) == 0
+    text = capsys.readouterr().out
+    assert "fixed: accepted" in text
+    m = re.search(r"fixed: SNR .* (\d+) state\(s\) SATURATED \(first in task_mobility (\d+)\)", text)
+    assert m and int(m.group(1)) == int(m.group(2)) > 0, text
 
 
 def test_check_accepts_the_example_and_writes_its_configuration(tmp_path, capsys):

@@ -335,6 +335,9 @@ def _envelope_accuracy(a) -> int:
     ok &= sm["fixed_saturated_configs"] == 0
     print(f"fixed: {sm['fixed_saturated_configs']} configuration(s) with a SATURATED state; "
           f"double: {sm['rejected']['double']} rejected")
+    if sm.get("fixed_saturated_by_stage"):
+        print("fixed: saturating configurations by the step's stage where most of their states first "
+              "saturate: " + ", ".join(f"{name} {n}" for name, n in sm["fixed_saturated_by_stage"].items()))
     if sm["fixed_rejected_by"]:
         print("fixed: rejections by the parameter outside its format (the first found): " +
               ", ".join(f"{name} {n}" for name, n in sm["fixed_rejected_by"].items()))
@@ -823,10 +826,14 @@ def cmd_check(a) -> int:
                 continue
             with firmware.FirmwareController(sc, rate, scalar) as fc:
                 tau, st = fc.evaluate_many(*states[scalar])
+                sat = int(np.count_nonzero(st & firmware.STATUS_SATURATED))
+                # Where the fixed step first saturates, per saturated state.
+                stages = fc.saturation_stages(*states[scalar]) if scalar == "fixed" and sat else {}
             snr = accuracy.snr_db(ref[scalar], tau)
-            sat = int(np.count_nonzero(st & firmware.STATUS_SATURATED))
+            where = (" (first in " + ", ".join(f"{name} {k}" for name, k in stages.items()) + ")"
+                     if stages else "")
             print(f"    {scalar}: SNR {_db(snr)} dB against the double build (bar {bar:g} dB: "
-                  f"{'met' if snr >= bar else 'NOT met'}), {sat} state(s) SATURATED")
+                  f"{'met' if snr >= bar else 'NOT met'}), {sat} state(s) SATURATED{where}")
     print("  fixed-point formats: the compile-time Q formats of docs/fixed_point.md (they do not "
           "follow the configuration yet: docs/envelope.md)")
     count = measured_step_count(n, nv, sc.law)

@@ -12,7 +12,9 @@ the reference controller.Controller.evaluate at the same states, and the SNRs
     fixed  vs double build and vs reference     (the quantisation error of the fixed build)
     float  vs double build at the float32-rounded state (its own arithmetic; accuracy.py, 3.)
     double vs reference                          (the algorithm: the C++ law against numpy)
-with SNR = 10 log10(sum tau_ref^2 / sum (tau - tau_ref)^2) over the case's states and joints.
+with SNR = 10 log10(sum tau_ref^2 / sum (tau - tau_ref)^2) over the case's states and joints;
+and where the fixed build saturates, its saturated states by the stage of the step where each
+first saturates (firmware.FirmwareController.saturation_stages).
 
 The draw (every range is log-uniform unless it says otherwise; a "corner" is an end value drawn
 with probability CORNER_P):
@@ -251,12 +253,15 @@ def evaluate_case(case: Case) -> dict:
                         zip(case.t, case.Q, case.QD, case.FE, case.FV)])
     args = (case.t, case.Q, case.QD, case.FE, case.FV)
     tau, status, rejected = {}, {}, {}
+    stages: dict[str, int] = {}
     for b in BUILDS:
         try:
             with firmware.FirmwareController(sc, case.rate_hz, b, cfg=cfg) as fc:
                 tau[b], status[b] = fc.evaluate_many(*args)
                 if b == "double":
                     tau["double@f32"], _ = fc.evaluate_many(*(accuracy.as_float32(a) for a in args))
+                if b == "fixed" and np.any(status[b] & firmware.STATUS_SATURATED):
+                    stages = fc.saturation_stages(*args)
         except ValueError as exc:
             rejected[b] = str(exc)
     out["rejected"] = rejected
@@ -271,6 +276,8 @@ def evaluate_case(case: Case) -> dict:
             snr["float_vs_double"] = accuracy.snr_db(tau["double@f32"], tau["float"])
     out["snr_db"] = snr
     out["saturated_states"] = {b: int(np.count_nonzero(s & firmware.STATUS_SATURATED)) for b, s in status.items()}
+    # The fixed build's saturated states by the stage of the step where each first saturates.
+    out["fixed_saturation_stages"] = stages
     return out
 
 
@@ -326,6 +333,10 @@ def summarise(results: list[dict]) -> dict:
         kind = f"{b}_vs_double"
         out[f"{b}_below_bar"] = int(sum(1 for r in results if kind in r["snr_db"] and r["snr_db"][kind] < bar))
     out["fixed_saturated_configs"] = int(sum(1 for r in results if r["saturated_states"].get("fixed", 0)))
+    # Saturating configurations by the stage where most of their saturated states first saturate.
+    out["fixed_saturated_by_stage"] = dict(Counter(
+        max(r["fixed_saturation_stages"].items(), key=lambda kv: kv[1])[0]
+        for r in results if r.get("fixed_saturation_stages")).most_common())
     out["rejected"] = {b: int(sum(1 for r in results if b in r["rejected"])) for b in BUILDS}
     out["fixed_rejected_by"] = dict(Counter(rejection_parameter(r["rejected"]["fixed"])
                                             for r in results if "fixed" in r["rejected"]).most_common())

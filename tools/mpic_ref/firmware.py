@@ -186,6 +186,9 @@ def load_library(path: Path | str | None = None) -> ctypes.CDLL:
             ("mpic_ctl_reset", None, [c_void_p]),
             ("mpic_ctl_error_name", c_char_p, [c_int32]),
             ("mpic_ctl_config_detail", c_int32, [c_void_p, c_char_p, c_int32]),
+            ("mpic_ctl_first_saturated_stage", c_int32,
+             [c_void_p, POINTER(MpicCtlSample), POINTER(MpicCtlCommand)]),
+            ("mpic_ctl_stage_name", c_char_p, [c_int32]),
         )
         for name, restype, argtypes in proto:
             fn = getattr(lib, name)
@@ -408,6 +411,35 @@ class FirmwareController:
         """(TAU (T, N), status (T,) uint32) of T states; t a scalar or (T,) array."""
         C = self.evaluate_samples(self.samples(t, Q, QD, FE, FV))
         return np.array(C["tau_Nm"][:, : self.n]), np.array(C["status"])
+
+    def first_saturated_stage(self, t: float, q, qd, F_e, F_v=None) -> str | None:
+        """The stage of the control step after which a fixed-point value first saturated at
+        this sample (its name: "task_mobility", "law", ...), None if none did; evaluates as
+        evaluate() (last_status set). Fixed-point build only."""
+        if self.scalar != "fixed":
+            raise ValueError("first_saturated_stage: the fixed-point build only "
+                             "(the floating-point builds have no per-value saturation flag)")
+        s = self._fill(t, q, qd, F_e, F_v)
+        cmd = self._command
+        code = int(self._lib.mpic_ctl_first_saturated_stage(self._handle(), ctypes.byref(s), ctypes.byref(cmd)))
+        self.last_status = int(cmd.status)
+        return None if code == 0 else self._lib.mpic_ctl_stage_name(code).decode()
+
+    def saturation_stages(self, t, Q, QD, FE, FV=None) -> dict[str, int]:
+        """Over T states (as evaluate_many), how many first saturate in each stage
+        (first_saturated_stage; the states without a saturation are not counted)."""
+        Q = np.atleast_2d(np.asarray(Q, float))
+        T = Q.shape[0]
+        ts = np.broadcast_to(np.asarray(t, float), (T,))
+        FE = np.asarray(FE, float).reshape(T, -1)
+        FV = None if FV is None else np.asarray(FV, float).reshape(T, -1)
+        counts: dict[str, int] = {}
+        for i in range(T):
+            st = self.first_saturated_stage(ts[i], Q[i], np.asarray(QD, float).reshape(T, -1)[i], FE[i],
+                                            None if FV is None else FV[i])
+            if st is not None:
+                counts[st] = counts.get(st, 0) + 1
+        return dict(sorted(counts.items(), key=lambda kv: -kv[1]))
 
     def control_fn(self, statuses: list | None = None):
         """A sim.ControlFn calling step(); appends each step's status to statuses if given."""

@@ -59,11 +59,59 @@ MPIC_STAGE void joint_torque(const StepData<S, N, NV>& d, Vec<Torque<S>, N>& tau
   }
 }
 
+/// The stages of compute(), in order (the list at the top of this file); the law's levels
+/// or the first approach are one stage, kLaw.
+enum class Stage : std::uint8_t {
+  kNone = 0,
+  kKinematics,           ///< task_kinematics: X, J_c, J̇q̇
+  kMobility,             ///< task_mobility: M(q), h, M^-1 J_c^T, S
+  kEndEffectorInertia,   ///< end_effector_inertia: P1, Lambda
+  kDissipation,          ///< dissipation: tau_d of (51)/(52)
+  kNaturalAcceleration,  ///< natural_acceleration: nu
+  kTaskDeviation,        ///< task_deviation: dX_avg, dXd_avg, Xdd^d_avg
+  kTargetAcceleration,   ///< target_accel: M_eff^-1 g - J̇q̇ (not formed by the first approach)
+  kLaw,                  ///< hierarchical (41)-(48) or first_approach (17)-(38): the task forces
+  kJointTorque,          ///< joint_torque: tau = h + tau_d + J_c^T f_c
+  kLimits,               ///< apply_limits: slew-rate and torque limits
+};
+
+constexpr const char* stage_name(Stage s) {
+  switch (s) {
+    case Stage::kNone: return "none";
+    case Stage::kKinematics: return "task_kinematics";
+    case Stage::kMobility: return "task_mobility";
+    case Stage::kEndEffectorInertia: return "end_effector_inertia";
+    case Stage::kDissipation: return "dissipation";
+    case Stage::kNaturalAcceleration: return "natural_acceleration";
+    case Stage::kTaskDeviation: return "task_deviation";
+    case Stage::kTargetAcceleration: return "target_accel";
+    case Stage::kLaw: return "law";
+    case Stage::kJointTorque: return "joint_torque";
+    case Stage::kLimits: return "apply_limits";
+  }
+  return "unknown";
+}
+
 /// The marks of Controller::step_marked: Marks::before_limits() is called once a step, after
-/// the law's torque and before the limits (apply_limits). This one does nothing.
+/// the law's torque and before the limits (apply_limits); Marks::after_stage(stage), where
+/// Marks has it, after each stage (a host diagnostic: which stage first saturated). This one
+/// does nothing.
 struct NoStepMarks {
   static void before_limits() {}
 };
+
+namespace detail {
+template <typename Marks, typename = void>
+struct HasAfterStage : std::false_type {};
+template <typename Marks>
+struct HasAfterStage<Marks, std::void_t<decltype(Marks::after_stage(Stage::kNone))>> : std::true_type {};
+
+/// Marks::after_stage(s) if Marks has it; nothing (no code) otherwise.
+template <typename Marks>
+MPIC_STAGE void after_stage(Stage s) {
+  if constexpr (HasAfterStage<Marks>::value) Marks::after_stage(s);
+}
+}  // namespace detail
 
 template <typename Scalar, int N, int NV>
 class Controller {
@@ -133,9 +181,13 @@ class Controller {
   }
 
   /// The same computation with no memory carried (no slew-rate limit state).
-  void evaluate(const Sample& s, Command& out) {
+  void evaluate(const Sample& s, Command& out) { evaluate_marked<NoStepMarks>(s, out); }
+
+  /// evaluate() with Marks (step_marked's).
+  template <typename Marks>
+  void evaluate_marked(const Sample& s, Command& out) {
     apply_pending();
-    compute<NoStepMarks>(s, out, nullptr);
+    compute<Marks>(s, out, nullptr);
   }
 
   /// Forget the slew-rate memory (the next step is not slew-limited against the past).
@@ -165,34 +217,47 @@ class Controller {
     // The link trigonometry once, for the task points and the dynamics.
     const auto motion = model::arm_motion(s.q_rad, s.qd_radps);
     task_kinematics(p, motion, s.qd_radps, d);
+    detail::after_stage<Marks>(Stage::kKinematics);
     task_mobility(p, motion, s.qd_radps, d);
+    detail::after_stage<Marks>(Stage::kMobility);
     end_effector_inertia(p, d);
+    detail::after_stage<Marks>(Stage::kEndEffectorInertia);
     dissipation(p, s.qd_radps, d);
+    detail::after_stage<Marks>(Stage::kDissipation);
     LevelRanks ranks{};
     if (p.law == Law::kConventional) {
       // (41) regulates the end-effector alone: the virtual end-points' natural and target
       // accelerations and deviations are not formed (their rows stay zero).
       constexpr int kFirst = kEndEffector<NV>;
       natural_acceleration<kFirst>(s, d);
+      detail::after_stage<Marks>(Stage::kNaturalAcceleration);
       task_deviation<kFirst>(p, s, d);
+      detail::after_stage<Marks>(Stage::kTaskDeviation);
       target_accel<kFirst>(p, d);
+      detail::after_stage<Marks>(Stage::kTargetAcceleration);
       ranks = hierarchical(p, d);
     } else {
       natural_acceleration<0>(s, d);
+      detail::after_stage<Marks>(Stage::kNaturalAcceleration);
       task_deviation<0>(p, s, d);
+      detail::after_stage<Marks>(Stage::kTaskDeviation);
       if (p.law == Law::kFirst) {
         ranks = first_approach(p, d);
       } else {
         target_accel<0>(p, d);
+        detail::after_stage<Marks>(Stage::kTargetAcceleration);
         ranks = hierarchical(p, d);
       }
     }
+    detail::after_stage<Marks>(Stage::kLaw);
     out.level_rank[0] = ranks.level[0];
     out.level_rank[1] = ranks.level[1];
     joint_torque(d, out.tau_Nm);
+    detail::after_stage<Marks>(Stage::kJointTorque);
     out.status |= flag(!d.m_ok | (d.rank_e < full_rank_of(p.pts[kEndEffector<NV>], N)), kStatusNearSingular);
     Marks::before_limits();
     apply_limits(p, memory, out.tau_Nm, out.status);
+    detail::after_stage<Marks>(Stage::kLimits);
     if constexpr (!std::is_floating_point_v<Scalar>) out.status |= flag(fx::overflowed(), kStatusSaturated);
   }
 
