@@ -1,6 +1,6 @@
-// Helpers shared by the golden-vector tests of the model (kinematics, dynamics, polar task):
-// CSV parsing, run-time to compile-time joint count, and scalar conversions for the float,
-// double and Fixed builds. Host-only test code.
+// Helpers shared by the golden-vector tests of the model (kinematics, dynamics, polar task)
+// and of the kernels (linalg_test_support.hpp): CSV parsing, run-time to compile-time joint
+// count, and scalar conversions for the float, double and Fixed builds. Host-only test code.
 #pragma once
 
 #include <gtest/gtest.h>

@@ -25,6 +25,8 @@
 #include "mpic/fixed/fixed_host.hpp"
 #include "mpic/linalg/linalg.hpp"
 
+#include "golden_util.hpp"
+
 namespace mpic_linalg_test {
 
 namespace la = mpic::linalg;
@@ -97,22 +99,10 @@ struct FixedBuild {
 };
 
 // --------------------------------------------------------------------- scalar helpers
-template <typename T>
-T from_d(double v) {
-  if constexpr (fx::is_fixed_v<T>) {
-    return fx::from_double<T::kFracBits>(v);
-  } else {
-    return static_cast<T>(v);
-  }
-}
-template <typename T>
-double to_d(T x) {
-  if constexpr (fx::is_fixed_v<T>) {
-    return fx::to_double(x);
-  } else {
-    return static_cast<double>(x);
-  }
-}
+// The scalar conversions of the model's golden tests (golden_util.hpp).
+using mpic::test::to_real;
+using mpic::test::to_scalar;
+
 /// One LSB of a Fixed format; 0 for floating point.
 template <typename T>
 constexpr double lsb() {
@@ -203,14 +193,14 @@ la::Mat<T, R, C> to_mat(const DMat& m) {
   EXPECT_EQ(m.cols, C);
   la::Mat<T, R, C> out{};
   for (int i = 0; i < R; ++i)
-    for (int j = 0; j < C; ++j) out(i, j) = from_d<T>(m(i, j));
+    for (int j = 0; j < C; ++j) out(i, j) = to_scalar<T>(m(i, j));
   return out;
 }
 template <typename T, int R, int C>
 DMat to_dmat(const la::Mat<T, R, C>& m) {
   DMat out(R, C);
   for (int i = 0; i < R; ++i)
-    for (int j = 0; j < C; ++j) out(i, j) = to_d(m(i, j));
+    for (int j = 0; j < C; ++j) out(i, j) = to_real(m(i, j));
   return out;
 }
 template <typename T, int R, int C>

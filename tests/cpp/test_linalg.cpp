@@ -276,11 +276,11 @@ void check_spd_case(const Case& c, Stats& st, bool well) {
   const auto mm = to_mat<TM, N, N>(m);
   const auto bm = to_mat<TB, N, K>(b);
   la::CholeskyFactor<TM, N> f{};
-  const la::Status status = la::cholesky_factor(mm, from_d<TM>(kMinPivot_kgm2), f);
+  const la::Status status = la::cholesky_factor(mm, to_scalar<TM>(kMinPivot_kgm2), f);
   la::Mat<TX, N, K> x{};
   la::cholesky_solve<TY>(f, bm, x);
   la::Mat<TX, N, K> x2{};
-  EXPECT_EQ(la::spd_solve<TY>(mm, from_d<TM>(kMinPivot_kgm2), bm, x2), status);
+  EXPECT_EQ(la::spd_solve<TY>(mm, to_scalar<TM>(kMinPivot_kgm2), bm, x2), status);
   EXPECT_EQ(to_dmat(x2).v, to_dmat(x).v) << "spd_solve differs from factor + solve";
   for (int i = 0; i < N; ++i)
     for (int j = i + 1; j < N; ++j) EXPECT_TRUE(f.l(i, j) == la::ScalarOps<TM>::zero());
@@ -295,7 +295,7 @@ void check_spd_case(const Case& c, Stats& st, bool well) {
   const DMat l = to_dmat(f.l);
   double l_max = 0.0, inv_diag_max = 0.0;
   for (int i = 0; i < N; ++i) {
-    inv_diag_max = std::max(inv_diag_max, to_d(f.inv_diag(i)));
+    inv_diag_max = std::max(inv_diag_max, to_real(f.inv_diag(i)));
     for (int j = 0; j <= i; ++j) l_max = std::max(l_max, std::abs(l(i, j)));
   }
   const double g = l_max * inv_diag_max;
@@ -343,7 +343,7 @@ TYPED_TEST(LinalgGolden, SpdSolveMatchesReference) {
       // Not positive definite: the status says so, the run completes, nothing is NaN.
       const auto mm = to_mat<typename B::Mass, 6, 6>(m);
       la::CholeskyFactor<typename B::Mass, 6> f{};
-      EXPECT_EQ(la::cholesky_factor(mm, from_d<typename B::Mass>(kMinPivot_kgm2), f),
+      EXPECT_EQ(la::cholesky_factor(mm, to_scalar<typename B::Mass>(kMinPivot_kgm2), f),
                 la::Status::kNotPositiveDefinite)
           << c->where();
       ++not_pd;
@@ -459,8 +459,8 @@ void check_pinv_case(const Case& c, Stats& st, Stats& st_rank, bool damped) {
   const auto am = to_mat<TA, R, C>(a);
   la::Mat<TP, C, R> out{};
   fx::clear_overflow();
-  const TA tol = from_d<TA>(kRankTol);
-  const int rank = damped ? la::pinv_damped(am, tol, from_d<TA>(c.key("damping")), out)
+  const TA tol = to_scalar<TA>(kRankTol);
+  const int rank = damped ? la::pinv_damped(am, tol, to_scalar<TA>(c.key("damping")), out)
                           : la::pinv(am, tol, out);
   EXPECT_EQ(rank, static_cast<int>(c.key("rank"))) << c.where();
   EXPECT_FALSE(fx::overflowed()) << c.where();
@@ -541,7 +541,7 @@ TEST(LinalgGoldenFixed, SingularMiddleOfLink4HasRank5) {
     const auto a = to_mat<FixedBuild::Jac, 6, 6>(c->m("A"));
     la::Mat<FixedBuild::Pinv, 6, 6> p{};
     fx::clear_overflow();
-    EXPECT_EQ(la::pinv(a, from_d<FixedBuild::Jac>(kRankTol), p), 5);
+    EXPECT_EQ(la::pinv(a, to_scalar<FixedBuild::Jac>(kRankTol), p), 5);
     EXPECT_FALSE(fx::overflowed());
     Stats st{"pinv J_c fig8 (rank 5)", "fixed"};
     st.add(to_dmat(p), c->m("P"), c->where());
@@ -571,7 +571,7 @@ TEST(LinalgGoldenSigma, JacobiSvdMatchesReferenceSigma) {
         la::Vec<FixedBuild::Jac, decltype(n)::value> sig{};
         la::jacobi_svd(af, b, v, sig);
         std::vector<double> sf;
-        for (int j = 0; j < decltype(n)::value; ++j) sf.push_back(to_d(sig(j)));
+        for (int j = 0; j < decltype(n)::value; ++j) sf.push_back(to_real(sig(j)));
         std::sort(sf.rbegin(), sf.rend());
         for (int j = 0; j < decltype(n)::value; ++j) got(0, j) = sf[static_cast<std::size_t>(j)];
         st_f.add(got, ref, c->where());
@@ -591,7 +591,7 @@ template <typename T, typename TP, int Sweeps, int R, int C>
 void pinv_sweep_case(const Case& c, Stats& st) {
   const auto am = to_mat<T, R, C>(c.m("A"));
   la::Mat<TP, C, R> out{};
-  la::pinv<Sweeps>(am, from_d<T>(kRankTol), out);
+  la::pinv<Sweeps>(am, to_scalar<T>(kRankTol), out);
   st.add(to_dmat(out), c.m("P"), c.where());
 }
 

@@ -92,7 +92,7 @@ TYPED_TEST(LinalgProperties, SpdSolveInvertsRandomSpd) {
     const auto am = to_mat<TM, N, N>(sym);
     la::Mat<TX, N, N> x{};
     la::Mat<TM, N, N> id = to_mat<TM, N, N>(eye);
-    EXPECT_EQ(la::spd_solve<TX>(am, from_d<TM>(kMinPivot_kgm2), id, x), la::Status::kOk);
+    EXPECT_EQ(la::spd_solve<TX>(am, to_scalar<TM>(kMinPivot_kgm2), id, x), la::Status::kOk);
     const DMat resid = minus(mul(to_dmat(am), to_dmat(x)), eye);
     const double r = resid.max_abs();
     const double e_a = store_err<TM>(10.0) + 0.5 * lsb<TM>();
@@ -189,7 +189,7 @@ void rank_trials(std::mt19937_64& rng, double& worst_penrose) {
     const auto am = to_mat<TA, R, C>(a);
     la::Mat<TP, C, R> p{};
     fx::clear_overflow();
-    EXPECT_EQ(la::pinv(am, from_d<TA>(kRankTol), p), rank) << R << "x" << C;
+    EXPECT_EQ(la::pinv(am, to_scalar<TA>(kRankTol), p), rank) << R << "x" << C;
     EXPECT_FALSE(fx::overflowed());
     EXPECT_TRUE(all_finite(p));
     const DMat ad = to_dmat(am);
@@ -235,9 +235,9 @@ void add_squared_errors(const la::Mat<TP, K, K>& p, const DMat& ref, Symmetry sy
   for (int i = 0; i < K; ++i)
     for (int j = 0; j < K; ++j) {
       if (symmetry == Symmetry::kCheck) {
-        EXPECT_EQ(to_d(p(i, j)), to_d(p(j, i)));
+        EXPECT_EQ(to_real(p(i, j)), to_real(p(j, i)));
       }
-      const double e = to_d(p(i, j)) - ref(i, j);
+      const double e = to_real(p(i, j)) - ref(i, j);
       sums.ref += ref(i, j) * ref(i, j);
       sums.err += e * e;
     }
@@ -267,7 +267,7 @@ void psd_pinv_trials(std::mt19937_64& rng, double& worst_snr_db) {
     for (int i = 0; i < K; ++i) tr += a(i, i);
     const auto am = to_mat<T, K, K>(a);
     la::Mat<T, K, K> h{};
-    const int rank = la::psd_pinv_factor<TY>(am, from_d<T>(std::max(1e-5 * tr, 1e-6)), h);
+    const int rank = la::psd_pinv_factor<TY>(am, to_scalar<T>(std::max(1e-5 * tr, 1e-6)), h);
     EXPECT_EQ(rank, r) << "trial " << trial;
     EXPECT_FALSE(fx::overflowed()) << "trial " << trial;
     la::Mat<typename B::TaskInertia, K, K> p{};  // a^+ <= 1 / lambda_min = 250: Q18
@@ -311,13 +311,13 @@ TYPED_TEST(LinalgProperties, PsdPseudoInverseKeepsAtMostMaxRankPivots) {
           if (k < 2) ref(i, j) += u(i, k) * u(j, k) / lam[k];
         }
     const auto am = to_mat<T, 3, 3>(a);
-    const T tol = from_d<T>(1e-5 * 5.0);
+    const T tol = to_scalar<T>(1e-5 * 5.0);
     la::Mat<T, 3, 3> h{};
     EXPECT_EQ(la::psd_pinv_factor<TY>(am, tol, h), 3) << "trial " << trial;
     EXPECT_EQ(la::psd_pinv_factor<TY>(am, tol, h, 3), 3) << "trial " << trial;
     EXPECT_EQ(la::psd_pinv_factor<TY>(am, tol, h, 0), 0) << "trial " << trial;
     for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) EXPECT_EQ(to_d(h(i, j)), 0.0) << "trial " << trial;
+      for (int j = 0; j < 3; ++j) EXPECT_EQ(to_real(h(i, j)), 0.0) << "trial " << trial;
     ASSERT_EQ(la::psd_pinv_factor<TY>(am, tol, h, 2), 2) << "trial " << trial;
     la::Mat<typename B::TaskInertia, 3, 3> p{};
     la::gram_a_at<typename B::TaskInertia>(h, p);
@@ -352,7 +352,7 @@ TYPED_TEST(LinalgProperties, PsdPseudoInverseOfTiedPivotsIsMoorePenrose) {
         }
       fx::clear_overflow();
       la::Mat<T, 3, 3> h{};
-      EXPECT_EQ(la::psd_pinv_factor<TY>(to_mat<T, 3, 3>(a), from_d<T>(1e-5 * scale), h), c == 2 ? 2 : 1)
+      EXPECT_EQ(la::psd_pinv_factor<TY>(to_mat<T, 3, 3>(a), to_scalar<T>(1e-5 * scale), h), c == 2 ? 2 : 1)
           << "case " << c << " scale " << scale;
       la::Mat<typename B::TaskInertia, 3, 3> p{};
       la::gram_a_at<typename B::TaskInertia>(h, p);
@@ -384,7 +384,7 @@ TYPED_TEST(LinalgProperties, DampingBoundsTheSolution) {
       la::Mat<TP, 6, 6> p{};
       fx::clear_overflow();
       // rank_tol below every sigma: damping, not the threshold, bounds P.
-      const int rank = la::pinv_damped(am, from_d<TA>(kTinyRankTol), from_d<TA>(lambda), p);
+      const int rank = la::pinv_damped(am, to_scalar<TA>(kTinyRankTol), to_scalar<TA>(lambda), p);
       EXPECT_GE(rank, 5);
       EXPECT_FALSE(fx::overflowed());
       const double n2 = norm2_dyn(to_dmat(p));

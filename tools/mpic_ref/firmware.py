@@ -431,12 +431,12 @@ class FirmwareController:
         Q = np.atleast_2d(np.asarray(Q, float))
         T = Q.shape[0]
         ts = np.broadcast_to(np.asarray(t, float), (T,))
+        QD = np.asarray(QD, float).reshape(T, -1)
         FE = np.asarray(FE, float).reshape(T, -1)
         FV = None if FV is None else np.asarray(FV, float).reshape(T, -1)
         counts: dict[str, int] = {}
         for i in range(T):
-            st = self.first_saturated_stage(ts[i], Q[i], np.asarray(QD, float).reshape(T, -1)[i], FE[i],
-                                            None if FV is None else FV[i])
+            st = self.first_saturated_stage(ts[i], Q[i], QD[i], FE[i], None if FV is None else FV[i])
             if st is not None:
                 counts[st] = counts.get(st, 0) + 1
         return dict(sorted(counts.items(), key=lambda kv: -kv[1]))
